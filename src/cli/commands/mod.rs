@@ -1,0 +1,18 @@
+//! One module per group of subcommands.
+
+pub mod check;
+pub mod demo;
+pub mod export;
+pub mod init;
+pub mod inspect;
+pub mod refs;
+
+use super::error::{CliError, CliResult};
+use relic::io::ReadError;
+use relic::mesh::Mesh;
+use std::path::Path;
+
+/// Reads a mesh file given on the command line; bad input is exit 2.
+pub fn read_mesh_arg(path: &Path) -> CliResult<(Mesh, relic::io::ImportInfo)> {
+    relic::io::read_mesh(path).map_err(|e: ReadError| CliError::input(e.into()))
+}

@@ -1,0 +1,173 @@
+//! `relic branch`, `switch`, `checkout`, `tag`: naming and moving between lines of history.
+
+use crate::cli::Env;
+use crate::cli::error::{CliError, CliResult};
+use clap::Args;
+use relic::history::refs::{HEAD, HEADS, TAGS, check_name};
+use relic::repo::{Head, RefChange};
+use relic::store::RefTarget;
+use std::process::ExitCode;
+
+/// Arguments of `relic branch`.
+#[derive(Debug, Args)]
+pub struct BranchArgs {
+    /// The branch to create (list branches when absent)
+    pub name: Option<String>,
+    /// Where it starts (default HEAD)
+    pub start: Option<String>,
+    /// Delete the branch NAME
+    #[arg(short = 'd', long = "delete", value_name = "NAME", conflicts_with_all = ["name", "start"])]
+    pub delete: Option<String>,
+}
+
+/// Arguments of `relic switch`.
+#[derive(Debug, Args)]
+pub struct SwitchArgs {
+    /// The branch
+    pub name: String,
+}
+
+/// Arguments of `relic checkout`.
+#[derive(Debug, Args)]
+pub struct CheckoutArgs {
+    /// The revision (a branch name switches to it)
+    pub rev: String,
+}
+
+/// Arguments of `relic tag`.
+#[derive(Debug, Args)]
+pub struct TagArgs {
+    /// The tag to create (list tags when absent)
+    pub name: Option<String>,
+    /// What it names (default HEAD)
+    pub rev: Option<String>,
+    /// Delete the tag NAME
+    #[arg(short = 'd', long = "delete", value_name = "NAME", conflicts_with_all = ["name", "rev"])]
+    pub delete: Option<String>,
+}
+
+fn valid(name: &str) -> CliResult<()> {
+    check_name(name).map_err(CliError::usage)
+}
+
+/// Runs `relic branch`.
+pub fn branch(env: &Env, args: BranchArgs) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    let head = repo.head()?;
+    if let Some(name) = args.delete {
+        let full = format!("{HEADS}{name}");
+        let Some(old) = repo.read_ref(&full)? else {
+            return Err(CliError::usage(format!("no branch named {name:?}")));
+        };
+        if matches!(&head, Head::Branch(b, _) if *b == name) {
+            return Err(CliError::usage(format!(
+                "cannot delete branch {name:?}: it is the current branch; switch first"
+            )));
+        }
+        repo.transact(&[RefChange { name: full, expected: Some(old.clone()), new: None }], &env.context()?)?;
+        if let RefTarget::Commit(c) = old {
+            env.note(format!("Deleted branch {name} (was {}); `relic undo` brings it back", c.0.short(12)));
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
+    let Some(name) = args.name else {
+        let current = match &head {
+            Head::Branch(b, _) => Some(b.clone()),
+            Head::Detached(_) => None,
+        };
+        if current.is_none() {
+            out!("* (HEAD detached at {})", head.commit().0.short(12));
+        }
+        for (full, c) in repo.list_refs(HEADS)? {
+            let short = full.trim_start_matches(HEADS);
+            let mark = if current.as_deref() == Some(short) { "*" } else { " " };
+            let msg = repo.commit(&c)?.message;
+            out!("{mark} {short:<20} {} {}", c.0.short(12), msg.lines().next().unwrap_or(""));
+        }
+        return Ok(ExitCode::SUCCESS);
+    };
+    valid(&name)?;
+    let full = format!("{HEADS}{name}");
+    if repo.read_ref(&full)?.is_some() {
+        return Err(CliError::usage(format!("a branch named {name:?} already exists")));
+    }
+    let start = repo.resolve(args.start.as_deref().unwrap_or("HEAD"))?;
+    repo.transact(
+        &[RefChange { name: full, expected: None, new: Some(RefTarget::Commit(start)) }],
+        &env.context()?,
+    )?;
+    env.note(format!("Created branch {name} at {}", start.0.short(12)));
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `relic switch`.
+pub fn switch(env: &Env, args: SwitchArgs) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    let full = format!("{HEADS}{}", args.name);
+    if !matches!(repo.read_ref(&full)?, Some(RefTarget::Commit(_))) {
+        return Err(CliError::usage(format!(
+            "no branch named {:?}; `relic branch {0}` creates it, `relic checkout REV` visits a commit",
+            args.name
+        )));
+    }
+    let old = repo.read_ref(HEAD)?;
+    repo.transact(
+        &[RefChange { name: HEAD.into(), expected: old, new: Some(RefTarget::Symbolic(full)) }],
+        &env.context()?,
+    )?;
+    env.note(format!("Switched to branch {}", args.name));
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `relic checkout`: a branch name switches to it, anything else detaches HEAD.
+pub fn checkout(env: &Env, args: CheckoutArgs) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    if check_name(&args.rev).is_ok() && repo.read_ref(&format!("{HEADS}{}", args.rev))?.is_some() {
+        return switch(env, SwitchArgs { name: args.rev });
+    }
+    let id = repo.resolve(&args.rev)?;
+    let old = repo.read_ref(HEAD)?;
+    repo.transact(
+        &[RefChange { name: HEAD.into(), expected: old, new: Some(RefTarget::Commit(id)) }],
+        &env.context()?,
+    )?;
+    let c = repo.commit(&id)?;
+    env.note(format!(
+        "HEAD is now at {} {} (detached; `relic branch NAME` keeps new steps on a branch)",
+        id.0.short(12),
+        c.message.lines().next().unwrap_or("")
+    ));
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `relic tag`.
+pub fn tag(env: &Env, args: TagArgs) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    if let Some(name) = args.delete {
+        let full = format!("{TAGS}{name}");
+        let Some(old) = repo.read_ref(&full)? else {
+            return Err(CliError::usage(format!("no tag named {name:?}")));
+        };
+        repo.transact(&[RefChange { name: full, expected: Some(old), new: None }], &env.context()?)?;
+        env.note(format!("Deleted tag {name}"));
+        return Ok(ExitCode::SUCCESS);
+    }
+    let Some(name) = args.name else {
+        for (full, c) in repo.list_refs(TAGS)? {
+            out!("{:<20} {}", full.trim_start_matches(TAGS), c.0.short(12));
+        }
+        return Ok(ExitCode::SUCCESS);
+    };
+    valid(&name)?;
+    let full = format!("{TAGS}{name}");
+    if repo.read_ref(&full)?.is_some() {
+        return Err(CliError::usage(format!("a tag named {name:?} already exists")));
+    }
+    let id = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
+    repo.transact(
+        &[RefChange { name: full, expected: None, new: Some(RefTarget::Commit(id)) }],
+        &env.context()?,
+    )?;
+    env.note(format!("Tagged {} as {name}", id.0.short(12)));
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,73 @@
+//! Errors at the command-line edge and their exit codes (0 ok, 1 a check failed, 2 bad input).
+
+use relic::repo::RepoError;
+use std::io::Write;
+use std::process::ExitCode;
+
+/// An error with the exit code it maps to.
+#[derive(Debug)]
+pub struct CliError {
+    code: u8,
+    error: anyhow::Error,
+}
+
+/// Result of command handlers.
+pub type CliResult<T> = Result<T, CliError>;
+
+impl CliError {
+    /// Bad usage or bad input: exit 2.
+    pub fn usage(msg: impl Into<String>) -> Self {
+        CliError { code: 2, error: anyhow::anyhow!(msg.into()) }
+    }
+
+    /// Bad input with a cause: exit 2.
+    pub fn input(error: anyhow::Error) -> Self {
+        CliError { code: 2, error }
+    }
+
+    /// A check failed: exit 1.
+    pub fn check(msg: impl Into<String>) -> Self {
+        CliError { code: 1, error: anyhow::anyhow!(msg.into()) }
+    }
+
+    /// Anything else (a corrupt store, a full disk): exit 1.
+    pub fn internal(error: anyhow::Error) -> Self {
+        CliError { code: 1, error }
+    }
+
+    /// Prints the error on stderr and returns its exit code; a closed stdout is success.
+    pub fn report(self) -> ExitCode {
+        if let Some(io) = self.error.downcast_ref::<std::io::Error>() {
+            if io.kind() == std::io::ErrorKind::BrokenPipe {
+                return ExitCode::SUCCESS;
+            }
+        }
+        let _ = writeln!(std::io::stderr(), "error: {:#}", self.error);
+        ExitCode::from(self.code)
+    }
+}
+
+impl From<RepoError> for CliError {
+    fn from(e: RepoError) -> Self {
+        let code = match e {
+            RepoError::NotARepository(_)
+            | RepoError::AlreadyExists(_)
+            | RepoError::UnknownRevision { .. }
+            | RepoError::BadRef(_) => 2,
+            _ => 1,
+        };
+        CliError { code, error: e.into() }
+    }
+}
+
+impl From<std::io::Error> for CliError {
+    fn from(e: std::io::Error) -> Self {
+        CliError { code: 1, error: e.into() }
+    }
+}
+
+impl From<relic::store::StoreError> for CliError {
+    fn from(e: relic::store::StoreError) -> Self {
+        CliError { code: 1, error: e.into() }
+    }
+}

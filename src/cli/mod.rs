@@ -1,0 +1,228 @@
+//! The `relic` command line: argument parsing, the environment, output and exit codes.
+//!
+//! **Boundary:** this is the only module that knows clap, the terminal, environment variables
+//! and the process. Handlers turn validated arguments into library calls.
+
+/// Writes a line on stdout; a failed write (a closed pipe) ends the command through `?`.
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout(), $($t)*)?;
+    }};
+}
+
+mod commands;
+mod error;
+mod progress;
+
+use clap::{Parser, Subcommand};
+use error::{CliError, CliResult};
+use relic::repo::{CommandContext, Repo};
+use relic::store::{Signature, Timestamp};
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// relic: a version-controlled restoration history store for digital fossil restoration.
+#[derive(Debug, Parser)]
+#[command(name = "relic", version, about, long_about = None, max_term_width = 100)]
+struct Cli {
+    /// Run as if relic was started in DIR
+    #[arg(short = 'C', global = true, value_name = "DIR")]
+    chdir: Option<PathBuf>,
+    /// Write data as JSON (see schema/)
+    #[arg(long, global = true)]
+    json: bool,
+    /// Print only data and errors
+    #[arg(short, long, global = true)]
+    quiet: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Create a repository here and import the delineated mesh as its first commit
+    Init(commands::init::InitArgs),
+    /// Show the branch, HEAD and a summary of the state
+    Status,
+    /// List commits, newest first
+    Log(commands::inspect::LogArgs),
+    /// Show a commit: its step, measurements, result hash and mesh statistics
+    Show(commands::inspect::ShowArgs),
+    /// Print the full commit id of a revision
+    RevParse(commands::inspect::RevParseArgs),
+    /// Write a commit's result mesh to an STL, PLY or OBJ file
+    Export(commands::export::ExportArgs),
+    /// Print the canonical result hash of a mesh file
+    Hash(commands::export::HashArgs),
+    /// Re-evaluate commits and compare with their recorded result hashes
+    Verify(commands::check::VerifyArgs),
+    /// Check every object's hash, every reference and every ref
+    Fsck,
+    /// List, create or delete branches
+    Branch(commands::refs::BranchArgs),
+    /// Make a branch current
+    Switch(commands::refs::SwitchArgs),
+    /// Detach HEAD at a revision
+    Checkout(commands::refs::CheckoutArgs),
+    /// List tags, or tag a revision
+    Tag(commands::refs::TagArgs),
+    /// List the commands that moved refs, newest first
+    Oplog,
+    /// Build a synthetic fragmented rib and record the restoration workflow on it
+    Demo(commands::demo::DemoArgs),
+}
+
+/// What every handler gets: where to work, how to print, who runs the command.
+pub struct Env {
+    /// The folder relic runs in (`-C`).
+    pub cwd: PathBuf,
+    /// `--json`.
+    pub json: bool,
+    /// `-q`.
+    pub quiet: bool,
+    /// The command line, for the operation log.
+    pub command_line: String,
+}
+
+impl Env {
+    /// Opens the repository of the working folder.
+    pub fn repo(&self) -> CliResult<Repo> {
+        Repo::discover(&self.cwd).map_err(CliError::from)
+    }
+
+    /// Returns the author, time and command line of this invocation.
+    pub fn context(&self) -> CliResult<CommandContext> {
+        Ok(CommandContext { author: author(), time: timestamp()?, command: self.command_line.clone() })
+    }
+
+    /// Prints a status line on stderr unless `-q`.
+    pub fn note(&self, msg: impl std::fmt::Display) {
+        if !self.quiet {
+            let _ = writeln!(std::io::stderr(), "{msg}");
+        }
+    }
+
+    /// Writes `value` as pretty JSON on stdout.
+    pub fn print_json<T: serde::Serialize>(&self, value: &T) -> CliResult<()> {
+        let mut out = std::io::stdout().lock();
+        serde_json::to_writer_pretty(&mut out, value).map_err(|e| CliError::internal(e.into()))?;
+        writeln!(out)?;
+        Ok(())
+    }
+}
+
+/// Reads `RELIC_AUTHOR` (`Name <email>`), else git's `user.name`/`user.email`, else `$USER`.
+fn author() -> Signature {
+    fn parse(s: &str) -> Signature {
+        match (s.find('<'), s.rfind('>')) {
+            (Some(a), Some(b)) if a < b => {
+                Signature { name: s[..a].trim().to_string(), email: Some(s[a + 1..b].trim().to_string()) }
+            }
+            _ => Signature { name: s.trim().to_string(), email: None },
+        }
+    }
+    if let Ok(a) = std::env::var("RELIC_AUTHOR") {
+        if !a.trim().is_empty() {
+            return parse(&a);
+        }
+    }
+    let git = |key: &str| {
+        std::process::Command::new("git")
+            .args(["config", "--get", key])
+            .stdin(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+            .filter(|s| !s.is_empty())
+    };
+    if let Some(name) = git("user.name") {
+        return Signature { name, email: git("user.email") };
+    }
+    let name =
+        std::env::var("USER").or_else(|_| std::env::var("USERNAME")).unwrap_or_else(|_| "unknown".into());
+    Signature { name, email: None }
+}
+
+/// Reads `RELIC_TIMESTAMP` (Unix seconds or RFC 3339), else the clock with the local offset.
+fn timestamp() -> CliResult<Timestamp> {
+    if let Ok(t) = std::env::var("RELIC_TIMESTAMP") {
+        let t = t.trim();
+        if let Ok(seconds) = t.parse::<i64>() {
+            return Ok(Timestamp { seconds, offset_minutes: 0 });
+        }
+        let z: jiff::ZonedDateTime = t
+            .parse::<jiff::ZonedDateTime>()
+            .or_else(|_| t.parse::<jiff::Timestamp>().map(|ts| ts.to_zoned_datetime(jiff::tz::TimeZone::UTC)))
+            .map_err(|e| {
+                CliError::usage(format!(
+                    "RELIC_TIMESTAMP={t:?} is neither Unix seconds nor an RFC 3339 time: {e}"
+                ))
+            })?;
+        return Ok(Timestamp {
+            seconds: z.timestamp().as_second(),
+            offset_minutes: z.offset().seconds() / 60,
+        });
+    }
+    let now = jiff::ZonedDateTime::now();
+    Ok(Timestamp { seconds: now.timestamp().as_second(), offset_minutes: now.offset().seconds() / 60 })
+}
+
+fn quote(arg: &str) -> String {
+    if !arg.is_empty() && arg.chars().all(|c| c.is_ascii_alphanumeric() || "-_./,:=+@%^~".contains(c)) {
+        arg.to_string()
+    } else {
+        format!("'{}'", arg.replace('\'', "'\\''"))
+    }
+}
+
+/// Runs relic with the process's arguments; returns the exit code (0 ok, 1 check failed, 2 bad input).
+pub fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().collect();
+    let cli = match Cli::try_parse_from(&args) {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+        }
+    };
+    let cwd = match &cli.chdir {
+        Some(d) => d.clone(),
+        None => PathBuf::from("."),
+    };
+    let command_line = std::iter::once("relic".to_string())
+        .chain(args.iter().skip(1).map(|a| quote(a)))
+        .collect::<Vec<_>>()
+        .join(" ");
+    let env = Env { cwd, json: cli.json, quiet: cli.quiet, command_line };
+    match run(&env, cli.command) {
+        Ok(code) => code,
+        Err(e) => e.report(),
+    }
+}
+
+fn run(env: &Env, command: Command) -> CliResult<ExitCode> {
+    if !env.cwd.is_dir() {
+        return Err(CliError::usage(format!("-C {}: no such folder", env.cwd.display())));
+    }
+    match command {
+        Command::Init(a) => commands::init::run(env, a),
+        Command::Status => commands::inspect::status(env),
+        Command::Log(a) => commands::inspect::log(env, a),
+        Command::Show(a) => commands::inspect::show(env, a),
+        Command::RevParse(a) => commands::inspect::rev_parse(env, a),
+        Command::Export(a) => commands::export::export(env, a),
+        Command::Hash(a) => commands::export::hash(env, a),
+        Command::Verify(a) => commands::check::verify(env, a),
+        Command::Fsck => commands::check::fsck(env),
+        Command::Branch(a) => commands::refs::branch(env, a),
+        Command::Switch(a) => commands::refs::switch(env, a),
+        Command::Checkout(a) => commands::refs::checkout(env, a),
+        Command::Tag(a) => commands::refs::tag(env, a),
+        Command::Oplog => commands::inspect::oplog(env),
+        Command::Demo(a) => commands::demo::run(env, a),
+    }
+}

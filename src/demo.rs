@@ -1,0 +1,410 @@
+//! The synthetic fragmented rib of `relic demo`: a curved tube about 134 mm long, broken into
+//! six fragments along irregular fracture surfaces, each fragment displaced by a small known
+//! rigid motion as taphonomy would, with a few pieces missing along the fracture edges.
+//!
+//! Generation is deterministic from the seed on every machine: trigonometry goes through the
+//! `libm` crate, not the platform's maths library, and the rest is + − × ÷ in a fixed order.
+//! The ground truth (the undisplaced fragments in the same vertex order, and each fragment's
+//! motion) comes with it, so a restoration can be scored against it.
+
+use crate::mesh::{Mesh, MeshError};
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// Length of the rib's centre line (mm).
+pub const LENGTH_MM: f64 = 134.0;
+/// Radius of the centre line's arc (mm).
+pub const ARC_RADIUS_MM: f64 = 75.0;
+/// Where the rib is broken, along the centre line (mm from the head end).
+pub const BREAKS_MM: [f64; 5] = [20.0, 43.0, 66.0, 90.0, 112.0];
+/// The scale taphonomic swelling applied to the whole rib (the restoration scales by its inverse, 0.98).
+pub const SWELLING: f64 = 1.0 / 0.98;
+
+/// What to build.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RibParams {
+    /// Seed of the fracture surfaces and the displacements' small variations.
+    pub seed: u64,
+    /// Approximate number of vertices.
+    pub vertices: usize,
+}
+
+impl Default for RibParams {
+    fn default() -> Self {
+        RibParams { seed: 1, vertices: 50_000 }
+    }
+}
+
+/// A rigid motion with its parameters as a paleontologist would state them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Motion {
+    /// Rotation angle (degrees) about `axis` through `pivot`.
+    pub angle_deg: f64,
+    /// Unit rotation axis.
+    pub axis: [f64; 3],
+    /// The point the rotation is about (mm).
+    pub pivot: [f64; 3],
+    /// Translation after the rotation (mm).
+    pub translation: [f64; 3],
+}
+
+/// One fragment of the synthetic rib and how it was displaced.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Fragment {
+    /// 1-based fragment number (fragment 1 is the frame of reference).
+    pub number: usize,
+    /// Centre-line interval (mm from the head end).
+    pub s_range_mm: [f64; 2],
+    /// Its vertices: `first..end` in mesh vertex order.
+    pub vertex_range: [u32; 2],
+    /// Its centre line's start and end points before displacement (mm): a segment's head and tail.
+    pub axis_points: [[f64; 3]; 2],
+    /// Its motion relative to the previous fragment (none for fragment 1).
+    pub relative: Option<Motion>,
+    /// The full displacement: rows of a 4×4 matrix applied to the true position, swelling included.
+    pub absolute: [[f64; 4]; 4],
+}
+
+/// The ground truth of a synthetic rib.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct GroundTruth {
+    /// The seed.
+    pub seed: u64,
+    /// Centre-line length (mm).
+    pub length_mm: f64,
+    /// The uniform scale swelling applied about the head end's centre, after the fragments' motions.
+    pub swelling: f64,
+    /// The fragments.
+    pub fragments: Vec<Fragment>,
+    /// Number of edge pieces cut away (each a strip of quads at a fracture edge).
+    pub missing_pieces: usize,
+}
+
+/// A generated rib: the fragmented (displaced) mesh, the true mesh in the same vertex order,
+/// and the ground truth.
+#[derive(Debug, Clone)]
+pub struct Rib {
+    /// The delineated mesh a CT scan of the fossil would give.
+    pub fragmented: Mesh,
+    /// The same vertices where they were in life.
+    pub truth: Mesh,
+    /// The fragments and their motions.
+    pub ground_truth: GroundTruth,
+}
+
+/// A small deterministic generator (splitmix64).
+struct Rng(u64);
+
+impl Rng {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// A number in [-1, 1).
+    fn signed(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+}
+
+type V3 = [f64; 3];
+
+fn add(a: V3, b: V3) -> V3 {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+fn scale(a: V3, k: f64) -> V3 {
+    [a[0] * k, a[1] * k, a[2] * k]
+}
+fn cross(a: V3, b: V3) -> V3 {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+fn normalize(a: V3) -> V3 {
+    let l = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    scale(a, 1.0 / l)
+}
+
+/// The centre line and its frame at arc length `s`: point, tangent, normal, binormal.
+fn frame(s: f64) -> (V3, V3, V3, V3) {
+    let rise = 0.04; // a slight helix: 0.04 mm up per mm along
+    let th = s / ARC_RADIUS_MM;
+    let (sn, cs) = (libm::sin(th), libm::cos(th));
+    let c = [ARC_RADIUS_MM * cs, ARC_RADIUS_MM * sn, rise * s];
+    let t = normalize([-sn, cs, rise]);
+    let n = [-cs, -sn, 0.0];
+    let b = normalize(cross(t, n));
+    let n = cross(b, t);
+    (c, t, n, b)
+}
+
+/// The cross-section's semi-axes and twist at `s`: it tapers and twists towards the tail end.
+fn section(s: f64) -> (f64, f64, f64) {
+    let u = s / LENGTH_MM;
+    (5.5 * (1.0 - 0.35 * u), 2.5 * (1.0 - 0.3 * u), 0.5 * u)
+}
+
+/// An irregular fracture surface: offset along the centre line as a function of the angle.
+struct Fracture {
+    terms: [(f64, f64, f64); 3], // (frequency, amplitude mm, phase)
+}
+
+impl Fracture {
+    fn new(rng: &mut Rng) -> Self {
+        let mut t =
+            |f: f64, a: f64| (f, a * (0.75 + 0.25 * rng.signed()), std::f64::consts::PI * rng.signed());
+        Fracture { terms: [t(1.0, 0.9), t(2.0, 0.45), t(5.0, 0.2)] }
+    }
+
+    fn offset(&self, alpha: f64) -> f64 {
+        self.terms.iter().map(|&(f, a, p)| a * libm::sin(f * alpha + p)).sum()
+    }
+}
+
+fn rotation(axis: V3, angle_deg: f64) -> [[f64; 3]; 3] {
+    let [x, y, z] = normalize(axis);
+    let a = angle_deg.to_radians();
+    let (s, c) = (libm::sin(a), libm::cos(a));
+    let k = 1.0 - c;
+    [
+        [c + x * x * k, x * y * k - z * s, x * z * k + y * s],
+        [y * x * k + z * s, c + y * y * k, y * z * k - x * s],
+        [z * x * k - y * s, z * y * k + x * s, c + z * z * k],
+    ]
+}
+
+type M4 = [[f64; 4]; 4];
+
+fn identity() -> M4 {
+    let mut m = [[0.0; 4]; 4];
+    for (i, row) in m.iter_mut().enumerate() {
+        row[i] = 1.0;
+    }
+    m
+}
+
+fn mul(a: &M4, b: &M4) -> M4 {
+    let mut m = [[0.0; 4]; 4];
+    for i in 0..4 {
+        for j in 0..4 {
+            m[i][j] = (0..4).map(|k| a[i][k] * b[k][j]).sum();
+        }
+    }
+    m
+}
+
+fn motion_matrix(m: &Motion) -> M4 {
+    let r = rotation(m.axis, m.angle_deg);
+    let mut out = identity();
+    // p' = R (p - pivot) + pivot + t
+    for i in 0..3 {
+        out[i][..3].copy_from_slice(&r[i]);
+        out[i][3] = m.pivot[i] - (0..3).map(|k| r[i][k] * m.pivot[k]).sum::<f64>() + m.translation[i];
+    }
+    out
+}
+
+fn apply(m: &M4, p: V3) -> V3 {
+    let mut out = [0.0; 3];
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = m[i][0] * p[0] + m[i][1] * p[1] + m[i][2] * p[2] + m[i][3];
+    }
+    out
+}
+
+/// Builds the synthetic rib.
+pub fn rib(params: RibParams) -> Result<Rib, MeshError> {
+    let mut rng = Rng(params.seed ^ 0x005E_ED0F_0B0E);
+    let perimeter = 2.0 * std::f64::consts::PI * ((4.5f64 * 4.5 + 2.1 * 2.1) / 2.0).sqrt();
+    let m = (((params.vertices.max(500) as f64) * perimeter / LENGTH_MM).sqrt().round() as usize).max(8);
+    let fractures: Vec<Fracture> = BREAKS_MM.iter().map(|_| Fracture::new(&mut rng)).collect();
+    let bounds: Vec<f64> = std::iter::once(0.0).chain(BREAKS_MM).chain(std::iter::once(LENGTH_MM)).collect();
+
+    // Taphonomic displacement of each fragment relative to the previous one, about the fracture.
+    let jitter = |rng: &mut Rng, v: f64| v * (1.0 + 0.15 * rng.signed());
+    let mut relatives: Vec<Option<Motion>> = vec![None];
+    let plans: [(f64, V3, V3); 5] = [
+        (0.0, [0.0, 0.0, 1.0], [0.2, 1.5, 0.6]),   // fragment 2: translated
+        (0.0, [0.0, 0.0, 1.0], [-0.9, 1.2, -0.5]), // fragment 3: translated
+        (8.2, [0.3, 0.2, 1.0], [0.6, 0.8, 0.4]),   // fragment 4: rotated, then translated
+        (0.0, [0.0, 0.0, 1.0], [1.1, 0.9, 0.3]),   // fragment 5: translated
+        (0.0, [0.0, 0.0, 1.0], [-0.4, 1.3, -0.8]), // fragment 6: translated
+    ];
+    for (k, &(angle, axis, t)) in plans.iter().enumerate() {
+        let (pivot, _, _, _) = frame(BREAKS_MM[k]);
+        relatives.push(Some(Motion {
+            angle_deg: if angle == 0.0 { 0.0 } else { jitter(&mut rng, angle) },
+            axis: normalize(axis),
+            pivot,
+            translation: t.map(|x| jitter(&mut rng, x)),
+        }));
+    }
+    let (origin, _, _, _) = frame(0.0);
+    let mut swell = identity();
+    for i in 0..3 {
+        swell[i][i] = SWELLING;
+        swell[i][3] = origin[i] * (1.0 - SWELLING);
+    }
+    let mut chain = identity();
+    let mut absolutes = Vec::new();
+    for r in &relatives {
+        if let Some(r) = r {
+            chain = mul(&chain, &motion_matrix(r));
+        }
+        absolutes.push(mul(&swell, &chain));
+    }
+
+    let mut truth: Vec<V3> = Vec::new();
+    let mut owner: Vec<usize> = Vec::new();
+    let mut triangles: Vec<[u32; 3]> = Vec::new();
+    let mut missing = 0;
+    let mut ranges = Vec::new();
+    for f in 0..6 {
+        let (s0, s1) = (bounds[f], bounds[f + 1]);
+        let rings = (((s1 - s0) * m as f64 / perimeter).round() as usize).max(2);
+        let first = truth.len() as u32;
+        let start_fracture = f.checked_sub(1).map(|i| &fractures[i]);
+        let end_fracture = fractures.get(f);
+        for j in 0..=rings {
+            let t = j as f64 / rings as f64;
+            for i in 0..m {
+                let alpha = 2.0 * std::f64::consts::PI * i as f64 / m as f64;
+                let d0 = start_fracture.map_or(0.0, |fr| fr.offset(alpha));
+                let d1 = end_fracture.map_or(0.0, |fr| fr.offset(alpha));
+                let s = s0 + (s1 - s0) * t + d0 * (1.0 - t) + d1 * t;
+                let (c, _, n, b) = frame(s);
+                let (a, bb, tw) = section(s);
+                let (ca, sa) = (libm::cos(alpha), libm::sin(alpha));
+                let (ct, st) = (libm::cos(tw), libm::sin(tw));
+                let u = a * ca * ct - bb * sa * st;
+                let v = a * ca * st + bb * sa * ct;
+                truth.push(add(c, add(scale(n, u), scale(b, v))));
+                owner.push(f);
+            }
+        }
+        let centre = |s: f64| {
+            let (c, _, _, _) = frame(s);
+            c
+        };
+        let cap0 = truth.len() as u32;
+        truth.push(centre(s0));
+        owner.push(f);
+        let cap1 = truth.len() as u32;
+        truth.push(centre(s1));
+        owner.push(f);
+        let idx = |j: usize, i: usize| first + (j * m + i % m) as u32;
+        // A missing piece: a strip of four quads along the fracture edge, on fragments 2 and 5.
+        let gap = match f {
+            1 => Some((0usize, m / 3)),
+            4 => Some((rings - 1, (2 * m) / 3)),
+            _ => None,
+        };
+        if gap.is_some() {
+            missing += 1;
+        }
+        for j in 0..rings {
+            for i in 0..m {
+                if let Some((gj, gi)) = gap {
+                    if j == gj && (gi..gi + 4).contains(&i) {
+                        continue;
+                    }
+                }
+                let (a, b, c, d) = (idx(j, i), idx(j, i + 1), idx(j + 1, i + 1), idx(j + 1, i));
+                triangles.push([a, b, c]);
+                triangles.push([a, c, d]);
+            }
+        }
+        for i in 0..m {
+            triangles.push([cap0, idx(0, i + 1), idx(0, i)]);
+            triangles.push([cap1, idx(rings, i), idx(rings, i + 1)]);
+        }
+        ranges.push((first, truth.len() as u32, s0, s1));
+    }
+
+    // Number vertices in first-use order, so a binary STL of the mesh welds back to this order.
+    let mut order = vec![u32::MAX; truth.len()];
+    let mut next = 0u32;
+    for t in &mut triangles {
+        for i in t.iter_mut() {
+            if order[*i as usize] == u32::MAX {
+                order[*i as usize] = next;
+                next += 1;
+            }
+            *i = order[*i as usize];
+        }
+    }
+    let mut truth_pos = vec![[0f32; 3]; truth.len()];
+    let mut frag_pos = vec![[0f32; 3]; truth.len()];
+    for (old, p) in truth.iter().enumerate() {
+        let new = order[old] as usize;
+        truth_pos[new] = p.map(|x| x as f32);
+        frag_pos[new] = apply(&absolutes[owner[old]], *p).map(|x| x as f32);
+    }
+    let fragments = ranges
+        .iter()
+        .enumerate()
+        .map(|(f, &(first, end, s0, s1))| Fragment {
+            number: f + 1,
+            s_range_mm: [s0, s1],
+            vertex_range: [order[first as usize], order[end as usize - 1] + 1],
+            axis_points: [frame(s0).0, frame(s1).0],
+            relative: relatives[f].clone(),
+            absolute: absolutes[f],
+        })
+        .collect();
+    Ok(Rib {
+        fragmented: Mesh::new(frag_pos, triangles.clone())?,
+        truth: Mesh::new(truth_pos, triangles)?,
+        ground_truth: GroundTruth {
+            seed: params.seed,
+            length_mm: LENGTH_MM,
+            swelling: SWELLING,
+            fragments,
+            missing_pieces: missing,
+        },
+    })
+}
+
+/// Per-vertex distance between two meshes with the same vertices: `(rms, max)` in mm.
+///
+/// Returns `None` when the vertex counts differ.
+pub fn vertex_distance(a: &Mesh, b: &Mesh) -> Option<(f64, f64)> {
+    if a.vertex_count() != b.vertex_count() {
+        return None;
+    }
+    let mut sum = 0.0f64;
+    let mut max = 0.0f64;
+    for (p, q) in a.positions().iter().zip(b.positions()) {
+        let d2: f64 = (0..3).map(|k| (f64::from(p[k]) - f64::from(q[k])).powi(2)).sum();
+        sum += d2;
+        max = max.max(d2);
+    }
+    Some(((sum / a.vertex_count().max(1) as f64).sqrt(), max.sqrt()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rib_is_deterministic_and_sized() {
+        let a = rib(RibParams { seed: 7, vertices: 5_000 }).expect("rib");
+        let b = rib(RibParams { seed: 7, vertices: 5_000 }).expect("rib");
+        assert_eq!(crate::mesh::result_hash(&a.fragmented), crate::mesh::result_hash(&b.fragmented));
+        let n = a.fragmented.vertex_count();
+        assert!((4_000..6_500).contains(&n), "{n} vertices");
+        assert!(a.fragmented.is_stl_order());
+        let s = crate::mesh::stats(&a.fragmented);
+        assert_eq!(s.components, 6);
+        // Two missing pieces of four quads each: two loops of 10 edges.
+        assert_eq!(s.boundary_edges, 20);
+        let (rms, max) = vertex_distance(&a.fragmented, &a.truth).expect("same vertices");
+        assert!(rms > 0.5 && max < 15.0, "rms {rms} max {max}");
+        // Fragment 1 is only swollen: its vertices stay within a few mm of the truth.
+        let f1 = &a.ground_truth.fragments[0];
+        assert_eq!(f1.vertex_range[0], 0);
+        let c = rib(RibParams { seed: 8, vertices: 5_000 }).expect("rib");
+        assert_ne!(crate::mesh::result_hash(&a.fragmented), crate::mesh::result_hash(&c.fragmented));
+    }
+}

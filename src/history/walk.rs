@@ -1,0 +1,59 @@
+//! Walking commits: ancestors in log order (newest first, every commit before its parents).
+
+use crate::store::{Commit, CommitId, ObjectStore, StoreResult, read_commit};
+use std::collections::{BTreeMap, BTreeSet};
+
+/// Returns `start` and all its ancestors, newest first, each before its parents (ties broken by
+/// id, so the order is the same on every machine).
+pub fn ancestors(store: &dyn ObjectStore, start: &[CommitId]) -> StoreResult<Vec<(CommitId, Commit)>> {
+    let mut commits: BTreeMap<CommitId, Commit> = BTreeMap::new();
+    let mut stack: Vec<CommitId> = start.to_vec();
+    while let Some(id) = stack.pop() {
+        if commits.contains_key(&id) {
+            continue;
+        }
+        let c = read_commit(store, &id)?;
+        stack.extend(c.parents.iter().copied());
+        commits.insert(id, c);
+    }
+    // Number of not-yet-emitted children of each commit.
+    let mut pending: BTreeMap<CommitId, usize> = commits.keys().map(|k| (*k, 0)).collect();
+    for c in commits.values() {
+        for p in &c.parents {
+            if let Some(n) = pending.get_mut(p) {
+                *n += 1;
+            }
+        }
+    }
+    let key = |id: &CommitId, c: &Commit| (std::cmp::Reverse(c.time.seconds), *id);
+    let mut ready: BTreeSet<(std::cmp::Reverse<i64>, CommitId)> =
+        commits.iter().filter(|(id, _)| pending[*id] == 0).map(|(id, c)| key(id, c)).collect();
+    let mut out = Vec::with_capacity(commits.len());
+    while let Some(first) = ready.iter().next().copied() {
+        ready.remove(&first);
+        let id = first.1;
+        let c = commits[&id].clone();
+        for p in &c.parents {
+            if let Some(n) = pending.get_mut(p) {
+                *n -= 1;
+                if *n == 0 {
+                    ready.insert(key(p, &commits[p]));
+                }
+            }
+        }
+        out.push((id, c));
+    }
+    Ok(out)
+}
+
+/// Returns the first-parent chain from `start` back to the root, newest first.
+pub fn first_parents(store: &dyn ObjectStore, start: CommitId) -> StoreResult<Vec<(CommitId, Commit)>> {
+    let mut out = Vec::new();
+    let mut next = Some(start);
+    while let Some(id) = next {
+        let c = read_commit(store, &id)?;
+        next = c.parents.first().copied();
+        out.push((id, c));
+    }
+    Ok(out)
+}

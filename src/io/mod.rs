@@ -1,0 +1,295 @@
+//! Mesh files: STL (binary and ASCII), PLY (ASCII and binary, either endianness) and OBJ.
+//!
+//! Readers take the whole file as bytes and never allocate from a count before checking it
+//! against the bytes that are there. Every error names the file and the line, element or value.
+//! Writers go through [`atomic_write`], so a failed export leaves nothing behind.
+
+mod obj;
+mod ply;
+mod stl;
+
+use crate::mesh::{Mesh, MeshError};
+use std::fmt;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// A mesh file format, chosen by file extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// STL; binary or ASCII on input, binary on output.
+    Stl,
+    /// PLY; ASCII or binary on input, binary little-endian on output.
+    Ply,
+    /// Wavefront OBJ (`v` and `f` lines).
+    Obj,
+}
+
+impl Format {
+    /// Chooses the format from the extension of `path` (case-insensitive).
+    pub fn from_path(path: &Path) -> Option<Format> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "stl" => Some(Format::Stl),
+            "ply" => Some(Format::Ply),
+            "obj" => Some(Format::Obj),
+            _ => None,
+        }
+    }
+
+    /// Returns the lower-case name (`stl`, `ply`, `obj`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Stl => "stl",
+            Format::Ply => "ply",
+            Format::Obj => "obj",
+        }
+    }
+}
+
+impl fmt::Display for Format {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Where in a file a problem is.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Location {
+    /// A 1-based line of a text file.
+    Line(usize),
+    /// A 0-based element of a binary file: `what` number `index` (e.g. triangle 7).
+    Element {
+        /// The kind of element (`triangle`, `vertex`, `face`).
+        what: &'static str,
+        /// Its 0-based index.
+        index: u64,
+    },
+    /// A byte offset.
+    Byte(u64),
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Location::Line(n) => write!(f, "line {n}"),
+            Location::Element { what, index } => write!(f, "{what} {index}"),
+            Location::Byte(b) => write!(f, "byte {b}"),
+        }
+    }
+}
+
+/// What is wrong with a mesh file.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum ReadErrorKind {
+    /// The file could not be read.
+    #[error("cannot read: {0}")]
+    Io(#[from] std::io::Error),
+    /// The extension is none of `.stl`, `.ply`, `.obj`.
+    #[error("unknown mesh format (extension {0:?}); relic reads .stl, .ply and .obj")]
+    UnknownExtension(String),
+    /// The file is empty.
+    #[error("the file is empty")]
+    Empty,
+    /// The file ends before the data its header announces.
+    #[error("truncated: {what}")]
+    Truncated {
+        /// What was expected.
+        what: String,
+    },
+    /// A count in a header is larger than the file can hold.
+    #[error("{what} count {count} is larger than the file can hold (at most {max})")]
+    CountTooLarge {
+        /// Which count.
+        what: String,
+        /// The count in the header.
+        count: u64,
+        /// The largest count the remaining bytes allow.
+        max: u64,
+    },
+    /// Malformed text or header.
+    #[error("{at}: {message}")]
+    Syntax {
+        /// Where.
+        at: Location,
+        /// What.
+        message: String,
+    },
+    /// A NaN or infinite coordinate.
+    #[error("{at}: coordinate {value} is not finite")]
+    NonFinite {
+        /// Where.
+        at: Location,
+        /// The value.
+        value: f64,
+    },
+    /// A face refers to a vertex that does not exist.
+    #[error("{at}: vertex index {index} is out of range (the file has {vertex_count} vertices)")]
+    IndexOutOfRange {
+        /// Where.
+        at: Location,
+        /// The index as written (1-based for OBJ).
+        index: i64,
+        /// Number of vertices.
+        vertex_count: u64,
+    },
+    /// A face with fewer than three vertices.
+    #[error("{at}: a face has {count} vertices; a face needs at least 3")]
+    ShortFace {
+        /// Where.
+        at: Location,
+        /// Its number of vertices.
+        count: u64,
+    },
+    /// Valid file, invalid mesh.
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+}
+
+/// A mesh file that could not be read.
+#[derive(Debug, Error)]
+#[error("{}: {kind}", path.display())]
+pub struct ReadError {
+    /// The file.
+    pub path: PathBuf,
+    /// What is wrong.
+    pub kind: ReadErrorKind,
+}
+
+/// What an import found beside the mesh.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ImportInfo {
+    /// The format read.
+    pub format: Format,
+    /// The variant (`binary`, `ascii`, `binary_little_endian`, `binary_big_endian`).
+    pub encoding: &'static str,
+    /// For STL: the number of triangle corners before welding.
+    pub corners_welded: Option<u64>,
+    /// blake3 of the file's bytes (64 hex digits).
+    pub file_blake3: String,
+    /// Size of the file in bytes.
+    pub file_bytes: u64,
+}
+
+/// Reads a mesh from `bytes` in `format`.
+pub fn parse_mesh(bytes: &[u8], format: Format) -> Result<(Mesh, &'static str, Option<u64>), ReadErrorKind> {
+    if bytes.is_empty() {
+        return Err(ReadErrorKind::Empty);
+    }
+    match format {
+        Format::Stl => stl::parse(bytes),
+        Format::Ply => ply::parse(bytes).map(|(m, e)| (m, e, None)),
+        Format::Obj => obj::parse(bytes).map(|m| (m, "ascii", None)),
+    }
+}
+
+/// Reads the mesh file at `path`, choosing the format by extension.
+pub fn read_mesh(path: &Path) -> Result<(Mesh, ImportInfo), ReadError> {
+    let err = |kind| ReadError { path: path.to_path_buf(), kind };
+    let format = Format::from_path(path).ok_or_else(|| {
+        let ext = path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default();
+        err(ReadErrorKind::UnknownExtension(ext))
+    })?;
+    let bytes = std::fs::read(path).map_err(|e| err(ReadErrorKind::Io(e)))?;
+    let (mesh, encoding, corners_welded) = parse_mesh(&bytes, format).map_err(err)?;
+    let info = ImportInfo {
+        format,
+        encoding,
+        corners_welded,
+        file_blake3: blake3::hash(&bytes).to_hex().to_string(),
+        file_bytes: bytes.len() as u64,
+    };
+    Ok((mesh, info))
+}
+
+/// An RGB colour per vertex, for PLY export.
+pub type Rgb = [u8; 3];
+
+/// Writes `mesh` to `out` in `format` (binary STL, binary little-endian PLY, or OBJ).
+///
+/// `colors`, when given, has one entry per vertex and is written as PLY `red green blue`;
+/// other formats refuse it.
+pub fn write_mesh(
+    out: &mut dyn Write,
+    mesh: &Mesh,
+    format: Format,
+    colors: Option<&[Rgb]>,
+) -> std::io::Result<()> {
+    if colors.is_some() && format != Format::Ply {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "vertex colours can only be written to .ply",
+        ));
+    }
+    match format {
+        Format::Stl => stl::write(out, mesh),
+        Format::Ply => ply::write(out, mesh, colors),
+        Format::Obj => obj::write(out, mesh),
+    }
+}
+
+/// Writes a file crash-safely: a temporary file beside `path`, fsync, rename.
+///
+/// When `write` fails, the temporary file is removed and `path` is untouched.
+pub fn atomic_write(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp-{}-{}", std::process::id(), unique_suffix()));
+    let result = (|| {
+        let file = std::fs::OpenOptions::new().write(true).create_new(true).open(&tmp)?;
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+        write(&mut w)?;
+        let file = w.into_inner().map_err(|e| e.into_error())?;
+        file.sync_all()?;
+        std::fs::rename(&tmp, path)?;
+        sync_dir(&dir);
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Flushes a directory's entries to disk where the platform allows it.
+pub(crate) fn sync_dir(dir: &Path) {
+    if let Ok(d) = std::fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+}
+
+/// Returns a number that differs between calls in one process.
+pub(crate) fn unique_suffix() -> u64 {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let t = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.subsec_nanos() as u64)
+        .unwrap_or(0);
+    (COUNTER.fetch_add(1, Ordering::Relaxed) << 32) ^ t
+}
+
+/// Parses a decimal float token as `f32` (correctly rounded), naming the location on failure.
+pub(crate) fn parse_f32(tok: &str, at: Location) -> Result<f32, ReadErrorKind> {
+    let v: f32 = tok
+        .parse()
+        .map_err(|_| ReadErrorKind::Syntax { at: at.clone(), message: format!("{tok:?} is not a number") })?;
+    if !v.is_finite() {
+        return Err(ReadErrorKind::NonFinite { at, value: f64::from(v) });
+    }
+    Ok(v)
+}
+
+/// Fan-triangulates a polygon `(v0, v1, v2), (v0, v2, v3), …`.
+pub(crate) fn fan(poly: &[u32], out: &mut Vec<[u32; 3]>) {
+    for k in 1..poly.len() - 1 {
+        out.push([poly[0], poly[k], poly[k + 1]]);
+    }
+}

@@ -1,0 +1,179 @@
+//! STL: binary (detected by `84 + 50·n == file size`) or ASCII; welded on import.
+
+use super::{Location, ReadErrorKind, parse_f32};
+use crate::mesh::{Mesh, canonical_zero};
+use rustc_hash::FxHashMap;
+use std::io::Write;
+
+/// Reads an STL file, welding bit-identical positions in first-occurrence order.
+pub(super) fn parse(bytes: &[u8]) -> Result<(Mesh, &'static str, Option<u64>), ReadErrorKind> {
+    let len = bytes.len() as u64;
+    if len >= 84 {
+        let n = u64::from(u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]));
+        if 84 + 50 * n == len {
+            let (m, c) = parse_binary(bytes, n as usize)?;
+            return Ok((m, "binary", Some(c)));
+        }
+    }
+    let head = bytes.iter().position(|b| !b.is_ascii_whitespace()).unwrap_or(bytes.len());
+    if bytes[head..].starts_with(b"solid") && std::str::from_utf8(bytes).is_ok() {
+        let (m, c) = parse_ascii(bytes)?;
+        return Ok((m, "ascii", Some(c)));
+    }
+    if len < 84 {
+        return Err(ReadErrorKind::Truncated {
+            what: format!(
+                "a binary STL needs at least 84 bytes, the file has {len}, and it is not ASCII STL"
+            ),
+        });
+    }
+    let n = u64::from(u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]));
+    Err(ReadErrorKind::Truncated {
+        what: format!(
+            "binary STL header announces {n} triangles ({} bytes), but the file has {len} bytes",
+            84 + 50 * n
+        ),
+    })
+}
+
+fn parse_binary(bytes: &[u8], n: usize) -> Result<(Mesh, u64), ReadErrorKind> {
+    let mut welder = Welder::with_capacity(n / 2 + 16);
+    let mut triangles = Vec::with_capacity(n);
+    for t in 0..n {
+        let rec = &bytes[84 + 50 * t..84 + 50 * t + 50];
+        let mut tri = [0u32; 3];
+        for (k, slot) in tri.iter_mut().enumerate() {
+            let mut p = [0f32; 3];
+            for (c, v) in p.iter_mut().enumerate() {
+                let o = 12 + 12 * k + 4 * c;
+                *v = f32::from_le_bytes([rec[o], rec[o + 1], rec[o + 2], rec[o + 3]]);
+                if !v.is_finite() {
+                    return Err(ReadErrorKind::NonFinite {
+                        at: Location::Element { what: "triangle", index: t as u64 },
+                        value: f64::from(*v),
+                    });
+                }
+            }
+            *slot = welder.index(p);
+        }
+        triangles.push(tri);
+    }
+    let mesh = Mesh::new(welder.positions, triangles)?;
+    Ok((mesh, 3 * n as u64))
+}
+
+fn parse_ascii(bytes: &[u8]) -> Result<(Mesh, u64), ReadErrorKind> {
+    let text = std::str::from_utf8(bytes).map_err(|e| ReadErrorKind::Syntax {
+        at: Location::Byte(e.valid_up_to() as u64),
+        message: "ASCII STL is not valid UTF-8".into(),
+    })?;
+    let mut welder = Welder::with_capacity(1024);
+    let mut triangles = Vec::new();
+    let mut corners: Vec<u32> = Vec::with_capacity(3);
+    let mut facet_line = 0;
+    let mut in_facet = false;
+    let syntax = |line: usize, message: String| ReadErrorKind::Syntax { at: Location::Line(line), message };
+    for (i, line) in text.lines().enumerate() {
+        let lineno = i + 1;
+        let mut toks = line.split_whitespace();
+        let Some(word) = toks.next() else { continue };
+        match word {
+            "solid" | "endsolid" | "outer" | "endloop" => {}
+            "facet" => {
+                if in_facet {
+                    return Err(syntax(lineno, "facet inside a facet (missing endfacet)".into()));
+                }
+                in_facet = true;
+                facet_line = lineno;
+                corners.clear();
+            }
+            "vertex" => {
+                if !in_facet {
+                    return Err(syntax(lineno, "vertex outside a facet".into()));
+                }
+                let mut p = [0f32; 3];
+                for v in &mut p {
+                    let tok =
+                        toks.next().ok_or_else(|| syntax(lineno, "vertex needs 3 coordinates".into()))?;
+                    *v = parse_f32(tok, Location::Line(lineno))?;
+                }
+                corners.push(welder.index(p));
+            }
+            "endfacet" => {
+                if !in_facet {
+                    return Err(syntax(lineno, "endfacet without facet".into()));
+                }
+                in_facet = false;
+                if corners.len() < 3 {
+                    return Err(ReadErrorKind::ShortFace {
+                        at: Location::Line(facet_line),
+                        count: corners.len() as u64,
+                    });
+                }
+                super::fan(&corners, &mut triangles);
+            }
+            other => {
+                return Err(syntax(lineno, format!("unexpected {other:?} in ASCII STL")));
+            }
+        }
+    }
+    if in_facet {
+        return Err(ReadErrorKind::Truncated {
+            what: format!("the facet at line {facet_line} has no endfacet"),
+        });
+    }
+    let corners = triangles.len() as u64 * 3;
+    let mesh = Mesh::new(welder.positions, triangles)?;
+    Ok((mesh, corners))
+}
+
+/// Merges bit-identical positions (after `-0.0` → `+0.0`), numbering them in first-occurrence order.
+struct Welder {
+    map: FxHashMap<[u32; 3], u32>,
+    positions: Vec<[f32; 3]>,
+}
+
+impl Welder {
+    fn with_capacity(n: usize) -> Self {
+        Welder {
+            map: FxHashMap::with_capacity_and_hasher(n, Default::default()),
+            positions: Vec::with_capacity(n),
+        }
+    }
+
+    fn index(&mut self, p: [f32; 3]) -> u32 {
+        let p = p.map(canonical_zero);
+        let key = p.map(f32::to_bits);
+        let next = self.positions.len() as u32;
+        *self.map.entry(key).or_insert_with(|| {
+            self.positions.push(p);
+            next
+        })
+    }
+}
+
+/// Writes a binary STL: an 80-byte header, the count, and per triangle its unit normal and corners.
+pub(super) fn write(out: &mut dyn Write, mesh: &Mesh) -> std::io::Result<()> {
+    let mut header = [b' '; 80];
+    let label = format!("relic {} binary STL", crate::VERSION);
+    header[..label.len()].copy_from_slice(label.as_bytes());
+    out.write_all(&header)?;
+    out.write_all(&(mesh.triangle_count() as u32).to_le_bytes())?;
+    let pos = mesh.positions();
+    let mut rec = [0u8; 50];
+    for t in mesh.triangles() {
+        let [a, b, c] = t.map(|i| pos[i as usize]);
+        let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+        let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+        let mut n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
+        let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        if l > 0.0 {
+            n = n.map(|x| x / l);
+        }
+        for (k, val) in n.iter().chain(a.iter()).chain(b.iter()).chain(c.iter()).enumerate() {
+            rec[4 * k..4 * k + 4].copy_from_slice(&val.to_le_bytes());
+        }
+        out.write_all(&rec)?;
+    }
+    Ok(())
+}

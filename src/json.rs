@@ -1,0 +1,186 @@
+//! The JSON that `relic … --json` writes: stable field names, described by the JSON Schemas in
+//! `schema/` (generated from these types by [`schemas`]; a test fails when a committed schema
+//! is stale).
+
+use crate::mesh::{MeshStats, ResultHash};
+use crate::ops::Operation;
+use crate::store::{Commit, CommitId, StateId, Timestamp};
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// Formats a timestamp as RFC 3339 in the author's offset (`2026-12-13T04:15:37+01:00`).
+pub fn format_time(t: Timestamp) -> String {
+    let offset =
+        jiff::tz::Offset::from_seconds(t.offset_minutes.saturating_mul(60)).unwrap_or(jiff::tz::Offset::UTC);
+    match jiff::Timestamp::from_second(t.seconds) {
+        Ok(ts) => ts
+            .to_zoned_datetime(jiff::tz::TimeZone::fixed(offset))
+            .strftime("%Y-%m-%dT%H:%M:%S%:z")
+            .to_string(),
+        Err(_) => format!("@{}", t.seconds),
+    }
+}
+
+/// One commit as `relic log --json` lists it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct LogEntry {
+    /// The commit id.
+    pub id: CommitId,
+    /// Parent commit ids.
+    pub parents: Vec<CommitId>,
+    /// The message.
+    pub message: String,
+    /// `Name <email>`.
+    pub author: String,
+    /// RFC 3339 time.
+    pub time: String,
+    /// The step, with its `kind` and parameters.
+    pub op: Operation,
+    /// The result hash.
+    pub result: ResultHash,
+}
+
+impl LogEntry {
+    /// Builds the entry of commit `id`.
+    pub fn new(id: CommitId, c: &Commit) -> Self {
+        LogEntry {
+            id,
+            parents: c.parents.clone(),
+            message: c.message.clone(),
+            author: c.author.to_string(),
+            time: format_time(c.time),
+            op: c.op.clone(),
+            result: c.result,
+        }
+    }
+}
+
+/// What one pose step did to one segment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Measurement {
+    /// The segment.
+    pub segment: String,
+    /// Rotation angle in degrees.
+    pub angle_deg: f64,
+    /// Unit rotation axis, armature space.
+    pub axis: [f64; 3],
+    /// Translation, armature space (mm).
+    pub translation: [f64; 3],
+    /// Length of the translation (mm).
+    pub distance_mm: f64,
+    /// Scale per axis.
+    pub scale: [f64; 3],
+}
+
+/// Vertex counts by provenance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Provenance {
+    /// Where the delineation put them.
+    pub original: u64,
+    /// Moved by retrodeformation.
+    pub moved: u64,
+    /// Added or displaced by reconstruction.
+    pub reconstructed: u64,
+}
+
+/// What `relic show --json` writes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct ShowOutput {
+    /// The commit, as in `relic log --json`.
+    #[serde(flatten)]
+    pub commit: LogEntry,
+    /// The state id.
+    pub state: StateId,
+    /// The relic version that recorded the commit.
+    pub relic_version: String,
+    /// Per moved segment, what the step did.
+    pub measurements: Vec<Measurement>,
+    /// The result mesh's measurements.
+    pub mesh: MeshStats,
+    /// Vertex counts by provenance.
+    pub provenance: Provenance,
+}
+
+/// A merge conflict, as `relic status --json` lists it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Conflict {
+    /// `SEGMENT.CHANNEL` or the reconstruction step.
+    pub path: String,
+    /// Why.
+    pub description: String,
+}
+
+/// What `relic status --json` writes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct StatusOutput {
+    /// The current branch; none when detached.
+    pub branch: Option<String>,
+    /// The commit `HEAD` resolves to.
+    pub head: CommitId,
+    /// Whether `HEAD` is detached.
+    pub detached: bool,
+    /// Unresolved merge conflicts (empty when none).
+    pub conflicts: Vec<Conflict>,
+    /// The state id.
+    pub state: StateId,
+    /// The result hash.
+    pub result: ResultHash,
+    /// Vertices of the base mesh.
+    pub vertices: u64,
+    /// Triangles of the base mesh.
+    pub triangles: u64,
+    /// Commits on the first-parent chain, the delineation included.
+    pub steps: u64,
+}
+
+/// The outcome of `relic verify --json`, one per commit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct VerifyEntry {
+    /// The commit.
+    pub id: CommitId,
+    /// The recorded result hash.
+    pub recorded: ResultHash,
+    /// The re-evaluated result hash.
+    pub evaluated: ResultHash,
+    /// Whether they agree.
+    pub ok: bool,
+}
+
+/// What `relic hash --json` writes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct HashOutput {
+    /// The canonical result hash.
+    pub hash: ResultHash,
+    /// The file.
+    pub file: String,
+    /// Its vertices after import.
+    pub vertices: u64,
+    /// Its triangles.
+    pub triangles: u64,
+}
+
+/// What `relic fsck --json` writes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct FsckOutput {
+    /// Objects checked.
+    pub objects: u64,
+    /// Refs checked.
+    pub refs: u64,
+    /// Objects nothing reaches (harmless leftovers of interrupted commands).
+    pub unreachable: u64,
+    /// Everything wrong; empty when the repository is sound.
+    pub problems: Vec<String>,
+}
+
+/// Every schema relic publishes: `(file name in schema/, schema)`.
+pub fn schemas() -> Vec<(&'static str, schemars::Schema)> {
+    vec![
+        ("log.schema.json", schemars::schema_for!(Vec<LogEntry>)),
+        ("show.schema.json", schemars::schema_for!(ShowOutput)),
+        ("status.schema.json", schemars::schema_for!(StatusOutput)),
+        ("verify.schema.json", schemars::schema_for!(Vec<VerifyEntry>)),
+        ("hash.schema.json", schemars::schema_for!(HashOutput)),
+        ("fsck.schema.json", schemars::schema_for!(FsckOutput)),
+        ("demo-truth.schema.json", schemars::schema_for!(crate::demo::GroundTruth)),
+    ]
+}

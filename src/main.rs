@@ -1,0 +1,7 @@
+//! The `relic` command line; everything lives in [`cli`].
+
+mod cli;
+
+fn main() -> std::process::ExitCode {
+    cli::main()
+}

@@ -1,0 +1,193 @@
+//! The triangle mesh relic works on, its canonical result hash and its measurements.
+//!
+//! **Invariant:** a [`Mesh`] has only finite positions, no `-0.0` coordinate and only triangle
+//! indices below its vertex count. Every constructor checks it; nothing else in relic rechecks.
+
+mod canon;
+mod metrics;
+
+pub use canon::{ResultHash, result_hash, write_canonical};
+pub use metrics::{MeshStats, edge_use_counts, stats};
+
+use thiserror::Error;
+
+/// A vertex position: `x`, `y`, `z` in the specimen's units (millimetres by default).
+pub type Position = [f32; 3];
+/// A triangle: three vertex indices, counter-clockwise seen from outside.
+pub type Triangle = [u32; 3];
+
+/// An error in mesh data, naming the offending vertex or triangle.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum MeshError {
+    /// A coordinate is NaN or infinite.
+    #[error("vertex {vertex} has a non-finite coordinate ({value})")]
+    NonFinite {
+        /// Index of the vertex.
+        vertex: usize,
+        /// The offending value.
+        value: f32,
+    },
+    /// A triangle refers to a vertex that does not exist.
+    #[error("triangle {triangle} refers to vertex {index}, but the mesh has {vertex_count} vertices")]
+    IndexOutOfRange {
+        /// Index of the triangle.
+        triangle: usize,
+        /// The offending vertex index.
+        index: u64,
+        /// Number of vertices in the mesh.
+        vertex_count: usize,
+    },
+    /// The mesh has no triangle.
+    #[error("the mesh has no triangles")]
+    NoTriangles,
+    /// More vertices than a `u32` index can address.
+    #[error("the mesh has {0} vertices, more than relic's 32-bit indices address")]
+    TooManyVertices(usize),
+}
+
+/// A triangle mesh with `f32` positions and `u32` triangles.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mesh {
+    positions: Vec<Position>,
+    triangles: Vec<Triangle>,
+}
+
+/// Returns `v` with `-0.0` replaced by `+0.0`; every other value unchanged.
+#[inline]
+pub fn canonical_zero(v: f32) -> f32 {
+    if v == 0.0 { 0.0 } else { v }
+}
+
+impl Mesh {
+    /// Builds a mesh, checking the [module invariant](self) and turning `-0.0` into `+0.0`.
+    pub fn new(mut positions: Vec<Position>, triangles: Vec<Triangle>) -> Result<Self, MeshError> {
+        if positions.len() > u32::MAX as usize {
+            return Err(MeshError::TooManyVertices(positions.len()));
+        }
+        for (i, p) in positions.iter_mut().enumerate() {
+            for c in p.iter_mut() {
+                if !c.is_finite() {
+                    return Err(MeshError::NonFinite { vertex: i, value: *c });
+                }
+                *c = canonical_zero(*c);
+            }
+        }
+        if triangles.is_empty() {
+            return Err(MeshError::NoTriangles);
+        }
+        let n = positions.len();
+        for (t, tri) in triangles.iter().enumerate() {
+            for &i in tri {
+                if i as usize >= n {
+                    return Err(MeshError::IndexOutOfRange {
+                        triangle: t,
+                        index: u64::from(i),
+                        vertex_count: n,
+                    });
+                }
+            }
+        }
+        Ok(Mesh { positions, triangles })
+    }
+
+    /// Returns the vertex positions in vertex order.
+    pub fn positions(&self) -> &[Position] {
+        &self.positions
+    }
+
+    /// Returns the triangles in file order.
+    pub fn triangles(&self) -> &[Triangle] {
+        &self.triangles
+    }
+
+    /// Returns the number of vertices.
+    pub fn vertex_count(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Returns the number of triangles.
+    pub fn triangle_count(&self) -> usize {
+        self.triangles.len()
+    }
+
+    /// Replaces the positions with ones computed from the current ones, keeping the triangles.
+    ///
+    /// Fails when `f` produces a non-finite coordinate; `-0.0` becomes `+0.0`.
+    pub fn map_positions(&self, f: impl Fn(usize, Position) -> Position + Sync) -> Result<Mesh, MeshError> {
+        use rayon::prelude::*;
+        let mut positions: Vec<Position> =
+            self.positions.par_iter().enumerate().map(|(i, &p)| f(i, p)).collect();
+        for (i, p) in positions.iter_mut().enumerate() {
+            for c in p.iter_mut() {
+                if !c.is_finite() {
+                    return Err(MeshError::NonFinite { vertex: i, value: *c });
+                }
+                *c = canonical_zero(*c);
+            }
+        }
+        Ok(Mesh { positions, triangles: self.triangles.clone() })
+    }
+
+    /// Splits the mesh into its positions and triangles.
+    pub fn into_parts(self) -> (Vec<Position>, Vec<Triangle>) {
+        (self.positions, self.triangles)
+    }
+
+    /// Returns, per vertex, whether some triangle uses it.
+    pub fn vertices_used(&self) -> Vec<bool> {
+        let mut used = vec![false; self.positions.len()];
+        for t in &self.triangles {
+            for &i in t {
+                used[i as usize] = true;
+            }
+        }
+        used
+    }
+
+    /// Returns whether the vertex order is the one a binary STL export reproduces on import:
+    /// every vertex used, and first used in vertex order.
+    pub fn is_stl_order(&self) -> bool {
+        let mut next = 0u32;
+        for t in &self.triangles {
+            for &i in t {
+                if i == next {
+                    next += 1;
+                } else if i > next {
+                    return false;
+                }
+            }
+        }
+        next as usize == self.positions.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rejects_bad_meshes() {
+        let p = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+        assert_eq!(Mesh::new(p.clone(), vec![]), Err(MeshError::NoTriangles));
+        assert!(matches!(
+            Mesh::new(p.clone(), vec![[0, 1, 3]]),
+            Err(MeshError::IndexOutOfRange { triangle: 0, index: 3, .. })
+        ));
+        let mut q = p.clone();
+        q[1][2] = f32::NAN;
+        assert!(matches!(Mesh::new(q, vec![[0, 1, 2]]), Err(MeshError::NonFinite { vertex: 1, .. })));
+        let mut z = p;
+        z[0][0] = -0.0;
+        let m = Mesh::new(z, vec![[0, 1, 2]]).expect("valid mesh");
+        assert_eq!(m.positions()[0][0].to_bits(), 0);
+    }
+
+    #[test]
+    fn stl_order() {
+        let p = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]];
+        assert!(Mesh::new(p.clone(), vec![[0, 1, 2], [2, 1, 3]]).expect("mesh").is_stl_order());
+        assert!(!Mesh::new(p.clone(), vec![[0, 2, 1], [2, 1, 3]]).expect("mesh").is_stl_order());
+        assert!(!Mesh::new(p, vec![[0, 1, 2]]).expect("mesh").is_stl_order());
+    }
+}

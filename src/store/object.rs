@@ -1,0 +1,367 @@
+//! Every type relic stores, with its typed id. `schema/objects.md` describes their encoding.
+//!
+//! Each object carries a format `version`. New optional fields are added with
+//! `skip_serializing_if`, so objects written before them keep their bytes and their ids.
+
+use super::{ObjectId, ObjectStore, StoreError, StoreResult};
+use crate::mesh::{Mesh, ResultHash};
+pub use crate::ops::Operation;
+use rayon::prelude::*;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// The object format version written by this relic.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// The most elements (vertices, triangles) one chunk holds: 768 KiB of positions.
+pub const CHUNK_ELEMENTS: usize = 1 << 16;
+
+macro_rules! typed_id {
+    ($(#[$doc:meta])* $name:ident) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, JsonSchema)]
+        #[serde(transparent)]
+        pub struct $name(pub ObjectId);
+
+        impl std::fmt::Display for $name {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                self.0.fmt(f)
+            }
+        }
+
+        impl std::fmt::Debug for $name {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                write!(f, "{}({})", stringify!($name), self.0.to_hex())
+            }
+        }
+    };
+}
+
+typed_id!(
+    /// The id of a [`MeshObject`].
+    MeshId
+);
+typed_id!(
+    /// The id of a [`State`].
+    StateId
+);
+typed_id!(
+    /// The id of a [`Commit`].
+    CommitId
+);
+typed_id!(
+    /// The id of an [`OpEntry`] of the operation log.
+    OpEntryId
+);
+typed_id!(
+    /// The id of a [`Chunk`].
+    ChunkId
+);
+
+/// Any stored object. Encoded as a one-entry map from the type name to the object.
+#[allow(clippy::large_enum_variant)] // objects are decoded one at a time
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Object {
+    /// A piece of a large array.
+    Chunk(Chunk),
+    /// A mesh, as chunks of positions and triangles.
+    Mesh(MeshObject),
+    /// What a result is computed from.
+    State(State),
+    /// One recorded step.
+    Commit(Commit),
+    /// One entry of the operation log.
+    OpEntry(OpEntry),
+}
+
+impl Object {
+    /// Returns the type name used in messages.
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            Object::Chunk(_) => "chunk",
+            Object::Mesh(_) => "mesh",
+            Object::State(_) => "state",
+            Object::Commit(_) => "commit",
+            Object::OpEntry(_) => "operation-log entry",
+        }
+    }
+
+    /// Returns the ids this object refers to, in a fixed order.
+    pub fn references(&self) -> Vec<ObjectId> {
+        match self {
+            Object::Chunk(_) => vec![],
+            Object::Mesh(m) => m.positions.iter().chain(&m.triangles).map(|c| c.0).collect(),
+            Object::State(s) => vec![s.base.0],
+            Object::Commit(c) => {
+                let mut v: Vec<ObjectId> = c.parents.iter().map(|p| p.0).collect();
+                v.push(c.state.0);
+                v
+            }
+            Object::OpEntry(e) => {
+                let mut v: Vec<ObjectId> = e.parent.iter().map(|p| p.0).collect();
+                for u in &e.updates {
+                    for t in [&u.old, &u.new].into_iter().flatten() {
+                        if let RefTarget::Commit(c) = t {
+                            v.push(c.0);
+                        }
+                    }
+                }
+                v
+            }
+        }
+    }
+}
+
+/// What a chunk holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ChunkKind {
+    /// `f32` x, y, z little-endian per element.
+    Positions,
+    /// `u32` a, b, c little-endian per element.
+    Triangles,
+}
+
+impl ChunkKind {
+    /// Bytes per element.
+    pub fn element_size(self) -> usize {
+        12
+    }
+}
+
+/// A piece of a large array: `count` elements as little-endian bytes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Chunk {
+    /// Format version.
+    pub version: u32,
+    /// What the elements are.
+    pub kind: ChunkKind,
+    /// Number of elements.
+    pub count: u32,
+    /// The elements' bytes.
+    #[serde(with = "serde_bytes")]
+    pub data: Vec<u8>,
+}
+
+/// A mesh: its positions and triangles as chunk lists.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MeshObject {
+    /// Format version.
+    pub version: u32,
+    /// Number of vertices.
+    pub vertex_count: u64,
+    /// Number of triangles.
+    pub triangle_count: u64,
+    /// Chunks of positions, in order.
+    pub positions: Vec<ChunkId>,
+    /// Chunks of triangles, in order.
+    pub triangles: Vec<ChunkId>,
+}
+
+/// What a commit's result is computed from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct State {
+    /// Format version.
+    pub version: u32,
+    /// The delineated mesh.
+    pub base: MeshId,
+}
+
+/// Who made a commit.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+pub struct Signature {
+    /// Name.
+    pub name: String,
+    /// E-mail address, when known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub email: Option<String>,
+}
+
+impl std::fmt::Display for Signature {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.email {
+            Some(e) => write!(f, "{} <{}>", self.name, e),
+            None => f.write_str(&self.name),
+        }
+    }
+}
+
+/// A point in time: seconds since 1970-01-01 UTC and the author's UTC offset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Timestamp {
+    /// Seconds since the Unix epoch.
+    pub seconds: i64,
+    /// The local time's offset from UTC in minutes.
+    pub offset_minutes: i32,
+}
+
+/// One recorded step: parents, op, state, result hash, author, time, message, relic version.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Commit {
+    /// Format version.
+    pub version: u32,
+    /// Parent commits (none for the delineation, two for a merge).
+    pub parents: Vec<CommitId>,
+    /// The step.
+    pub op: Operation,
+    /// The state after the step.
+    pub state: StateId,
+    /// The canonical hash of the evaluated state.
+    pub result: ResultHash,
+    /// Who recorded it.
+    pub author: Signature,
+    /// When.
+    pub time: Timestamp,
+    /// Why.
+    pub message: String,
+    /// The relic version that recorded it.
+    pub relic_version: String,
+}
+
+/// What a ref points at.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RefTarget {
+    /// A commit.
+    Commit(CommitId),
+    /// Another ref (`HEAD` → `refs/heads/main`).
+    Symbolic(String),
+}
+
+/// One ref's move in an operation-log entry.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RefUpdate {
+    /// The ref (`HEAD`, `refs/heads/main`, `refs/tags/v1`).
+    pub name: String,
+    /// Its value before (none: it did not exist).
+    pub old: Option<RefTarget>,
+    /// Its value after (none: deleted).
+    pub new: Option<RefTarget>,
+}
+
+/// One command that moved refs: what `relic undo` takes back.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OpEntry {
+    /// Format version.
+    pub version: u32,
+    /// The previous entry.
+    pub parent: Option<OpEntryId>,
+    /// When.
+    pub time: Timestamp,
+    /// Who.
+    pub author: Signature,
+    /// The command, as typed (`relic pose seg2 --translate 1,0,0`).
+    pub command: String,
+    /// Every ref it moved.
+    pub updates: Vec<RefUpdate>,
+}
+
+macro_rules! typed_read {
+    ($fn_name:ident, $variant:ident, $ty:ty, $id:ty, $what:literal) => {
+        /// Reads and verifies the object of that id, checking its type.
+        pub fn $fn_name(store: &dyn ObjectStore, id: &$id) -> StoreResult<$ty> {
+            match store.read(&id.0)? {
+                Object::$variant(x) => Ok(x),
+                other => Err(StoreError::WrongType { id: id.0, expected: $what, found: other.type_name() }),
+            }
+        }
+    };
+}
+
+typed_read!(read_commit, Commit, Commit, CommitId, "commit");
+typed_read!(read_state, State, State, StateId, "state");
+typed_read!(read_mesh_object, Mesh, MeshObject, MeshId, "mesh");
+typed_read!(read_chunk, Chunk, Chunk, ChunkId, "chunk");
+typed_read!(read_op_entry, OpEntry, OpEntry, OpEntryId, "operation-log entry");
+
+/// Writes a state; returns its id.
+pub fn write_state(store: &dyn ObjectStore, state: &State) -> StoreResult<StateId> {
+    store.write(&Object::State(state.clone())).map(StateId)
+}
+
+/// Writes a commit; returns its id.
+pub fn write_commit(store: &dyn ObjectStore, commit: &Commit) -> StoreResult<CommitId> {
+    store.write(&Object::Commit(commit.clone())).map(CommitId)
+}
+
+fn chunk_objects<T: Sync>(
+    items: &[T],
+    kind: ChunkKind,
+    bytes_of: impl Fn(&T, &mut Vec<u8>) + Sync,
+) -> Vec<Object> {
+    items
+        .par_chunks(CHUNK_ELEMENTS)
+        .map(|part| {
+            let mut data = Vec::with_capacity(part.len() * kind.element_size());
+            for x in part {
+                bytes_of(x, &mut data);
+            }
+            Object::Chunk(Chunk { version: FORMAT_VERSION, kind, count: part.len() as u32, data })
+        })
+        .collect()
+}
+
+/// Stores `mesh` as chunks plus a [`MeshObject`]; returns its id. Chunks are written in parallel.
+pub fn write_mesh(store: &dyn ObjectStore, mesh: &Mesh) -> StoreResult<MeshId> {
+    let pos = chunk_objects(mesh.positions(), ChunkKind::Positions, |p, out| {
+        for c in p {
+            out.extend_from_slice(&c.to_le_bytes());
+        }
+    });
+    let tri = chunk_objects(mesh.triangles(), ChunkKind::Triangles, |t, out| {
+        for i in t {
+            out.extend_from_slice(&i.to_le_bytes());
+        }
+    });
+    let write_all = |objs: Vec<Object>| -> StoreResult<Vec<ChunkId>> {
+        objs.par_iter().map(|o| store.write(o).map(ChunkId)).collect()
+    };
+    let obj = MeshObject {
+        version: FORMAT_VERSION,
+        vertex_count: mesh.vertex_count() as u64,
+        triangle_count: mesh.triangle_count() as u64,
+        positions: write_all(pos)?,
+        triangles: write_all(tri)?,
+    };
+    store.write(&Object::Mesh(obj)).map(MeshId)
+}
+
+/// Reads a mesh back, checking chunk kinds, sizes, counts and the mesh invariant.
+pub fn read_mesh(store: &dyn ObjectStore, id: &MeshId) -> StoreResult<Mesh> {
+    let obj = read_mesh_object(store, id)?;
+    let corrupt = |reason: String| StoreError::Corrupt { id: id.0, reason };
+    let read_kind = |ids: &[ChunkId], kind: ChunkKind, total: u64| -> StoreResult<Vec<Chunk>> {
+        let chunks: Vec<Chunk> = ids.par_iter().map(|c| read_chunk(store, c)).collect::<StoreResult<_>>()?;
+        let mut sum = 0u64;
+        for (c, cid) in chunks.iter().zip(ids) {
+            if c.kind != kind || c.data.len() != c.count as usize * kind.element_size() {
+                return Err(StoreError::Corrupt {
+                    id: cid.0,
+                    reason: format!("not a {kind:?} chunk of {} elements", c.count),
+                });
+            }
+            sum += u64::from(c.count);
+        }
+        if sum != total {
+            return Err(corrupt(format!("its {kind:?} chunks hold {sum} elements, it says {total}")));
+        }
+        Ok(chunks)
+    };
+    let pchunks = read_kind(&obj.positions, ChunkKind::Positions, obj.vertex_count)?;
+    let tchunks = read_kind(&obj.triangles, ChunkKind::Triangles, obj.triangle_count)?;
+    let mut positions = Vec::with_capacity(obj.vertex_count as usize);
+    for c in &pchunks {
+        for e in c.data.chunks_exact(12) {
+            let f = |k: usize| f32::from_le_bytes([e[k], e[k + 1], e[k + 2], e[k + 3]]);
+            positions.push([f(0), f(4), f(8)]);
+        }
+    }
+    let mut triangles = Vec::with_capacity(obj.triangle_count as usize);
+    for c in &tchunks {
+        for e in c.data.chunks_exact(12) {
+            let u = |k: usize| u32::from_le_bytes([e[k], e[k + 1], e[k + 2], e[k + 3]]);
+            triangles.push([u(0), u(4), u(8)]);
+        }
+    }
+    Mesh::new(positions, triangles).map_err(|e| corrupt(e.to_string()))
+}
