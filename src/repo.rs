@@ -202,7 +202,9 @@ impl Repo {
         }
         let tmp = dir.join(format!(".relic.init-{}-{}", std::process::id(), crate::io::unique_suffix()));
         let result = (|| {
-            std::fs::create_dir_all(&tmp).map_err(io_err("create", &tmp))?;
+            for sub in ["refs/heads", "refs/tags"] {
+                std::fs::create_dir_all(tmp.join(sub)).map_err(io_err("create", &tmp))?;
+            }
             let repo = Repo::at(dir.to_path_buf(), tmp.clone())?;
             let base = store::write_mesh(&repo.store, mesh)?;
             let state = State { version: FORMAT_VERSION, base };
@@ -410,6 +412,45 @@ impl Repo {
         let oplog = self.dot.join("oplog");
         crate::io::atomic_write(&oplog, |w| writeln!(w, "{entry_id}")).map_err(io_err("write", &oplog))?;
         Ok(entry_id)
+    }
+
+    /// Records a step on `HEAD`: evaluates `state`, writes the commit with `HEAD` as its
+    /// parent and moves the current branch (or the detached `HEAD`) to it, compare-and-swap.
+    pub fn record(
+        &self,
+        op: Operation,
+        state: &State,
+        message: &str,
+        ctx: &CommandContext,
+    ) -> RepoResult<CommitId> {
+        let head = self.head()?;
+        let state_id = store::write_state(&self.store, state)?;
+        let mesh = ops::evaluate(&self.store, state)?;
+        let commit = Commit {
+            version: FORMAT_VERSION,
+            parents: vec![head.commit()],
+            op,
+            state: state_id,
+            result: result_hash(&mesh),
+            author: ctx.author.clone(),
+            time: ctx.time,
+            message: message.to_string(),
+            relic_version: crate::VERSION.to_string(),
+        };
+        let id = store::write_commit(&self.store, &commit)?;
+        let name = match &head {
+            Head::Branch(b, _) => format!("{HEADS}{b}"),
+            Head::Detached(_) => HEAD.to_string(),
+        };
+        self.transact(
+            &[RefChange {
+                name,
+                expected: Some(RefTarget::Commit(head.commit())),
+                new: Some(RefTarget::Commit(id)),
+            }],
+            ctx,
+        )?;
+        Ok(id)
     }
 
     /// Returns the newest operation-log entry.

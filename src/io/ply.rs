@@ -146,7 +146,10 @@ struct AsciiBody<'a> {
     lines: std::iter::Peekable<std::str::Lines<'a>>,
     line: usize,
     toks: std::str::SplitWhitespace<'a>,
+    /// Bytes after the current line.
     rest: usize,
+    /// Bytes of the current line.
+    current: usize,
 }
 
 impl Body for AsciiBody<'_> {
@@ -158,6 +161,7 @@ impl Body for AsciiBody<'_> {
             self.line += 1;
             self.rest = self.rest.saturating_sub(l.len() + 1);
             if !l.trim().is_empty() {
+                self.current = l.len();
                 self.toks = l.split_whitespace();
                 return Ok(());
             }
@@ -195,7 +199,7 @@ impl Body for AsciiBody<'_> {
     }
 
     fn remaining(&self) -> usize {
-        self.rest
+        self.rest + self.current
     }
 }
 
@@ -294,6 +298,7 @@ pub(super) fn parse(bytes: &[u8]) -> Result<(Mesh, &'static str), ReadErrorKind>
                 line: header_lines,
                 toks: "".split_whitespace(),
                 rest: text.len(),
+                current: 0,
             };
             read_elements(&elements, &mut b, true)?
         }

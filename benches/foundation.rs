@@ -1,0 +1,135 @@
+//! Foundation benchmarks on the 1,000,000-vertex synthetic rib (DESIGN.md section 7):
+//! STL import with welding, the result hash, `relic init` (import + store), reading the base
+//! mesh back, verify, and the store's size beside the STL's.
+//!
+//! Run: `cargo bench --bench foundation` (add `-- --vertices N` for another size).
+//! Compare with trimesh: `python3 benches/trimesh_import.py target/bench/rib.stl`.
+
+use relic::demo::{RibParams, rib};
+use relic::io::{Format, atomic_write, read_mesh, write_mesh};
+use relic::mesh::result_hash;
+use relic::repo::{CommandContext, Repo};
+use relic::store::{Signature, Timestamp};
+use std::time::Instant;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+fn time<T>(runs: usize, mut f: impl FnMut() -> T) -> (f64, T) {
+    let mut times = Vec::new();
+    let mut last = None;
+    for _ in 0..runs {
+        let t = Instant::now();
+        last = Some(f());
+        times.push(t.elapsed().as_secs_f64());
+    }
+    (median(times), last.expect("at least one run"))
+}
+
+fn peak_rss_mb() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).map(|l| l.to_string()))
+        .and_then(|l| l.split_whitespace().nth(1).and_then(|k| k.parse::<f64>().ok()))
+        .map_or(f64::NAN, |kb| kb / 1024.0)
+}
+
+fn dir_size(p: &std::path::Path) -> u64 {
+    let mut total = 0;
+    if let Ok(entries) = std::fs::read_dir(p) {
+        for e in entries.flatten() {
+            let path = e.path();
+            total += if path.is_dir() { dir_size(&path) } else { e.metadata().map_or(0, |m| m.len()) };
+        }
+    }
+    total
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let vertices = args
+        .iter()
+        .position(|a| a == "--vertices")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1_000_000);
+    let out = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench");
+    std::fs::create_dir_all(&out).expect("bench dir");
+    let stl = out.join("rib.stl");
+
+    let (t_gen, r) = time(1, || rib(RibParams { seed: 1, vertices }).expect("rib"));
+    atomic_write(&stl, |w| write_mesh(w, &r.fragmented, Format::Stl, None)).expect("write STL");
+    let stl_bytes = std::fs::metadata(&stl).expect("stl").len();
+    println!(
+        "synthetic rib: {} vertices, {} triangles, STL {:.1} MB (generated in {:.3} s)",
+        r.fragmented.vertex_count(),
+        r.fragmented.triangle_count(),
+        stl_bytes as f64 / 1e6,
+        t_gen
+    );
+    drop(r);
+    let rss_before = peak_rss_mb();
+
+    let (t_import, (mesh, _)) = time(5, || read_mesh(&stl).expect("import"));
+    let (t_hash, hash) = time(5, || result_hash(&mesh));
+    let mem_mesh = (mesh.vertex_count() * 12 + mesh.triangle_count() * 12) as f64 / 1e6;
+    let ctx = CommandContext {
+        author: Signature { name: "bench".into(), email: None },
+        time: Timestamp { seconds: 0, offset_minutes: 0 },
+        command: "bench".into(),
+    };
+    let repo_dir = out.join("repo");
+    let (t_init, _) = time(3, || {
+        let _ = std::fs::remove_dir_all(&repo_dir);
+        std::fs::create_dir_all(&repo_dir).expect("repo dir");
+        let (mesh, info) = read_mesh(&stl).expect("import");
+        let op = relic::ops::Delineation {
+            source: "rib.stl".into(),
+            source_blake3: info.file_blake3,
+            source_bytes: info.file_bytes,
+            format: "stl".into(),
+            encoding: info.encoding.into(),
+            specimen: None,
+            units: "mm".into(),
+            vertices: mesh.vertex_count() as u64,
+            triangles: mesh.triangle_count() as u64,
+            welded_corners: info.corners_welded,
+        };
+        Repo::init(&repo_dir, &mesh, op, &ctx, "delineation").expect("init")
+    });
+    let repo = Repo::discover(&repo_dir).expect("repo");
+    let head = repo.head().expect("head").commit();
+    let state = repo.commit(&head).expect("commit").state;
+    let (t_read, back) = time(5, || repo.evaluate(&state).expect("evaluate"));
+    assert_eq!(result_hash(&back), hash);
+    let (t_verify, v) = time(5, || repo.verify(&head).expect("verify"));
+    assert!(v.ok());
+    let store = dir_size(&repo.dot_dir().join("objects"));
+
+    println!();
+    println!("| what | median | target |");
+    println!("| --- | --- | --- |");
+    println!(
+        "| import binary STL with welding (read + parse + weld) | {:.3} s | <= 1 s, >= 5x trimesh.load |",
+        t_import
+    );
+    println!("| result hash (blake3 of the canonical encoding) | {:.1} ms | |", t_hash * 1e3);
+    println!("| relic init (import + chunk + compress + store + commit) | {:.3} s | |", t_init);
+    println!("| read the base mesh back from the store (verified) | {:.3} s | |", t_read);
+    println!("| verify HEAD (re-evaluate + hash) | {:.3} s | |", t_verify);
+    println!();
+    println!(
+        "store after init: {:.1} MB ({:.1}% of the {:.1} MB STL; in-memory mesh {:.1} MB)",
+        store as f64 / 1e6,
+        100.0 * store as f64 / stl_bytes as f64,
+        stl_bytes as f64 / 1e6,
+        mem_mesh
+    );
+    println!(
+        "peak resident memory: {:.0} MB (after generating the rib: {:.0} MB)",
+        peak_rss_mb(),
+        rss_before
+    );
+}
