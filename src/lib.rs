@@ -19,6 +19,7 @@ pub mod mesh;
 pub mod ops;
 pub mod progress;
 pub mod repo;
+pub mod rig;
 pub mod store;
 
 /// The version of relic recorded in every commit.

@@ -207,7 +207,7 @@ impl Repo {
             }
             let repo = Repo::at(dir.to_path_buf(), tmp.clone())?;
             let base = store::write_mesh(&repo.store, mesh)?;
-            let state = State { version: FORMAT_VERSION, base };
+            let state = State::of_base(base);
             let state_id = store::write_state(&repo.store, &state)?;
             let commit = Commit {
                 version: FORMAT_VERSION,

@@ -56,8 +56,8 @@ pub fn edge_use_counts(mesh: &Mesh) -> Vec<((u32, u32), u32)> {
     out
 }
 
-/// Returns a union-find root table over vertices joined by triangle edges.
-pub(crate) fn vertex_components(mesh: &Mesh) -> Vec<u32> {
+/// Returns, per vertex, the smallest vertex index of its connected component (union-find).
+pub fn vertex_components(mesh: &Mesh) -> Vec<u32> {
     let n = mesh.vertex_count();
     let mut parent: Vec<u32> = (0..n as u32).collect();
     fn find(parent: &mut [u32], mut x: u32) -> u32 {

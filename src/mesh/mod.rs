@@ -7,7 +7,7 @@ mod canon;
 mod metrics;
 
 pub use canon::{ResultHash, result_hash, write_canonical};
-pub use metrics::{MeshStats, edge_use_counts, stats};
+pub use metrics::{MeshStats, edge_use_counts, stats, vertex_components};
 
 use thiserror::Error;
 

@@ -57,6 +57,18 @@ typed_id!(
     /// The id of a [`Chunk`].
     ChunkId
 );
+typed_id!(
+    /// The id of a [`RigObject`].
+    RigId
+);
+typed_id!(
+    /// The id of a [`WeightsObject`].
+    WeightsId
+);
+typed_id!(
+    /// The id of a [`PoseObject`].
+    PoseId
+);
 
 /// Any stored object. Encoded as a one-entry map from the type name to the object.
 #[allow(clippy::large_enum_variant)] // objects are decoded one at a time
@@ -72,6 +84,12 @@ pub enum Object {
     Commit(Commit),
     /// One entry of the operation log.
     OpEntry(OpEntry),
+    /// An armature with its resolved rest data.
+    Rig(RigObject),
+    /// Vertex weights, as chunked groups.
+    Weights(WeightsObject),
+    /// Pose channels with their resolved pose and deform matrices.
+    Pose(PoseObject),
 }
 
 impl Object {
@@ -83,6 +101,9 @@ impl Object {
             Object::State(_) => "state",
             Object::Commit(_) => "commit",
             Object::OpEntry(_) => "operation-log entry",
+            Object::Rig(_) => "rig",
+            Object::Weights(_) => "weights",
+            Object::Pose(_) => "pose",
         }
     }
 
@@ -91,7 +112,15 @@ impl Object {
         match self {
             Object::Chunk(_) => vec![],
             Object::Mesh(m) => m.positions.iter().chain(&m.triangles).map(|c| c.0).collect(),
-            Object::State(s) => vec![s.base.0],
+            Object::State(s) => {
+                let mut v = vec![s.base.0];
+                v.extend(s.rig.iter().map(|r| r.0));
+                v.extend(s.weights.iter().map(|w| w.0));
+                v.extend(s.pose.iter().map(|p| p.0));
+                v
+            }
+            Object::Rig(_) | Object::Pose(_) => vec![],
+            Object::Weights(w) => w.groups.iter().flat_map(|g| g.chunks.iter().map(|c| c.0)).collect(),
             Object::Commit(c) => {
                 let mut v: Vec<ObjectId> = c.parents.iter().map(|p| p.0).collect();
                 v.push(c.state.0);
@@ -120,12 +149,17 @@ pub enum ChunkKind {
     Positions,
     /// `u32` a, b, c little-endian per element.
     Triangles,
+    /// `u32` vertex then `f32` weight, little-endian, per element.
+    Weights,
 }
 
 impl ChunkKind {
     /// Bytes per element.
     pub fn element_size(self) -> usize {
-        12
+        match self {
+            ChunkKind::Positions | ChunkKind::Triangles => 12,
+            ChunkKind::Weights => 8,
+        }
     }
 }
 
@@ -165,6 +199,95 @@ pub struct State {
     pub version: u32,
     /// The delineated mesh.
     pub base: MeshId,
+    /// The armature.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rig: Option<RigId>,
+    /// The vertex weights.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weights: Option<WeightsId>,
+    /// The pose (one channel per segment of `rig`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pose: Option<PoseId>,
+    /// The anatomical frame used to word measurements.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axes: Option<Axes>,
+}
+
+impl State {
+    /// A state of only a base mesh.
+    pub fn of_base(base: MeshId) -> State {
+        State { version: FORMAT_VERSION, base, rig: None, weights: None, pose: None, axes: None }
+    }
+}
+
+/// The anatomical frame: which armature axis points anteriorly, dorsally and laterally.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Axes {
+    /// Unit vector pointing anteriorly (armature space).
+    pub anterior: [f32; 3],
+    /// Unit vector pointing dorsally.
+    pub dorsal: [f32; 3],
+    /// Unit vector pointing laterally (away from the midline).
+    pub lateral: [f32; 3],
+}
+
+/// Where an imported file came from.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+pub struct Source {
+    /// File name, without its folder.
+    pub file: String,
+    /// blake3 of the file's bytes.
+    pub blake3: String,
+}
+
+/// An armature: segments, object matrices and the rest data Blender derives from them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RigObject {
+    /// Format version.
+    pub version: u32,
+    /// The rig; matrices are column-major (Blender's memory order).
+    pub rig: crate::rig::Rig,
+    /// The file it was imported from, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<Source>,
+}
+
+/// One vertex group, chunked.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GroupObject {
+    /// Its name.
+    pub name: String,
+    /// Number of entries.
+    pub count: u64,
+    /// Chunks of `(u32 vertex, f32 weight)`.
+    pub chunks: Vec<ChunkId>,
+}
+
+/// Vertex weights.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WeightsObject {
+    /// Format version.
+    pub version: u32,
+    /// Vertices of the mesh they weigh.
+    pub vertex_count: u64,
+    /// Groups in summation order.
+    pub groups: Vec<GroupObject>,
+    /// The file they were imported from, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<Source>,
+}
+
+/// Pose channels and the matrices resolved from them when they were recorded.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PoseObject {
+    /// Format version.
+    pub version: u32,
+    /// One channel per segment, rig order.
+    pub channels: Vec<crate::rig::Channel>,
+    /// Pose matrices (column-major), rig order.
+    pub pose: Vec<crate::rig::math::M4>,
+    /// Deform matrices (column-major), rig order: what evaluation applies.
+    pub deform: Vec<crate::rig::math::M4>,
 }
 
 /// Who made a commit.
@@ -273,6 +396,9 @@ typed_read!(read_state, State, State, StateId, "state");
 typed_read!(read_mesh_object, Mesh, MeshObject, MeshId, "mesh");
 typed_read!(read_chunk, Chunk, Chunk, ChunkId, "chunk");
 typed_read!(read_op_entry, OpEntry, OpEntry, OpEntryId, "operation-log entry");
+typed_read!(read_rig, Rig, RigObject, RigId, "rig");
+typed_read!(read_weights_object, Weights, WeightsObject, WeightsId, "weights");
+typed_read!(read_pose, Pose, PoseObject, PoseId, "pose");
 
 /// Writes a state; returns its id.
 pub fn write_state(store: &dyn ObjectStore, state: &State) -> StoreResult<StateId> {
@@ -364,4 +490,67 @@ pub fn read_mesh(store: &dyn ObjectStore, id: &MeshId) -> StoreResult<Mesh> {
         }
     }
     Mesh::new(positions, triangles).map_err(|e| corrupt(e.to_string()))
+}
+
+/// Writes a rig; returns its id.
+pub fn write_rig(store: &dyn ObjectStore, rig: &RigObject) -> StoreResult<RigId> {
+    store.write(&Object::Rig(rig.clone())).map(RigId)
+}
+
+/// Writes a pose; returns its id.
+pub fn write_pose(store: &dyn ObjectStore, pose: &PoseObject) -> StoreResult<PoseId> {
+    store.write(&Object::Pose(pose.clone())).map(PoseId)
+}
+
+/// Stores weights as chunked groups; returns the id.
+pub fn write_weights(
+    store: &dyn ObjectStore,
+    weights: &crate::rig::Weights,
+    vertex_count: usize,
+    source: Option<Source>,
+) -> StoreResult<WeightsId> {
+    let mut groups = Vec::with_capacity(weights.groups.len());
+    for g in &weights.groups {
+        let objs = chunk_objects(&g.weights, ChunkKind::Weights, |&(v, w), out| {
+            out.extend_from_slice(&v.to_le_bytes());
+            out.extend_from_slice(&w.to_le_bytes());
+        });
+        let chunks = objs.par_iter().map(|o| store.write(o).map(ChunkId)).collect::<StoreResult<Vec<_>>>()?;
+        groups.push(GroupObject { name: g.name.clone(), count: g.weights.len() as u64, chunks });
+    }
+    let obj = WeightsObject { version: FORMAT_VERSION, vertex_count: vertex_count as u64, groups, source };
+    store.write(&Object::Weights(obj)).map(WeightsId)
+}
+
+/// Reads weights back, checking chunk kinds and counts.
+pub fn read_weights(
+    store: &dyn ObjectStore,
+    id: &WeightsId,
+) -> StoreResult<(crate::rig::Weights, WeightsObject)> {
+    let obj = read_weights_object(store, id)?;
+    let mut groups = Vec::with_capacity(obj.groups.len());
+    for g in &obj.groups {
+        let chunks: Vec<Chunk> =
+            g.chunks.par_iter().map(|c| read_chunk(store, c)).collect::<StoreResult<_>>()?;
+        let mut weights = Vec::with_capacity(g.count as usize);
+        for (c, cid) in chunks.iter().zip(&g.chunks) {
+            if c.kind != ChunkKind::Weights || c.data.len() != c.count as usize * 8 {
+                return Err(StoreError::Corrupt { id: cid.0, reason: "not a weights chunk".into() });
+            }
+            for e in c.data.chunks_exact(8) {
+                weights.push((
+                    u32::from_le_bytes([e[0], e[1], e[2], e[3]]),
+                    f32::from_le_bytes([e[4], e[5], e[6], e[7]]),
+                ));
+            }
+        }
+        if weights.len() as u64 != g.count {
+            return Err(StoreError::Corrupt {
+                id: id.0,
+                reason: format!("group {:?} holds {} entries, it says {}", g.name, weights.len(), g.count),
+            });
+        }
+        groups.push(crate::rig::Group { name: g.name.clone(), weights });
+    }
+    Ok((crate::rig::Weights { groups }, obj))
 }

@@ -5,7 +5,7 @@ use crate::common::fixture;
 use relic::mesh::Mesh;
 use relic::ops::{Delineation, Operation};
 use relic::repo::{CommandContext, RefChange, Repo, RepoError};
-use relic::store::{self, CommitId, FORMAT_VERSION, ObjectStore, RefTarget, Signature, State, Timestamp};
+use relic::store::{self, CommitId, ObjectStore, RefTarget, Signature, State, Timestamp};
 
 fn ctx(n: i64) -> CommandContext {
     CommandContext {
@@ -44,7 +44,7 @@ fn chain() -> (tempfile::TempDir, Repo, Vec<CommitId>) {
     for k in 1..4 {
         let m = cube(k as f32 * 0.25);
         let base = store::write_mesh(repo.store(), &m).expect("mesh");
-        let state = State { version: FORMAT_VERSION, base };
+        let state = State::of_base(base);
         ids.push(
             repo.record(Operation::Delineation(delineation(&m)), &state, &format!("step {k}"), &ctx(k))
                 .expect("record"),

@@ -51,7 +51,7 @@ fn sample_commit() -> Commit {
 fn decode_then_encode_gives_the_same_bytes() {
     let objects = vec![
         Object::Commit(sample_commit()),
-        Object::State(State { version: FORMAT_VERSION, base: MeshId(ObjectId([3; 32])) }),
+        Object::State(State::of_base(MeshId(ObjectId([3; 32])))),
         Object::Chunk(Chunk {
             version: FORMAT_VERSION,
             kind: ChunkKind::Positions,
@@ -149,7 +149,7 @@ fn typed_reads_check_the_type() {
 /// The byte layout documented in schema/objects.md ("A worked object").
 #[test]
 fn documented_state_encoding() {
-    let state = Object::State(State { version: 1, base: MeshId(ObjectId([0xab; 32])) });
+    let state = Object::State(State::of_base(MeshId(ObjectId([0xab; 32]))));
     let bytes = codec::encode(&state);
     let mut expected = vec![0x81, 0xa5];
     expected.extend_from_slice(b"State");

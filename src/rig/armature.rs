@@ -1,0 +1,173 @@
+//! The armature: segments with Blender's bone semantics and their rest matrices, computed by
+//! Blender's algorithm (`armature_finalize_restpose`, ARMATURE_MATH.md §3 and B.2).
+
+use super::RigError;
+use super::math::{self, M3, M4, V3};
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// How a segment inherits its parent's scale (Blender's `inherit_scale`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema, Default)]
+#[serde(rename_all = "SCREAMING_SNAKE_CASE")]
+pub enum InheritScale {
+    /// Rotation and scale, shear included.
+    #[default]
+    Full,
+    /// Rotation and scale without shear.
+    FixShear,
+    /// Scale along the segment's own axes.
+    Aligned,
+    /// The average scale.
+    Average,
+    /// No scale.
+    None,
+    /// Blender's pre-2.81 "no scale".
+    NoneLegacy,
+}
+
+/// One segment (a Blender bone): usually one per fossil fragment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Segment {
+    /// Unique name.
+    pub name: String,
+    /// Head (armature space, mm).
+    pub head: V3,
+    /// Tail (armature space, mm); the segment's Y axis points from head to tail.
+    pub tail: V3,
+    /// Roll about the segment's axis (radians, armature space, Blender's edit-bone roll).
+    pub roll: f32,
+    /// The parent segment.
+    #[serde(default)]
+    pub parent: Option<String>,
+    /// Whether the head sticks to the parent's tail (its location channel is then ignored).
+    #[serde(default)]
+    pub connect: bool,
+    /// Whether it follows the parent's rotation.
+    #[serde(default = "yes")]
+    pub inherit_rotation: bool,
+    /// How it follows the parent's scale.
+    #[serde(default)]
+    pub inherit_scale: InheritScale,
+    /// Whether its location channel is in its own axes (else in armature axes).
+    #[serde(default = "yes")]
+    pub local_location: bool,
+    /// Whether it deforms the mesh.
+    #[serde(default = "yes")]
+    pub deform: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// A segment's rest data as Blender derives it (`Bone.arm_mat`, `bone_mat`, `head`, `length`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Rest {
+    /// Rest matrix in armature space (`matrix_local`), column-major.
+    pub arm_mat: M4,
+    /// Rest orientation relative to the parent (`Bone.matrix`), column-major.
+    pub bone_mat: M3,
+    /// Head relative to the parent's tail, in the parent's frame (`Bone.head`).
+    pub head_l: V3,
+    /// Length.
+    pub length: f32,
+}
+
+/// Orders segments depth-first, parents before children, children in their given order
+/// (Blender's `Armature.bones` order); checks names, parents, cycles and lengths.
+pub fn order_segments(segments: Vec<Segment>) -> Result<Vec<Segment>, RigError> {
+    let mut seen = std::collections::BTreeSet::new();
+    for s in &segments {
+        if s.name.is_empty() {
+            return Err(RigError::Invalid("a segment has an empty name".into()));
+        }
+        if !seen.insert(s.name.clone()) {
+            return Err(RigError::Invalid(format!("two segments are named {:?}", s.name)));
+        }
+        for v in s.head.iter().chain(&s.tail).chain(std::iter::once(&s.roll)) {
+            if !v.is_finite() {
+                return Err(RigError::Invalid(format!(
+                    "segment {:?} has a non-finite head, tail or roll",
+                    s.name
+                )));
+            }
+        }
+        if math::len(math::sub(s.tail, s.head)) < 1e-6 {
+            return Err(RigError::Invalid(format!(
+                "segment {:?} has zero length (head {:?} = tail {:?})",
+                s.name, s.head, s.tail
+            )));
+        }
+    }
+    for s in &segments {
+        if let Some(p) = &s.parent {
+            if !seen.contains(p) {
+                return Err(RigError::Invalid(format!(
+                    "segment {:?} names parent {p:?}, which does not exist",
+                    s.name
+                )));
+            }
+        }
+    }
+    let mut out = Vec::with_capacity(segments.len());
+    let mut placed = std::collections::BTreeSet::new();
+    fn visit(
+        name: Option<&str>,
+        segments: &[Segment],
+        out: &mut Vec<Segment>,
+        placed: &mut std::collections::BTreeSet<String>,
+    ) {
+        for s in segments.iter().filter(|s| s.parent.as_deref() == name) {
+            if placed.insert(s.name.clone()) {
+                out.push(s.clone());
+                visit(Some(&s.name), segments, out, placed);
+            }
+        }
+    }
+    visit(None, &segments, &mut out, &mut placed);
+    if out.len() != segments.len() {
+        let cyc: Vec<&str> =
+            segments.iter().filter(|s| !placed.contains(&s.name)).map(|s| s.name.as_str()).collect();
+        return Err(RigError::Invalid(format!("segments {cyc:?} form a cycle of parents")));
+    }
+    Ok(out)
+}
+
+fn where_is(head_l: V3, tail_l: V3, roll_l: f32, parent: Option<&Rest>) -> Rest {
+    let vec = math::sub(tail_l, head_l);
+    let length = math::len(vec);
+    let bone_mat = math::vec_roll_to_mat3(vec, roll_l);
+    let arm_mat = match parent {
+        Some(p) => {
+            let mut t = head_l;
+            t[1] += p.length;
+            math::mul4(&p.arm_mat, &math::m4_from(&bone_mat, t))
+        }
+        None => math::m4_from(&bone_mat, head_l),
+    };
+    Rest { arm_mat, bone_mat, head_l, length }
+}
+
+/// Computes every segment's rest data from head, tail and roll, as leaving edit mode does in
+/// Blender (`armature_finalize_restpose`). `segments` must be in rig order.
+pub fn rest_matrices(segments: &[Segment]) -> Vec<Rest> {
+    let mut out: Vec<Rest> = Vec::with_capacity(segments.len());
+    for s in segments {
+        let parent = s.parent.as_ref().and_then(|p| segments.iter().position(|x| &x.name == p));
+        let (head_l, tail_l) = match parent {
+            Some(pi) => {
+                let inv = math::inv4(&out[pi].arm_mat);
+                let ptail = segments[pi].tail;
+                (math::xform3(&inv, math::sub(s.head, ptail)), math::xform3(&inv, math::sub(s.tail, ptail)))
+            }
+            None => (s.head, s.tail),
+        };
+        let prest = parent.map(|pi| out[pi]);
+        let first = where_is(head_l, tail_l, 0.0, prest.as_ref());
+        let premat = math::vec_roll_to_mat3(math::sub(s.tail, s.head), s.roll);
+        let dif = math::mul3(&math::inv3(&premat), &math::m3_of(&first.arm_mat));
+        let roll_l = -math::atan2f(dif[2][0], dif[2][2]);
+        out.push(where_is(head_l, tail_l, roll_l, prest.as_ref()));
+    }
+    out
+}
