@@ -68,8 +68,37 @@ pub struct Measurement {
     pub translation: [f64; 3],
     /// Length of the translation (mm).
     pub distance_mm: f64,
-    /// Scale per axis.
+    /// Scale per axis (after / before).
     pub scale: [f64; 3],
+    /// The motion in anatomical words, when `relic axes` is set.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub anatomical: Option<String>,
+}
+
+impl Measurement {
+    /// Builds the measurement of a segment motion, worded with `axes` when given.
+    pub fn new(m: &crate::rig::measure::SegmentMotion, axes: Option<&crate::store::Axes>) -> Self {
+        Measurement {
+            segment: m.segment.clone(),
+            angle_deg: m.angle_deg,
+            axis: m.axis,
+            translation: m.translation,
+            distance_mm: m.distance_mm,
+            scale: m.scale,
+            anatomical: axes.map(|a| crate::rig::measure::anatomical_words(m, a)),
+        }
+    }
+}
+
+/// A segment's evaluated matrices (rows of 4×4 matrices, armature space).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct SegmentMatrices {
+    /// The segment.
+    pub segment: String,
+    /// Its pose matrix (Blender's `PoseBone.matrix`).
+    pub pose_matrix: [[f32; 4]; 4],
+    /// Its deform matrix (pose matrix times the inverse rest matrix).
+    pub deform_matrix: [[f32; 4]; 4],
 }
 
 /// Vertex counts by provenance.
@@ -99,6 +128,12 @@ pub struct ShowOutput {
     pub mesh: MeshStats,
     /// Vertex counts by provenance.
     pub provenance: Provenance,
+    /// Edge-length ratios of the result against the delineated mesh, when it is deformed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tension: Option<crate::mesh::tension::TensionStats>,
+    /// Every segment's pose and deform matrix, when the state has an armature.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub segments: Vec<SegmentMatrices>,
 }
 
 /// A merge conflict, as `relic status --json` lists it.
@@ -131,6 +166,12 @@ pub struct StatusOutput {
     pub triangles: u64,
     /// Commits on the first-parent chain, the delineation included.
     pub steps: u64,
+    /// Segments of the armature (rig order).
+    pub segments: Vec<String>,
+    /// Number of weight groups.
+    pub weight_groups: u64,
+    /// Segments whose pose is not the rest pose.
+    pub posed_segments: Vec<String>,
 }
 
 /// The outcome of `relic verify --json`, one per commit.

@@ -131,12 +131,14 @@ pub struct Verified {
     pub recorded: ResultHash,
     /// The hash of its re-evaluated state.
     pub evaluated: ResultHash,
+    /// A recorded derived value (pose matrices) that its inputs no longer give, if any.
+    pub problem: Option<String>,
 }
 
 impl Verified {
-    /// Returns whether the two hashes agree.
+    /// Returns whether the hashes agree and every recorded derived value re-derives.
     pub fn ok(&self) -> bool {
-        self.recorded == self.evaluated
+        self.recorded == self.evaluated && self.problem.is_none()
     }
 }
 
@@ -486,8 +488,10 @@ impl Repo {
     /// Re-evaluates a commit's state and compares the hash with the recorded one.
     pub fn verify(&self, id: &CommitId) -> RepoResult<Verified> {
         let c = self.commit(id)?;
-        let mesh = self.evaluate(&c.state)?;
-        Ok(Verified { commit: *id, recorded: c.result, evaluated: result_hash(&mesh) })
+        let state = store::read_state(&self.store, &c.state)?;
+        let mesh = ops::evaluate(&self.store, &state)?;
+        let problem = ops::check_resolved(&self.store, &state)?;
+        Ok(Verified { commit: *id, recorded: c.result, evaluated: result_hash(&mesh), problem })
     }
 
     /// Returns every commit a ref or `HEAD` reaches, in log order.

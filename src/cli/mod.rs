@@ -70,6 +70,16 @@ enum Command {
     Tag(commands::refs::TagArgs),
     /// List the commands that moved refs, newest first
     Oplog,
+    /// Set or edit the armature (one segment per fragment)
+    #[command(subcommand)]
+    Rig(commands::retro::RigCommand),
+    /// Set the vertex weights (by file or automatically)
+    #[command(subcommand)]
+    Weights(commands::retro::WeightsCommand),
+    /// Move a segment (a retrodeformation step), or import pose steps from a file
+    Pose(commands::retro::PoseArgs),
+    /// Set the anatomical frame used to word measurements
+    Axes(commands::retro::AxesArgs),
     /// Build a synthetic fragmented rib and record the restoration workflow on it
     Demo(commands::demo::DemoArgs),
 }
@@ -223,6 +233,10 @@ fn run(env: &Env, command: Command) -> CliResult<ExitCode> {
         Command::Checkout(a) => commands::refs::checkout(env, a),
         Command::Tag(a) => commands::refs::tag(env, a),
         Command::Oplog => commands::inspect::oplog(env),
+        Command::Rig(c) => commands::retro::rig(env, c),
+        Command::Weights(c) => commands::retro::weights(env, c),
+        Command::Pose(a) => commands::retro::pose(env, a),
+        Command::Axes(a) => commands::retro::axes(env, a),
         Command::Demo(a) => commands::demo::run(env, a),
     }
 }

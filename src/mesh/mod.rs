@@ -5,6 +5,7 @@
 
 mod canon;
 mod metrics;
+pub mod tension;
 
 pub use canon::{ResultHash, result_hash, write_canonical};
 pub use metrics::{MeshStats, edge_use_counts, stats, vertex_components};
@@ -116,8 +117,15 @@ impl Mesh {
     /// Fails when `f` produces a non-finite coordinate; `-0.0` becomes `+0.0`.
     pub fn map_positions(&self, f: impl Fn(usize, Position) -> Position + Sync) -> Result<Mesh, MeshError> {
         use rayon::prelude::*;
-        let mut positions: Vec<Position> =
-            self.positions.par_iter().enumerate().map(|(i, &p)| f(i, p)).collect();
+        let positions: Vec<Position> = self.positions.par_iter().enumerate().map(|(i, &p)| f(i, p)).collect();
+        self.with_positions(positions)
+    }
+
+    /// Returns a mesh with new positions (one per vertex) and the same triangles.
+    ///
+    /// Fails when a coordinate is non-finite; `-0.0` becomes `+0.0`.
+    pub fn with_positions(&self, mut positions: Vec<Position>) -> Result<Mesh, MeshError> {
+        assert_eq!(positions.len(), self.positions.len(), "one position per vertex");
         for (i, p) in positions.iter_mut().enumerate() {
             for c in p.iter_mut() {
                 if !c.is_finite() {
@@ -160,6 +168,23 @@ impl Mesh {
         }
         next as usize == self.positions.len()
     }
+}
+
+/// A vertex farther than this from its delineated position counts as moved (mm): above the
+/// float32 rounding a rest pose leaves (a few 1e-6 mm), far below any real step.
+pub const MOVED_TOLERANCE_MM: f64 = 1e-4;
+
+/// Counts the vertices of `result` farther than [`MOVED_TOLERANCE_MM`] from their position in
+/// `base` (the two share their vertices).
+pub fn moved_vertices(base: &Mesh, result: &Mesh) -> usize {
+    base.positions()
+        .iter()
+        .zip(result.positions())
+        .filter(|(a, b)| {
+            (0..3).map(|k| (f64::from(a[k]) - f64::from(b[k])).powi(2)).sum::<f64>()
+                > MOVED_TOLERANCE_MM * MOVED_TOLERANCE_MM
+        })
+        .count()
 }
 
 #[cfg(test)]

@@ -4,8 +4,10 @@
 //! addition, subtraction, multiplication, division and square root in a fixed order (DESIGN.md section 3); any transcendental value an operation
 //! needs is computed when it is recorded and stored in it.
 
+pub mod retro;
+
 use crate::mesh::Mesh;
-use crate::store::{self, ObjectStore, State, StoreResult};
+use crate::store::{self, ObjectStore, State, StoreError, StoreResult};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -16,6 +18,22 @@ use serde::{Deserialize, Serialize};
 pub enum Operation {
     /// The import of the delineated mesh: the root of every history.
     Delineation(Delineation),
+    /// An armature imported from a file.
+    RigImport(retro::RigImport),
+    /// A segment added to the armature.
+    RigAdd(retro::RigAdd),
+    /// A plastic step: a segment split into subsegments, its weights revised near the joints.
+    RigSubdivide(retro::RigSubdivide),
+    /// Vertex weights imported from a file.
+    WeightsImport(retro::WeightsImport),
+    /// Automatic fragment weights.
+    WeightsAuto(retro::WeightsAuto),
+    /// A pose step given on the command line: segments translated, rotated or scaled.
+    Pose(retro::PoseStep),
+    /// A pose step imported from a file.
+    PoseImport(retro::PoseImport),
+    /// The anatomical frame set.
+    Axes(retro::AxesOp),
 }
 
 /// Parameters of the delineation: where the base mesh came from.
@@ -50,6 +68,23 @@ impl Operation {
     pub fn kind(&self) -> &'static str {
         match self {
             Operation::Delineation(_) => "delineation",
+            Operation::RigImport(_) => "rig-import",
+            Operation::RigAdd(_) => "rig-add",
+            Operation::RigSubdivide(_) => "rig-subdivide",
+            Operation::WeightsImport(_) => "weights-import",
+            Operation::WeightsAuto(_) => "weights-auto",
+            Operation::Pose(_) => "pose",
+            Operation::PoseImport(_) => "pose-import",
+            Operation::Axes(_) => "axes",
+        }
+    }
+
+    /// Returns the segments whose pose channels this step set (empty for other steps).
+    pub fn posed_segments(&self) -> Vec<String> {
+        match self {
+            Operation::Pose(p) => p.changes.iter().map(|c| c.segment.clone()).collect(),
+            Operation::PoseImport(p) => p.segments.clone(),
+            _ => vec![],
         }
     }
 
@@ -63,11 +98,91 @@ impl Operation {
                 d.triangles,
                 d.specimen.as_ref().map(|s| format!(", specimen {s}")).unwrap_or_default()
             ),
+            Operation::RigImport(r) => {
+                format!("rig import: {} ({} segments, {} format)", r.source, r.segments.len(), r.format)
+            }
+            Operation::RigAdd(r) => format!(
+                "rig add: segment {}{}",
+                r.segment.name,
+                r.segment.parent.as_ref().map(|p| format!(" (child of {p})")).unwrap_or_default()
+            ),
+            Operation::RigSubdivide(r) => format!(
+                "rig subdivide: {} into {} parts ({}), blend {} mm",
+                r.segment,
+                r.parts,
+                r.new_segments.join(", "),
+                r.blend_mm
+            ),
+            Operation::WeightsImport(w) => {
+                format!("weights import: {} ({} groups, {} entries)", w.source, w.groups, w.entries)
+            }
+            Operation::WeightsAuto(w) => format!(
+                "weights auto: {} components to {} segments, blend {} mm ({} vertices blended)",
+                w.components,
+                w.vertices_per_segment.len(),
+                w.blend_mm,
+                w.blended_vertices
+            ),
+            Operation::Pose(p) => {
+                format!("pose: {}", p.changes.iter().map(|c| c.describe()).collect::<Vec<_>>().join("; "))
+            }
+            Operation::PoseImport(p) => {
+                format!("pose import: {} step {} ({} segments set)", p.source, p.step, p.segments.len())
+            }
+            Operation::Axes(a) => {
+                format!("axes: anterior {}, dorsal {}, lateral {}", a.anterior, a.dorsal, a.lateral)
+            }
         }
     }
 }
 
 /// Evaluates `state`: the reconstruction stack applied to the armature-deformed base mesh.
 pub fn evaluate(store: &dyn ObjectStore, state: &State) -> StoreResult<Mesh> {
-    store::read_mesh(store, &state.base)
+    let base = store::read_mesh(store, &state.base)?;
+    deform(store, state, base)
+}
+
+/// Applies the state's armature deformation to its base mesh (unchanged without rig, weights
+/// and pose).
+pub fn deform(store: &dyn ObjectStore, state: &State, base: Mesh) -> StoreResult<Mesh> {
+    let (Some(rig_id), Some(weights_id), Some(pose_id)) = (state.rig, state.weights, state.pose) else {
+        return Ok(base);
+    };
+    let rig = store::read_rig(store, &rig_id)?.rig;
+    let (weights, _) = store::read_weights(store, &weights_id)?;
+    let pose = store::read_pose(store, &pose_id)?;
+    weights
+        .check(base.vertex_count())
+        .map_err(|e| StoreError::Corrupt { id: weights_id.0, reason: e.to_string() })?;
+    if pose.deform.len() != rig.segments.len() {
+        return Err(StoreError::Corrupt {
+            id: pose_id.0,
+            reason: format!("{} deform matrices for {} segments", pose.deform.len(), rig.segments.len()),
+        });
+    }
+    let vw = crate::rig::weights::VertexWeights::build(&rig, &weights, base.vertex_count());
+    let out = crate::rig::skin::deform(base.positions(), &vw, &pose.deform, &rig.premat, &rig.postmat);
+    base.with_positions(out)
+        .map_err(|e| StoreError::Corrupt { id: pose_id.0, reason: format!("evaluation gives {e}") })
+}
+
+/// Re-derives the state's recorded pose and deform matrices from its pose channels and rig,
+/// and returns a description of the first segment whose stored matrices differ.
+pub fn check_resolved(store: &dyn ObjectStore, state: &State) -> StoreResult<Option<String>> {
+    let (Some(rig_id), Some(pose_id)) = (state.rig, state.pose) else { return Ok(None) };
+    let rig = store::read_rig(store, &rig_id)?.rig;
+    let pose = store::read_pose(store, &pose_id)?;
+    let again = match crate::rig::pose::resolve(&rig, &pose.channels) {
+        Ok(r) => r,
+        Err(e) => return Ok(Some(format!("its pose channels do not resolve: {e}"))),
+    };
+    for (i, s) in rig.segments.iter().enumerate() {
+        if pose.pose.get(i) != again.pose.get(i) || pose.deform.get(i) != again.deform.get(i) {
+            return Ok(Some(format!(
+                "the recorded matrices of segment {:?} differ from its pose channel",
+                s.name
+            )));
+        }
+    }
+    Ok(None)
 }

@@ -15,6 +15,7 @@ pub mod auto;
 pub mod blender;
 pub mod formats;
 pub mod math;
+pub mod measure;
 pub mod pose;
 pub mod skin;
 pub mod weights;

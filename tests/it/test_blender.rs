@@ -65,6 +65,9 @@ fn check_case(case: &str) -> (f64, usize, usize) {
         for (i, s) in rig.segments.iter().enumerate() {
             let want: M4 = math::m4_from_rows(&rows(&pm[&s.name]["matrix"]));
             let got = resolved.pose[i];
+            if got != want {
+                eprintln!("{case} step {} {}: pose matrix not bit-exact", step.index, s.name);
+            }
             for c in 0..4 {
                 for r in 0..4 {
                     assert!(

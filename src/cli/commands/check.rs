@@ -56,6 +56,9 @@ pub fn verify(env: &Env, args: VerifyArgs) -> CliResult<ExitCode> {
         }
     }
     if let Some(bad) = first_bad {
+        if let Some(p) = &bad.problem {
+            return Err(CliError::check(format!("commit {}: {p}", bad.commit)));
+        }
         return Err(CliError::check(format!(
             "commit {} records result {} but re-evaluates to {}",
             bad.commit, bad.recorded, bad.evaluated

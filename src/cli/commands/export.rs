@@ -2,17 +2,32 @@
 
 use crate::cli::Env;
 use crate::cli::error::{CliError, CliResult};
-use clap::{Args, ValueEnum};
+use clap::Args;
 use relic::io::Format;
 use relic::json::HashOutput;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// How to colour exported vertices.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ColorMode {
-    /// No colours
+    /// No colours.
     None,
+    /// The tension map: stretched yellow, shrunk blue, unchanged black.
+    Tension,
+    /// A segment's normalised weight: blue (0) to red (1).
+    Weights(String),
+}
+
+fn parse_color(s: &str) -> Result<ColorMode, String> {
+    match s {
+        "none" => Ok(ColorMode::None),
+        "tension" => Ok(ColorMode::Tension),
+        _ => match s.strip_prefix("weights:") {
+            Some(seg) if !seg.is_empty() => Ok(ColorMode::Weights(seg.to_string())),
+            _ => Err(format!("{s:?}: use none, tension or weights:SEGMENT")),
+        },
+    }
 }
 
 /// Arguments of `relic export`.
@@ -23,8 +38,8 @@ pub struct ExportArgs {
     /// The file to write; .stl, .ply or .obj
     #[arg(short, long, value_name = "FILE")]
     pub output: PathBuf,
-    /// Vertex colours (PLY only)
-    #[arg(long, value_enum, default_value = "none")]
+    /// Vertex colours (PLY only): none, tension, weights:SEGMENT
+    #[arg(long, value_parser = parse_color, default_value = "none")]
     pub color: ColorMode,
 }
 
@@ -43,7 +58,33 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     let id = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
     let c = repo.commit(&id)?;
-    let mesh = repo.evaluate(&c.state)?;
+    let state = relic::store::read_state(repo.store(), &c.state)?;
+    let base = relic::store::read_mesh(repo.store(), &state.base)?;
+    let mesh = relic::ops::deform(repo.store(), &state, base.clone())?;
+    if args.color != ColorMode::None && format != Format::Ply {
+        return Err(CliError::usage(format!("{}: vertex colours need a .ply file", args.output.display())));
+    }
+    let colors: Option<Vec<relic::io::Rgb>> = match &args.color {
+        ColorMode::None => None,
+        ColorMode::Tension => {
+            let (per_vertex, _) = relic::mesh::tension::tension(&base, &mesh);
+            Some(per_vertex.iter().map(|&r| relic::mesh::tension::tension_color(r)).collect())
+        }
+        ColorMode::Weights(seg) => {
+            let internal = |e: relic::ops::retro::StepError| CliError::internal(e.into());
+            let arm = relic::ops::retro::armature(repo.store(), &state)
+                .map_err(internal)?
+                .ok_or_else(|| CliError::usage("--color weights:SEGMENT needs an armature"))?;
+            let s =
+                arm.rig.index_of(seg).ok_or_else(|| CliError::usage(format!("no segment named {seg:?}")))?;
+            let w = match state.weights {
+                Some(w) => relic::store::read_weights(repo.store(), &w)?.0,
+                None => return Err(CliError::usage("--color weights:SEGMENT needs weights")),
+            };
+            let vw = relic::rig::weights::VertexWeights::build(&arm.rig, &w, mesh.vertex_count());
+            Some(vw.normalized_for(s as u32).iter().map(|&x| weight_color(x)).collect())
+        }
+    };
     let out = if args.output.is_absolute() { args.output.clone() } else { env.cwd.join(&args.output) };
     if format == Format::Stl && !mesh.is_stl_order() {
         env.note(
@@ -52,7 +93,7 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
              .obj to keep it.",
         );
     }
-    relic::io::atomic_write(&out, |w| relic::io::write_mesh(w, &mesh, format, None))
+    relic::io::atomic_write(&out, |w| relic::io::write_mesh(w, &mesh, format, colors.as_deref()))
         .map_err(|e| CliError::input(anyhow::anyhow!("{}: cannot write: {e}", out.display())))?;
     env.note(format!(
         "wrote {} ({} vertices, {} triangles) from {}",
@@ -63,6 +104,12 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
     ));
     out!("{}", c.result);
     Ok(ExitCode::SUCCESS)
+}
+
+/// A weight as a colour: blue at 0, red at 1, linear in between.
+fn weight_color(w: f32) -> relic::io::Rgb {
+    let t = (w.clamp(0.0, 1.0) * 255.0).round() as u8;
+    [t, 0, 255 - t]
 }
 
 /// Runs `relic hash`.

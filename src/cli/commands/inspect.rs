@@ -40,6 +40,24 @@ pub fn status(env: &Env) -> CliResult<ExitCode> {
     let state = relic::store::read_state(repo.store(), &c.state)?;
     let base = relic::store::read_mesh_object(repo.store(), &state.base)?;
     let steps = relic::history::walk::first_parents(repo.store(), head.commit())?.len() as u64;
+    let arm = relic::ops::retro::armature(repo.store(), &state)
+        .map_err(|e| crate::cli::error::CliError::internal(e.into()))?;
+    let (segments, posed_segments) = match &arm {
+        Some(a) => (
+            a.rig.segments.iter().map(|s| s.name.clone()).collect(),
+            a.pose
+                .channels
+                .iter()
+                .filter(|c| !c.same_motion(&relic::rig::Channel::rest(&c.segment)))
+                .map(|c| c.segment.clone())
+                .collect(),
+        ),
+        None => (vec![], vec![]),
+    };
+    let weight_groups = match state.weights {
+        Some(w) => relic::store::read_weights_object(repo.store(), &w)?.groups.len() as u64,
+        None => 0,
+    };
     let out = StatusOutput {
         branch: match &head {
             Head::Branch(b, _) => Some(b.clone()),
@@ -53,6 +71,9 @@ pub fn status(env: &Env) -> CliResult<ExitCode> {
         vertices: base.vertex_count,
         triangles: base.triangle_count,
         steps,
+        segments,
+        weight_groups,
+        posed_segments,
     };
     if env.json {
         return env.print_json(&out).map(|_| ExitCode::SUCCESS);
@@ -65,6 +86,17 @@ pub fn status(env: &Env) -> CliResult<ExitCode> {
     out!("step     {} of this line of history", steps);
     out!("base     {} vertices, {} triangles", base.vertex_count, base.triangle_count);
     out!("result   {}", c.result);
+    if out.segments.is_empty() {
+        out!("armature none (`relic rig import` or `relic rig add`)");
+    } else {
+        out!("armature {} segments: {}", out.segments.len(), out.segments.join(", "));
+        out!("weights  {} groups", out.weight_groups);
+        if out.posed_segments.is_empty() {
+            out!("pose     rest");
+        } else {
+            out!("pose     moved: {}", out.posed_segments.join(", "));
+        }
+    }
     out!("no conflicts");
     Ok(ExitCode::SUCCESS)
 }
@@ -132,15 +164,55 @@ pub fn show(env: &Env, args: ShowArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     let id = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
     let c = repo.commit(&id)?;
-    let mesh = repo.evaluate(&c.state)?;
+    let state = relic::store::read_state(repo.store(), &c.state)?;
+    let base = relic::store::read_mesh(repo.store(), &state.base)?;
+    let mesh = relic::ops::deform(repo.store(), &state, base.clone())?;
     let stats = relic::mesh::stats(&mesh);
+    let internal = |e: relic::ops::retro::StepError| crate::cli::error::CliError::internal(e.into());
+    let arm = relic::ops::retro::armature(repo.store(), &state).map_err(internal)?;
+    let parent_arm = match c.parents.first() {
+        Some(p) => {
+            let ps = relic::store::read_state(repo.store(), &repo.commit(p)?.state)?;
+            relic::ops::retro::armature(repo.store(), &ps).map_err(internal)?
+        }
+        None => None,
+    };
+    let mut measurements = Vec::new();
+    if let Some(a) = &arm {
+        for seg in c.op.posed_segments() {
+            let before = parent_arm.as_ref().map(|p| (&p.rig, &p.pose));
+            if let Some(m) = relic::rig::measure::segment_motion(before, (&a.rig, &a.pose), &seg) {
+                measurements.push(relic::json::Measurement::new(&m, state.axes.as_ref()));
+            }
+        }
+    }
+    let moved = relic::mesh::moved_vertices(&base, &mesh) as u64;
+    let tension =
+        (state.weights.is_some() && arm.is_some()).then(|| relic::mesh::tension::tension(&base, &mesh).1);
+    let segments = arm
+        .as_ref()
+        .map(|a| {
+            a.rig
+                .segments
+                .iter()
+                .enumerate()
+                .map(|(i, s)| relic::json::SegmentMatrices {
+                    segment: s.name.clone(),
+                    pose_matrix: relic::rig::math::m4_to_rows(&a.pose.pose[i]),
+                    deform_matrix: relic::rig::math::m4_to_rows(&a.pose.deform[i]),
+                })
+                .collect()
+        })
+        .unwrap_or_default();
     let out = ShowOutput {
         commit: LogEntry::new(id, &c),
         state: c.state,
         relic_version: c.relic_version.clone(),
-        measurements: vec![],
-        provenance: Provenance { original: stats.vertices, moved: 0, reconstructed: 0 },
+        measurements,
+        provenance: Provenance { original: stats.vertices - moved, moved, reconstructed: 0 },
         mesh: stats,
+        tension,
+        segments,
     };
     if env.json {
         return env.print_json(&out).map(|_| ExitCode::SUCCESS);
@@ -194,6 +266,44 @@ pub fn show(env: &Env, args: ShowArgs) -> CliResult<ExitCode> {
         out.provenance.moved,
         out.provenance.reconstructed
     );
+    for m in &out.measurements {
+        out!();
+        out!("segment {}", m.segment);
+        if m.angle_deg > 0.0 {
+            out!(
+                "  rotation     {:.3}° about ({:.4}, {:.4}, {:.4}) (armature axes)",
+                m.angle_deg,
+                m.axis[0],
+                m.axis[1],
+                m.axis[2]
+            );
+        }
+        out!(
+            "  translation  ({:.4}, {:.4}, {:.4}) mm, distance {:.4} mm (head, armature axes)",
+            m.translation[0],
+            m.translation[1],
+            m.translation[2],
+            m.distance_mm
+        );
+        if m.scale.iter().any(|s| (s - 1.0).abs() > 1e-9) {
+            out!("  scale        {:.5}, {:.5}, {:.5}", m.scale[0], m.scale[1], m.scale[2]);
+        }
+        if let Some(w) = &m.anatomical {
+            out!("  in words     {w}");
+        }
+    }
+    if let Some(t) = &out.tension {
+        out!();
+        out!(
+            "tension  edge length ratio {:.5} .. {:.5} (mean {:.5}); {} stretched, {} shrunk of {} edges (> 0.1 %)",
+            t.min_ratio,
+            t.max_ratio,
+            t.mean_ratio,
+            t.stretched_edges,
+            t.shrunk_edges,
+            t.edges
+        );
+    }
     Ok(ExitCode::SUCCESS)
 }
 

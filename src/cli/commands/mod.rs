@@ -6,6 +6,7 @@ pub mod export;
 pub mod init;
 pub mod inspect;
 pub mod refs;
+pub mod retro;
 
 use super::error::{CliError, CliResult};
 use relic::io::ReadError;

@@ -1,0 +1,658 @@
+//! `relic rig …`, `relic weights …`, `relic pose …`, `relic axes`: recording retrodeformation.
+
+use crate::cli::Env;
+use crate::cli::error::{CliError, CliResult};
+use clap::{Args, Subcommand, ValueEnum};
+use relic::ops::Operation;
+use relic::ops::retro::{
+    self, PoseImport, PoseRequest, RigAdd, RigImport, RigSubdivide, Space, StepError, WeightsImport,
+};
+use relic::repo::Repo;
+use relic::rig::formats::{self, SegmentFile};
+use relic::rig::{RigError, blender};
+use relic::store::{self, CommitId, Source, State};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// File formats of rigs, weights and poses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FileFormat {
+    /// relic's own JSON (schema/)
+    Relic,
+    /// The files a Blender export writes (rig.json, weights.json, steps.json)
+    Blender,
+}
+
+impl FileFormat {
+    fn name(self) -> &'static str {
+        match self {
+            FileFormat::Relic => "relic",
+            FileFormat::Blender => "blender",
+        }
+    }
+}
+
+/// `relic rig …`.
+#[derive(Debug, Subcommand)]
+pub enum RigCommand {
+    /// Set the armature from a file (pose channels of segments whose names stay are kept)
+    Import {
+        /// The rig file
+        file: PathBuf,
+        /// Its format
+        #[arg(long, value_enum, default_value = "relic")]
+        format: FileFormat,
+        /// Commit message
+        #[arg(short, long)]
+        message: Option<String>,
+    },
+    /// Add a segment to the armature
+    Add(RigAddArgs),
+    /// Plastic step: split a segment, revise its weights near the new joint(s); the mesh stays put
+    Subdivide {
+        /// The segment
+        segment: String,
+        /// Number of parts
+        #[arg(long, default_value_t = 2)]
+        parts: usize,
+        /// Width of the blended weight zone around each new joint (mm)
+        #[arg(long, default_value_t = 2.0)]
+        blend: f64,
+        /// Commit message
+        #[arg(short, long)]
+        message: Option<String>,
+    },
+}
+
+/// Arguments of `relic rig add`.
+#[derive(Debug, Args)]
+pub struct RigAddArgs {
+    /// Name of the new segment
+    pub segment: String,
+    /// Head X,Y,Z (mm, armature space)
+    #[arg(long, allow_hyphen_values = true)]
+    pub head: String,
+    /// Tail X,Y,Z (mm, armature space)
+    #[arg(long, allow_hyphen_values = true)]
+    pub tail: String,
+    /// Parent segment
+    #[arg(long)]
+    pub parent: Option<String>,
+    /// Attach the head to the parent's tail
+    #[arg(long, requires = "parent")]
+    pub connect: bool,
+    /// Roll about the segment's axis (degrees)
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub roll: f32,
+    /// The segment does not deform the mesh
+    #[arg(long)]
+    pub no_deform: bool,
+    /// Commit message
+    #[arg(short, long)]
+    pub message: Option<String>,
+}
+
+/// `relic weights …`.
+#[derive(Debug, Subcommand)]
+pub enum WeightsCommand {
+    /// Set the vertex weights from a file
+    Import {
+        /// The weights file
+        file: PathBuf,
+        /// Its format
+        #[arg(long, value_enum, default_value = "relic")]
+        format: FileFormat,
+        /// Commit message
+        #[arg(short, long)]
+        message: Option<String>,
+    },
+    /// Weigh each fragment (connected component) to its segment, blending across fracture zones
+    Auto {
+        /// Width of the blend zone between segments sharing a fragment (mm)
+        #[arg(long, default_value_t = 2.0)]
+        blend: f64,
+        /// Commit message
+        #[arg(short, long)]
+        message: Option<String>,
+    },
+}
+
+/// `relic pose …`.
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct PoseArgs {
+    #[command(subcommand)]
+    pub import: Option<PoseSub>,
+    /// The segment to move
+    pub segment: Option<String>,
+    /// Translate by X,Y,Z (mm)
+    #[arg(long, allow_hyphen_values = true)]
+    pub translate: Option<String>,
+    /// Rotate by DEG degrees about AXIS (X, -Y, 0,0.3,1, or dorsal, lateral, … with `relic axes`)
+    #[arg(long, value_name = "AXIS:DEG", allow_hyphen_values = true)]
+    pub rotate: Option<String>,
+    /// Rotate by the quaternion W,X,Y,Z
+    #[arg(long, value_name = "W,X,Y,Z", allow_hyphen_values = true)]
+    pub quat: Option<String>,
+    /// Scale by S or SX,SY,SZ
+    #[arg(long, allow_hyphen_values = true)]
+    pub scale: Option<String>,
+    /// The frame the vectors are given in
+    #[arg(long, value_enum)]
+    pub space: Option<SpaceArg>,
+    /// Commit message
+    #[arg(short, long)]
+    pub message: Option<String>,
+}
+
+/// `relic pose import`.
+#[derive(Debug, Subcommand)]
+pub enum PoseSub {
+    /// Record every step of a pose file as a commit
+    Import {
+        /// The pose file (relic) or steps.json (blender)
+        file: PathBuf,
+        /// Its format
+        #[arg(long, value_enum, default_value = "relic")]
+        format: FileFormat,
+    },
+}
+
+/// Frames for `--space`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SpaceArg {
+    /// The segment's own channel axes
+    Local,
+    /// The armature's axes
+    Armature,
+    /// x anterior, y dorsal, z lateral (set by `relic axes`)
+    Anatomical,
+}
+
+/// Arguments of `relic axes`.
+#[derive(Debug, Args)]
+pub struct AxesArgs {
+    /// The armature axis pointing anteriorly (+X, -X, +Y, -Y, +Z, -Z)
+    #[arg(long, allow_hyphen_values = true)]
+    pub anterior: String,
+    /// The armature axis pointing dorsally
+    #[arg(long, allow_hyphen_values = true)]
+    pub dorsal: String,
+    /// The armature axis pointing laterally (default: anterior × dorsal)
+    #[arg(long, allow_hyphen_values = true)]
+    pub lateral: Option<String>,
+    /// Commit message
+    #[arg(short, long)]
+    pub message: Option<String>,
+}
+
+fn step_err(e: StepError) -> CliError {
+    match e {
+        StepError::Store(s) => CliError::from(s),
+        other => CliError::input(other.into()),
+    }
+}
+
+fn rig_err(path: &Path) -> impl Fn(RigError) -> CliError + '_ {
+    move |e| CliError::input(anyhow::anyhow!("{}: {e}", path.display()))
+}
+
+fn head_state(repo: &Repo) -> CliResult<(CommitId, State)> {
+    let head = repo.head()?.commit();
+    let c = repo.commit(&head)?;
+    Ok((head, store::read_state(repo.store(), &c.state)?))
+}
+
+/// Reads a file named on the command line; returns its text and its source record.
+fn read_file(env: &Env, file: &Path) -> CliResult<(PathBuf, String, Source)> {
+    let path = if file.is_absolute() { file.to_path_buf() } else { env.cwd.join(file) };
+    let bytes = std::fs::read(&path)
+        .map_err(|e| CliError::input(anyhow::anyhow!("{}: cannot read: {e}", path.display())))?;
+    let text = String::from_utf8(bytes.clone())
+        .map_err(|_| CliError::input(anyhow::anyhow!("{}: not UTF-8 text", path.display())))?;
+    let source = Source {
+        file: path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+        blake3: blake3::hash(&bytes).to_hex().to_string(),
+    };
+    Ok((path, text, source))
+}
+
+/// Records a commit on HEAD and prints it.
+pub fn record(env: &Env, repo: &Repo, op: Operation, state: &State, message: &str) -> CliResult<CommitId> {
+    let id = repo.record(op, state, message, &env.context()?)?;
+    let c = repo.commit(&id)?;
+    if !env.json {
+        out!("{} {}", id.0.short(12), c.op.summary());
+    }
+    Ok(id)
+}
+
+fn print_json_commit(env: &Env, repo: &Repo, ids: &[CommitId]) -> CliResult<()> {
+    if env.json {
+        let entries: Vec<_> = ids
+            .iter()
+            .map(|id| repo.commit(id).map(|c| relic::json::LogEntry::new(*id, &c)))
+            .collect::<Result<_, _>>()?;
+        env.print_json(&entries)?;
+    }
+    Ok(())
+}
+
+fn import_rig(
+    env: &Env,
+    repo: &Repo,
+    state: &State,
+    file: &Path,
+    format: FileFormat,
+    message: Option<String>,
+) -> CliResult<(CommitId, State)> {
+    let (path, text, source) = read_file(env, file)?;
+    let rig = match format {
+        FileFormat::Blender => blender::read_rig(&text),
+        FileFormat::Relic => formats::read_rig(&text),
+    }
+    .map_err(rig_err(&path))?;
+    let segments = rig.segments.iter().map(|s| s.name.clone()).collect();
+    let (next, kept) = retro::import_rig(repo.store(), state, rig, Some(source.clone())).map_err(step_err)?;
+    let op = Operation::RigImport(RigImport {
+        source: source.file.clone(),
+        format: format.name().into(),
+        source_blake3: source.blake3,
+        segments,
+        kept_pose: kept,
+    });
+    let msg = message.unwrap_or_else(|| format!("rig import {}", source.file));
+    Ok((record(env, repo, op, &next, &msg)?, next))
+}
+
+fn import_weights(
+    env: &Env,
+    repo: &Repo,
+    state: &State,
+    file: &Path,
+    format: FileFormat,
+    message: Option<String>,
+) -> CliResult<(CommitId, State)> {
+    let (path, text, source) = read_file(env, file)?;
+    let (weights, stated) = match format {
+        FileFormat::Blender => blender::read_weights(&text),
+        FileFormat::Relic => formats::read_weights(&text),
+    }
+    .map_err(rig_err(&path))?;
+    let base = store::read_mesh_object(repo.store(), &state.base)?;
+    if let Some(n) = stated {
+        if n != base.vertex_count {
+            return Err(CliError::input(anyhow::anyhow!(
+                "{}: the weights are for {n} vertices, the delineated mesh has {}",
+                path.display(),
+                base.vertex_count
+            )));
+        }
+    }
+    let unused = match retro::armature(repo.store(), state).map_err(step_err)? {
+        Some(a) => weights
+            .groups
+            .iter()
+            .filter(|g| a.rig.index_of(&g.name).is_none_or(|i| !a.rig.segments[i].deform))
+            .map(|g| g.name.clone())
+            .collect(),
+        None => vec![],
+    };
+    let next =
+        retro::set_weights(repo.store(), state, &weights, Some(source.clone())).map_err(|e| match e {
+            StepError::Rig(r) => rig_err(&path)(r),
+            other => step_err(other),
+        })?;
+    let op = Operation::WeightsImport(WeightsImport {
+        source: source.file.clone(),
+        format: format.name().into(),
+        source_blake3: source.blake3,
+        groups: weights.groups.len() as u64,
+        entries: weights.groups.iter().map(|g| g.weights.len() as u64).sum(),
+        unused_groups: unused,
+    });
+    let msg = message.unwrap_or_else(|| format!("weights import {}", source.file));
+    Ok((record(env, repo, op, &next, &msg)?, next))
+}
+
+fn parse_vec<const N: usize>(s: &str, what: &str) -> CliResult<[f64; N]> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != N {
+        return Err(CliError::usage(format!("{what} {s:?}: expected {N} comma-separated numbers")));
+    }
+    let mut out = [0f64; N];
+    for (o, p) in out.iter_mut().zip(parts) {
+        *o = p
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| CliError::usage(format!("{what} {s:?}: {p:?} is not a finite number")))?;
+    }
+    Ok(out)
+}
+
+/// Runs `relic rig …`.
+pub fn rig(env: &Env, cmd: RigCommand) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    let (_, state) = head_state(&repo)?;
+    let id = match cmd {
+        RigCommand::Import { file, format, message } => {
+            import_rig(env, &repo, &state, &file, format, message)?.0
+        }
+        RigCommand::Add(a) => {
+            let head = parse_vec::<3>(&a.head, "--head")?.map(|x| x as f32);
+            let tail = parse_vec::<3>(&a.tail, "--tail")?.map(|x| x as f32);
+            if !a.roll.is_finite() {
+                return Err(CliError::usage("--roll must be a finite number of degrees"));
+            }
+            let file = SegmentFile {
+                name: a.segment.clone(),
+                head,
+                tail,
+                roll_deg: a.roll,
+                parent: a.parent.clone(),
+                connect: a.connect,
+                inherit_rotation: true,
+                inherit_scale: Default::default(),
+                local_location: true,
+                deform: !a.no_deform,
+            };
+            let seg = relic::rig::Segment {
+                name: file.name.clone(),
+                head,
+                tail,
+                roll: formats::radians(a.roll),
+                parent: file.parent.clone(),
+                connect: file.connect,
+                inherit_rotation: true,
+                inherit_scale: Default::default(),
+                local_location: true,
+                deform: file.deform,
+            };
+            let next = retro::add_segment(repo.store(), &state, seg).map_err(step_err)?;
+            let msg = a.message.unwrap_or_else(|| format!("rig add {}", a.segment));
+            record(env, &repo, Operation::RigAdd(RigAdd { segment: file }), &next, &msg)?
+        }
+        RigCommand::Subdivide { segment, parts, blend, message } => {
+            if !(2..=64).contains(&parts) {
+                return Err(CliError::usage(format!("--parts {parts}: give 2 to 64 parts")));
+            }
+            let (next, names) =
+                retro::subdivide(repo.store(), &state, &segment, parts, blend).map_err(step_err)?;
+            let op = Operation::RigSubdivide(RigSubdivide {
+                segment: segment.clone(),
+                parts: parts as u32,
+                blend_mm: blend,
+                new_segments: names,
+            });
+            let msg = message.unwrap_or_else(|| format!("subdivide {segment} into {parts}"));
+            record(env, &repo, op, &next, &msg)?
+        }
+    };
+    print_json_commit(env, &repo, &[id])?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `relic weights …`.
+pub fn weights(env: &Env, cmd: WeightsCommand) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    let (_, state) = head_state(&repo)?;
+    let id = match cmd {
+        WeightsCommand::Import { file, format, message } => {
+            import_weights(env, &repo, &state, &file, format, message)?.0
+        }
+        WeightsCommand::Auto { blend, message } => {
+            let (next, op) = retro::auto_weights(repo.store(), &state, blend).map_err(step_err)?;
+            let msg = message.unwrap_or_else(|| format!("automatic weights (blend {blend} mm)"));
+            record(env, &repo, Operation::WeightsAuto(op), &next, &msg)?
+        }
+    };
+    print_json_commit(env, &repo, &[id])?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Parses `--rotate AXIS:DEG`: returns the axis as given, its vector and the space it implies.
+fn parse_rotate(s: &str) -> CliResult<(String, [f64; 3], f64, Option<Space>)> {
+    let (axis, deg) = s.rsplit_once(':').ok_or_else(|| {
+        CliError::usage(format!("--rotate {s:?}: expected AXIS:DEG, e.g. Z:8.2 or 0,0.3,1:-5"))
+    })?;
+    let deg: f64 = deg
+        .trim()
+        .parse()
+        .ok()
+        .filter(|d: &f64| d.is_finite())
+        .ok_or_else(|| CliError::usage(format!("--rotate {s:?}: {deg:?} is not an angle in degrees")))?;
+    let anatomical = match axis.trim().to_ascii_lowercase().as_str() {
+        "anterior" => Some([1.0, 0.0, 0.0]),
+        "posterior" => Some([-1.0, 0.0, 0.0]),
+        "dorsal" => Some([0.0, 1.0, 0.0]),
+        "ventral" => Some([0.0, -1.0, 0.0]),
+        "lateral" => Some([0.0, 0.0, 1.0]),
+        "medial" => Some([0.0, 0.0, -1.0]),
+        _ => None,
+    };
+    if let Some(v) = anatomical {
+        return Ok((axis.trim().to_string(), v, deg, Some(Space::Anatomical)));
+    }
+    if let Some(v) = retro::parse_axis(axis.trim()) {
+        return Ok((axis.trim().to_string(), v.map(f64::from), deg, None));
+    }
+    let v = parse_vec::<3>(axis, "--rotate axis")?;
+    Ok((axis.trim().to_string(), v, deg, None))
+}
+
+/// Runs `relic pose`.
+pub fn pose(env: &Env, args: PoseArgs) -> CliResult<ExitCode> {
+    if let Some(PoseSub::Import { file, format }) = args.import {
+        return pose_import(env, &file, format);
+    }
+    let segment = args
+        .segment
+        .ok_or_else(|| CliError::usage("relic pose needs a SEGMENT (or `relic pose import FILE`)"))?;
+    if args.translate.is_none() && args.rotate.is_none() && args.quat.is_none() && args.scale.is_none() {
+        return Err(CliError::usage("relic pose needs --translate, --rotate, --quat or --scale"));
+    }
+    let repo = env.repo()?;
+    let (_, state) = head_state(&repo)?;
+    let mut space = args.space.map(|s| match s {
+        SpaceArg::Local => Space::Local,
+        SpaceArg::Armature => Space::Armature,
+        SpaceArg::Anatomical => Space::Anatomical,
+    });
+    let rotate = args.rotate.as_deref().map(parse_rotate).transpose()?;
+    if let Some((ref given, _, _, Some(implied))) = rotate {
+        match space {
+            None => space = Some(implied),
+            Some(s) if s != implied => {
+                return Err(CliError::usage(format!(
+                    "--rotate {given}: an anatomical axis needs --space anatomical"
+                )));
+            }
+            _ => {}
+        }
+    }
+    let scale = match args.scale.as_deref() {
+        None => None,
+        Some(s) if !s.contains(',') => {
+            let v: f64 = s
+                .trim()
+                .parse()
+                .ok()
+                .filter(|v: &f64| v.is_finite())
+                .ok_or_else(|| CliError::usage(format!("--scale {s:?} is not a number")))?;
+            Some([v; 3])
+        }
+        Some(s) => Some(parse_vec::<3>(s, "--scale")?),
+    };
+    let req = PoseRequest {
+        segment: segment.clone(),
+        space: space.unwrap_or(Space::Local),
+        translate: args.translate.as_deref().map(|t| parse_vec::<3>(t, "--translate")).transpose()?,
+        rotate: rotate.map(|(g, v, d, _)| (g, v, d)),
+        quaternion: args.quat.as_deref().map(|q| parse_vec::<4>(q, "--quat")).transpose()?,
+        scale,
+    };
+    let change = retro::pose_change(repo.store(), &state, &req).map_err(step_err)?;
+    let (next, _) =
+        retro::set_channels(repo.store(), &state, std::slice::from_ref(&change.channel)).map_err(step_err)?;
+    let msg = args.message.unwrap_or_else(|| change.describe());
+    let id = record(env, &repo, Operation::Pose(retro::PoseStep { changes: vec![change] }), &next, &msg)?;
+    print_json_commit(env, &repo, &[id])?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn pose_import(env: &Env, file: &Path, format: FileFormat) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    let (path, text, source) = read_file(env, file)?;
+    let folder = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mut ids = Vec::new();
+    let (_, mut state) = head_state(&repo)?;
+    match format {
+        FileFormat::Blender => {
+            let mut steps = blender::read_steps(&text).map_err(rig_err(&path))?;
+            steps.sort_by_key(|s| s.index);
+            // Check every step names only segments of its rig before recording anything.
+            for step in steps.iter().filter(|s| s.index >= 1) {
+                if step.pose.is_empty() {
+                    return Err(CliError::input(anyhow::anyhow!(
+                        "{}: step {} sets no channel",
+                        path.display(),
+                        step.index
+                    )));
+                }
+                for (name, ch) in &step.pose {
+                    blender::channel(name, ch).map_err(rig_err(&path))?;
+                }
+            }
+            for step in steps.into_iter().filter(|s| s.index >= 1) {
+                let current = retro::armature(repo.store(), &state).map_err(step_err)?;
+                if let Some(rf) = &step.rig_file {
+                    let digest = blake3::hash(&std::fs::read(folder.join(rf)).map_err(|e| {
+                        CliError::input(anyhow::anyhow!("{}: cannot read: {e}", folder.join(rf).display()))
+                    })?)
+                    .to_hex()
+                    .to_string();
+                    if current.as_ref().and_then(|a| a.source.as_ref()).map(|s| s.blake3.as_str())
+                        != Some(digest.as_str())
+                    {
+                        let (id, next) =
+                            import_rig(env, &repo, &state, &folder.join(rf), FileFormat::Blender, None)?;
+                        ids.push(id);
+                        state = next;
+                    }
+                }
+                if let Some(wf) = &step.weights_file {
+                    let digest = blake3::hash(&std::fs::read(folder.join(wf)).map_err(|e| {
+                        CliError::input(anyhow::anyhow!("{}: cannot read: {e}", folder.join(wf).display()))
+                    })?)
+                    .to_hex()
+                    .to_string();
+                    let cur = match state.weights {
+                        Some(w) => store::read_weights_object(repo.store(), &w)?.source.map(|s| s.blake3),
+                        None => None,
+                    };
+                    if cur.as_deref() != Some(digest.as_str()) {
+                        let (id, next) =
+                            import_weights(env, &repo, &state, &folder.join(wf), FileFormat::Blender, None)?;
+                        ids.push(id);
+                        state = next;
+                    }
+                }
+                let a = retro::armature(repo.store(), &state).map_err(step_err)?.ok_or_else(|| {
+                    CliError::input(anyhow::anyhow!(
+                        "{}: step {} needs a rig; import one first",
+                        path.display(),
+                        step.index
+                    ))
+                })?;
+                let mut channels = Vec::new();
+                for s in &a.rig.segments {
+                    if let Some(c) = step.pose.get(&s.name) {
+                        channels.push(blender::channel(&s.name, c).map_err(rig_err(&path))?);
+                    }
+                }
+                for name in step.pose.keys() {
+                    if a.rig.index_of(name).is_none() {
+                        return Err(CliError::input(anyhow::anyhow!(
+                            "{}: step {} poses {name:?}, which the rig does not have",
+                            path.display(),
+                            step.index
+                        )));
+                    }
+                }
+                let (next, moved) = retro::set_channels(repo.store(), &state, &channels).map_err(step_err)?;
+                let op = Operation::PoseImport(PoseImport {
+                    source: source.file.clone(),
+                    format: "blender".into(),
+                    source_blake3: source.blake3.clone(),
+                    step: step.index,
+                    description: step.description.clone(),
+                    segments: moved,
+                });
+                ids.push(record(env, &repo, op, &next, &step.name)?);
+                state = next;
+            }
+        }
+        FileFormat::Relic => {
+            let f = formats::read_pose(&text).map_err(rig_err(&path))?;
+            let a = retro::armature(repo.store(), &state).map_err(step_err)?.ok_or_else(|| {
+                CliError::input(anyhow::anyhow!(
+                    "{}: no armature yet; `relic rig import` first",
+                    path.display()
+                ))
+            })?;
+            // Build every step's channels first, so a bad step records nothing.
+            let mut current = a.pose.channels.clone();
+            let mut planned = Vec::new();
+            for (k, step) in f.steps.iter().enumerate() {
+                let mut changed = Vec::new();
+                for (name, cf) in &step.channels {
+                    let i = a.rig.index_of(name).ok_or_else(|| {
+                        CliError::input(anyhow::anyhow!(
+                            "{}: step {} ({:?}) poses unknown segment {name:?}",
+                            path.display(),
+                            k + 1,
+                            step.name
+                        ))
+                    })?;
+                    let mut ch = current[i].clone();
+                    formats::apply_channel(&mut ch, cf).map_err(rig_err(&path))?;
+                    current[i] = ch.clone();
+                    changed.push(ch);
+                }
+                planned.push((step.name.clone(), changed));
+            }
+            for (k, (name, changed)) in planned.into_iter().enumerate() {
+                let (next, moved) = retro::set_channels(repo.store(), &state, &changed).map_err(step_err)?;
+                let op = Operation::PoseImport(PoseImport {
+                    source: source.file.clone(),
+                    format: "relic".into(),
+                    source_blake3: source.blake3.clone(),
+                    step: k as u64 + 1,
+                    description: None,
+                    segments: moved,
+                });
+                ids.push(record(env, &repo, op, &next, &name)?);
+                state = next;
+            }
+        }
+    }
+    print_json_commit(env, &repo, &ids)?;
+    env.note(format!("{} commit(s) recorded from {}", ids.len(), path.display()));
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `relic axes`.
+pub fn axes(env: &Env, args: AxesArgs) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    let (_, state) = head_state(&repo)?;
+    let op = retro::make_axes(&args.anterior, &args.dorsal, args.lateral.as_deref())
+        .map_err(|e| CliError::usage(e.to_string()))?;
+    let next = State { axes: Some(op.axes), ..state };
+    let msg = args.message.unwrap_or_else(|| {
+        format!("anatomical axes: anterior {}, dorsal {}, lateral {}", op.anterior, op.dorsal, op.lateral)
+    });
+    let id = record(env, &repo, Operation::Axes(op), &next, &msg)?;
+    print_json_commit(env, &repo, &[id])?;
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,109 @@
+//! Tension: how much each edge of a result is stretched or shrunk against the delineated mesh,
+//! and the paper's two-colour tension map (stretched yellow, shrunk blue, unchanged black).
+
+use super::Mesh;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// An edge whose length ratio is within this of 1 counts as unchanged.
+pub const UNCHANGED: f64 = 1e-3;
+/// The ratio deviation at which the colour map saturates (5 %).
+pub const SATURATION: f64 = 0.05;
+
+/// Edge-length statistics of a result against its base.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct TensionStats {
+    /// Smallest edge-length ratio (result / base).
+    pub min_ratio: f64,
+    /// Largest ratio: the maximum edge stretch.
+    pub max_ratio: f64,
+    /// Mean ratio over edges.
+    pub mean_ratio: f64,
+    /// Edges stretched by more than 0.1 %.
+    pub stretched_edges: u64,
+    /// Edges shrunk by more than 0.1 %.
+    pub shrunk_edges: u64,
+    /// Edges in all.
+    pub edges: u64,
+}
+
+/// Per-vertex tension: the mean length ratio of the vertex's edges (1 for an isolated vertex),
+/// and the statistics over edges. `base` and `result` must share their triangles.
+pub fn tension(base: &Mesh, result: &Mesh) -> (Vec<f64>, TensionStats) {
+    let edges = super::edge_use_counts(base);
+    let (bp, rp) = (base.positions(), result.positions());
+    let len = |p: &[[f32; 3]], a: u32, b: u32| {
+        let (x, y) = (p[a as usize], p[b as usize]);
+        (0..3).map(|k| (f64::from(x[k]) - f64::from(y[k])).powi(2)).sum::<f64>().sqrt()
+    };
+    let mut sum = vec![0f64; base.vertex_count()];
+    let mut count = vec![0u32; base.vertex_count()];
+    let mut st = TensionStats {
+        min_ratio: f64::INFINITY,
+        max_ratio: 0.0,
+        mean_ratio: 0.0,
+        stretched_edges: 0,
+        shrunk_edges: 0,
+        edges: 0,
+    };
+    let mut total = 0f64;
+    for &((a, b), _) in &edges {
+        let l0 = len(bp, a, b);
+        if l0 <= 0.0 {
+            continue;
+        }
+        let r = len(rp, a, b) / l0;
+        st.min_ratio = st.min_ratio.min(r);
+        st.max_ratio = st.max_ratio.max(r);
+        total += r;
+        st.edges += 1;
+        if r > 1.0 + UNCHANGED {
+            st.stretched_edges += 1;
+        } else if r < 1.0 - UNCHANGED {
+            st.shrunk_edges += 1;
+        }
+        for v in [a, b] {
+            sum[v as usize] += r;
+            count[v as usize] += 1;
+        }
+    }
+    if st.edges == 0 {
+        st.min_ratio = 1.0;
+        st.max_ratio = 1.0;
+    }
+    st.mean_ratio = if st.edges > 0 { total / st.edges as f64 } else { 1.0 };
+    let per_vertex =
+        sum.iter().zip(&count).map(|(s, &c)| if c > 0 { s / f64::from(c) } else { 1.0 }).collect();
+    (per_vertex, st)
+}
+
+/// The paper's tension colours: a ratio above 1 is yellow, below 1 blue, 1 black; the colour
+/// grows linearly with |ratio − 1| and saturates at ±5 %; within ±0.1 % it is black.
+pub fn tension_color(ratio: f64) -> [u8; 3] {
+    let d = ratio - 1.0;
+    if d.abs() <= UNCHANGED {
+        return [0, 0, 0];
+    }
+    let t = ((d.abs() / SATURATION).min(1.0) * 255.0).round() as u8;
+    if d > 0.0 { [t, t, 0] } else { [0, 0, t] }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stretching_one_edge() {
+        let base =
+            Mesh::new(vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], vec![[0, 1, 2]]).expect("mesh");
+        let moved = base.with_positions(vec![[0.0; 3], [1.1, 0.0, 0.0], [0.0, 1.0, 0.0]]).expect("mesh");
+        let (v, st) = tension(&base, &moved);
+        assert_eq!(st.edges, 3);
+        assert!((st.max_ratio - 1.1).abs() < 1e-6);
+        assert_eq!((st.stretched_edges, st.shrunk_edges), (2, 0));
+        assert!(v[2] > 1.0 && v[0] > 1.0);
+        assert_eq!(tension_color(1.0), [0, 0, 0]);
+        assert_eq!(tension_color(1.2), [255, 255, 0]);
+        assert_eq!(tension_color(0.975), [0, 0, 128]);
+    }
+}
