@@ -223,5 +223,8 @@ pub fn schemas() -> Vec<(&'static str, schemars::Schema)> {
         ("hash.schema.json", schemars::schema_for!(HashOutput)),
         ("fsck.schema.json", schemars::schema_for!(FsckOutput)),
         ("demo-truth.schema.json", schemars::schema_for!(crate::demo::GroundTruth)),
+        ("rig.schema.json", schemars::schema_for!(crate::rig::formats::RigFile)),
+        ("weights.schema.json", schemars::schema_for!(crate::rig::formats::WeightsFile)),
+        ("pose.schema.json", schemars::schema_for!(crate::rig::formats::PoseFile)),
     ]
 }
