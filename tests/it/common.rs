@@ -63,6 +63,11 @@ impl TestEnv {
 
     /// Runs `relic ARGS` in `cwd`.
     pub fn run_in(&self, cwd: &Path, args: &[&str]) -> Output {
+        self.run_with(cwd, args, &[])
+    }
+
+    /// Runs `relic ARGS` in `cwd` with extra environment variables.
+    pub fn run_with(&self, cwd: &Path, args: &[&str], vars: &[(&str, &str)]) -> Output {
         let out = Command::new(env!("CARGO_BIN_EXE_relic"))
             .args(args)
             .current_dir(cwd)
@@ -71,6 +76,7 @@ impl TestEnv {
             .env("HOME", self.path())
             .env("RELIC_AUTHOR", AUTHOR)
             .env("RELIC_TIMESTAMP", TIME)
+            .envs(vars.iter().copied())
             .stdin(std::process::Stdio::null())
             .output()
             .expect("run relic");

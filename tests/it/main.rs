@@ -5,6 +5,7 @@ mod test_blender;
 mod test_cli;
 mod test_io;
 mod test_repo;
+mod test_retro;
 mod test_schema;
 mod test_store;
 

@@ -56,7 +56,7 @@ pub enum RigCommand {
         #[arg(long, default_value_t = 2)]
         parts: usize,
         /// Width of the blended weight zone around each new joint (mm)
-        #[arg(long, default_value_t = 2.0)]
+        #[arg(long, default_value_t = 2.0, allow_hyphen_values = true)]
         blend: f64,
         /// Commit message
         #[arg(short, long)]
@@ -109,7 +109,7 @@ pub enum WeightsCommand {
     /// Weigh each fragment (connected component) to its segment, blending across fracture zones
     Auto {
         /// Width of the blend zone between segments sharing a fragment (mm)
-        #[arg(long, default_value_t = 2.0)]
+        #[arg(long, default_value_t = 2.0, allow_hyphen_values = true)]
         blend: f64,
         /// Commit message
         #[arg(short, long)]

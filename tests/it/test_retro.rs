@@ -1,0 +1,353 @@
+//! Retrodeformation through the command line: every Blender oracle case replayed as a user
+//! would, plastic steps, inverse poses, automatic weights, measurements and bad input.
+
+use crate::common::{TestEnv, fixture};
+use relic::mesh::Mesh;
+use serde_json::Value;
+use std::path::Path;
+
+fn json(out: &str) -> Value {
+    serde_json::from_str(out).expect("valid JSON")
+}
+
+fn read_mesh(p: &Path) -> Mesh {
+    relic::io::read_mesh(p).expect("mesh").0
+}
+
+fn max_diff(a: &Mesh, b: &Mesh) -> f64 {
+    assert_eq!(a.vertex_count(), b.vertex_count());
+    a.positions()
+        .iter()
+        .zip(b.positions())
+        .flat_map(|(p, q)| (0..3).map(move |k| (f64::from(p[k]) - f64::from(q[k])).abs()))
+        .fold(0.0, f64::max)
+}
+
+/// `init base.obj`, `rig import`, `weights import` (Blender's step 0), `pose import steps.json`.
+fn replay(env: &TestEnv, case: &str) -> Vec<Value> {
+    let dir = fixture(&format!("blender/{case}"));
+    let d = |f: &str| dir.join(f).display().to_string();
+    env.run(&["init", &d("base.obj")]).ok();
+    env.run(&["rig", "import", "--format", "blender", &d("rig.json")]).ok();
+    env.run(&["weights", "import", "--format", "blender", &d("weights.json")]).ok();
+    env.run(&["pose", "import", "--format", "blender", &d("steps.json")]).ok();
+    let log = json(env.run(&["log", "--json"]).ok());
+    log.as_array().expect("log").clone()
+}
+
+/// Replays an oracle case and compares every step's export and pose matrices with Blender's.
+/// Returns (max vertex error, bit-exact steps, steps).
+fn check_case(case: &str) -> (f64, usize, usize) {
+    let env = TestEnv::new();
+    let log = replay(&env, case);
+    let dir = fixture(&format!("blender/{case}"));
+    let steps = json(&std::fs::read_to_string(dir.join("steps.json")).expect("steps"));
+    let posed = json(&std::fs::read_to_string(dir.join("pose_matrices.json")).expect("pose matrices"));
+    let base = read_mesh(&dir.join("base.obj"));
+    let max_coord = base.positions().iter().flatten().fold(0f32, |m, v| m.max(v.abs())) as f64;
+    let tol = 1e-6 * max_coord;
+    let mut worst = 0f64;
+    let mut exact = 0;
+    let steps = steps["steps"].as_array().expect("steps");
+    for step in steps {
+        let index = step["index"].as_u64().expect("index");
+        let name = step["name"].as_str().expect("name");
+        // Step 0 (rest) is the weights import; each later step is the commit named after it.
+        let commit = if index == 0 {
+            log.iter().rev().find(|c| c["op"]["kind"] == "weights-import").expect("weights import")
+        } else {
+            log.iter().find(|c| c["message"] == name).unwrap_or_else(|| panic!("no commit for step {name}"))
+        };
+        let id = commit["id"].as_str().expect("id");
+        let out = env.path().join(format!("step_{index:02}.obj"));
+        env.run(&["export", id, "-o", out.to_str().expect("path")]).ok();
+        let ours = read_mesh(&out);
+        let theirs = read_mesh(&dir.join(format!("deformed_{index:02}.obj")));
+        let err = max_diff(&ours, &theirs);
+        assert!(err <= tol, "{case} step {index} ({name}): max vertex error {err:e} mm > {tol:e}");
+        worst = worst.max(err);
+        exact += usize::from(ours == theirs);
+        let show = json(env.run(&["show", id, "--json"]).ok());
+        for seg in show["segments"].as_array().expect("segments") {
+            let bone =
+                &posed["steps"][index as usize]["bones"][seg["segment"].as_str().expect("name")]["matrix"];
+            for r in 0..4 {
+                for c in 0..4 {
+                    let (a, b) =
+                        (seg["pose_matrix"][r][c].as_f64().expect("f"), bone[r][c].as_f64().expect("f"));
+                    assert!(
+                        (a - b).abs() <= tol.max(1e-6),
+                        "{case} step {index} {} pose matrix [{r}][{c}]: {a} vs {b}",
+                        seg["segment"]
+                    );
+                }
+            }
+        }
+    }
+    env.run(&["verify", "--all"]).ok();
+    env.run(&["fsck"]).ok();
+    (worst, exact, steps.len())
+}
+
+#[test]
+fn oracle_rib_replays_through_the_cli() {
+    let (err, exact, n) = check_case("rib");
+    eprintln!("rib: max vertex error {err:e} mm; {exact}/{n} steps bit-exact");
+    assert_eq!(exact, n, "the rib case is bit-exact");
+}
+
+#[test]
+fn oracle_frontal_with_its_stage_b_rig_replays_through_the_cli() {
+    let (err, exact, n) = check_case("frontal");
+    eprintln!("frontal: max vertex error {err:e} mm; {exact}/{n} steps bit-exact");
+    assert_eq!(exact, n, "the frontal case is bit-exact");
+}
+
+#[test]
+fn oracle_edge_replays_through_the_cli() {
+    let (err, exact, n) = check_case("edge");
+    eprintln!("edge: max vertex error {err:e} mm; {exact}/{n} steps bit-exact");
+    // One near -Y bone's roll goes through atan2f, where the libm crate and glibc differ by
+    // one ulp; every other step is bit-exact.
+    assert!(exact >= n - 2, "{exact}/{n} bit-exact");
+}
+
+#[test]
+fn the_frontal_stage_b_rig_and_weights_are_imported_from_the_steps_folder() {
+    let env = TestEnv::new();
+    let log = replay(&env, "frontal");
+    let kinds: Vec<&str> = log.iter().rev().map(|c| c["op"]["kind"].as_str().expect("kind")).collect();
+    let b = kinds.iter().position(|k| *k == "rig-import").expect("first rig import");
+    assert_eq!(kinds.iter().filter(|k| **k == "rig-import").count(), 2, "{kinds:?}");
+    assert_eq!(kinds.iter().filter(|k| **k == "weights-import").count(), 2, "{kinds:?}");
+    assert_eq!(kinds.iter().filter(|k| **k == "pose-import").count(), 9);
+    assert_eq!(b, 1);
+    let st = json(env.run(&["status", "--json"]).ok());
+    assert_eq!(st["segments"].as_array().expect("segments").len(), 9);
+}
+
+/// A rib restored in Blender, replayed, then one segment subdivided: the mesh must not move.
+#[test]
+fn subdivide_never_moves_the_mesh() {
+    let env = TestEnv::new();
+    replay(&env, "rib");
+    env.run(&["export", "-o", "before.ply"]).ok();
+    env.run(&["rig", "subdivide", "seg3", "--parts", "3", "--blend", "2"]).ok();
+    env.run(&["export", "-o", "after.ply"]).ok();
+    let st = json(env.run(&["status", "--json"]).ok());
+    let segs: Vec<&str> =
+        st["segments"].as_array().expect("segs").iter().map(|s| s.as_str().expect("s")).collect();
+    assert_eq!(segs, ["seg1", "seg2", "seg3", "seg3.001", "seg3.002", "seg4", "seg5", "seg6"]);
+    let before = read_mesh(&env.path().join("before.ply"));
+    let after = read_mesh(&env.path().join("after.ply"));
+    let d = max_diff(&before, &after);
+    // Float32 rounding of the new chain only: within 1e-6 of the largest coordinate (6e-5 mm).
+    let max_coord = before.positions().iter().flatten().fold(0f32, |m, v| m.max(v.abs())) as f64;
+    assert!(d <= 1e-6 * max_coord, "subdividing moved the mesh by {d} mm");
+    // The new subsegment bends the rib plastically, and its weights carry the bend.
+    env.run(&["pose", "seg3.001", "--rotate", "X:5"]).ok();
+    env.run(&["export", "-o", "bent.ply"]).ok();
+    assert!(max_diff(&after, &read_mesh(&env.path().join("bent.ply"))) > 0.1);
+    let show = json(env.run(&["show", "HEAD~1", "--json"]).ok());
+    assert_eq!(show["op"]["kind"], "rig-subdivide");
+    assert_eq!(show["op"]["new_segments"], serde_json::json!(["seg3.001", "seg3.002"]));
+    env.run(&["verify", "--all"]).ok();
+}
+
+#[test]
+fn a_pose_and_its_inverse_return_to_the_start() {
+    let env = TestEnv::new();
+    replay(&env, "rib");
+    env.run(&["export", "-o", "start.ply"]).ok();
+    env.run(&["pose", "seg4", "--rotate", "0.2,0.3,1:12.5", "--translate", "1.5,-2,0.25", "--scale", "1.02"])
+        .ok();
+    env.run(&["export", "-o", "moved.ply"]).ok();
+    env.run(&["pose", "seg4", "--translate", "-1.5,2,-0.25"]).ok();
+    env.run(&["pose", "seg4", "--rotate", "0.2,0.3,1:-12.5"]).ok();
+    env.run(&["pose", "seg4", "--scale", &format!("{}", 1.0 / 1.02f64)]).ok();
+    env.run(&["export", "-o", "back.ply"]).ok();
+    let start = read_mesh(&env.path().join("start.ply"));
+    assert!(max_diff(&start, &read_mesh(&env.path().join("moved.ply"))) > 1.0);
+    let d = max_diff(&start, &read_mesh(&env.path().join("back.ply")));
+    assert!(d <= 1e-5, "the inverse left {d} mm");
+}
+
+#[test]
+fn show_measures_what_a_step_did() {
+    let env = TestEnv::new();
+    replay(&env, "rib");
+    env.run(&["pose", "seg4", "--rotate", "Z:10", "-m", "rotate 4"]).ok();
+    let show = json(env.run(&["show", "--json"]).ok());
+    let m = &show["measurements"][0];
+    assert_eq!(m["segment"], "seg4");
+    let angle = m["angle_deg"].as_f64().expect("angle");
+    assert!((angle - 10.0).abs() < 1e-3, "{angle}");
+    assert!(m["distance_mm"].as_f64().expect("distance") < 1e-3, "rotation about its own head");
+    assert!(show["tension"]["max_ratio"].as_f64().expect("tension") > 1.0);
+    // In armature space, a translation is exactly what the head moves.
+    env.run(&["pose", "seg5", "--translate", "0.6,0,0", "--space", "armature"]).ok();
+    let show = json(env.run(&["show", "--json"]).ok());
+    let t = &show["measurements"][0]["translation"];
+    assert!((t[0].as_f64().expect("x") - 0.6).abs() < 1e-5 && t[1].as_f64().expect("y").abs() < 1e-5, "{t}");
+    // With an anatomical frame, in the paper's words.
+    env.run(&["axes", "--anterior", "+X", "--dorsal", "+Z"]).ok();
+    env.run(&["pose", "seg2", "--rotate", "dorsal:8.2", "--translate", "0,0,-0.6"]).ok();
+    let show = json(env.run(&["show", "--json"]).ok());
+    let words = show["measurements"][0]["anatomical"].as_str().expect("words");
+    assert!(words.starts_with("8.2° counterclockwise about the dorsal-ventral axis"), "{words}");
+    assert!(words.contains("0.6 mm medially"), "{words}");
+    let human = env.run(&["show"]).ok().to_string();
+    assert!(human.contains("in words     8.2° counterclockwise"), "{human}");
+    // Colours for the tension map and for weights.
+    env.run(&["export", "-o", "tension.ply", "--color", "tension"]).ok();
+    env.run(&["export", "-o", "w.ply", "--color", "weights:seg2"]).ok();
+    let head = std::fs::read(env.path().join("tension.ply")).expect("ply");
+    assert!(String::from_utf8_lossy(&head[..300]).contains("property uchar red"));
+    env.run(&["export", "-o", "t.stl", "--color", "tension"]).fails(2, "need a .ply");
+    env.run(&["export", "-o", "w.ply", "--color", "weights:nope"]).fails(2, "no segment named");
+}
+
+#[test]
+fn evaluation_is_the_same_with_one_thread_or_two_and_in_two_repositories() {
+    let env = TestEnv::new();
+    let dir = fixture("blender/rib");
+    let d = |f: &str| dir.join(f).display().to_string();
+    let mut results = Vec::new();
+    for (k, threads) in ["1", "2"].iter().enumerate() {
+        let repo = env.path().join(format!("r{k}"));
+        std::fs::create_dir(&repo).expect("dir");
+        let vars = [("RAYON_NUM_THREADS", *threads)];
+        for args in [
+            vec!["init", &d("base.obj")],
+            vec!["rig", "import", "--format", "blender", &d("rig.json")],
+            vec!["weights", "import", "--format", "blender", &d("weights.json")],
+            vec!["pose", "import", "--format", "blender", &d("steps.json")],
+        ] {
+            env.run_with(&repo, &args, &vars).ok();
+        }
+        let log = json(env.run_with(&repo, &["log", "--json"], &vars).ok());
+        results.push(log.as_array().expect("log").iter().map(|c| c["result"].clone()).collect::<Vec<_>>());
+        env.run_with(
+            &repo,
+            &["verify", "--all"],
+            &[("RAYON_NUM_THREADS", if *threads == "1" { "2" } else { "1" })],
+        )
+        .ok();
+    }
+    assert_eq!(results[0], results[1]);
+}
+
+#[test]
+fn automatic_weights_give_one_segment_per_fragment_of_the_fractured_tibia() {
+    let env = TestEnv::new();
+    let path = fixture("real/tibia_pcl_avulsion_fracture_fragments.stl");
+    let (mesh, _) = relic::io::read_mesh(&path).expect("tibia");
+    let roots = relic::mesh::vertex_components(&mesh);
+    // One segment per piece, through the piece's vertex nearest its centroid.
+    let mut pieces: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
+    for (v, r) in roots.iter().enumerate() {
+        pieces.entry(*r).or_default().push(v);
+    }
+    assert_eq!(pieces.len(), 8);
+    let mut segments = Vec::new();
+    let mut owner = vec![String::new(); mesh.vertex_count()];
+    for (k, vs) in pieces.values().enumerate() {
+        let n = vs.len() as f64;
+        let c: Vec<f64> =
+            (0..3).map(|a| vs.iter().map(|&v| f64::from(mesh.positions()[v][a])).sum::<f64>() / n).collect();
+        let &anchor = vs
+            .iter()
+            .min_by(|&&a, &&b| {
+                let d = |v: usize| {
+                    (0..3).map(|i| (f64::from(mesh.positions()[v][i]) - c[i]).powi(2)).sum::<f64>()
+                };
+                d(a).total_cmp(&d(b))
+            })
+            .expect("vertex");
+        let p = mesh.positions()[anchor];
+        let name = format!("piece{k}");
+        for &v in vs {
+            owner[v] = name.clone();
+        }
+        segments.push(serde_json::json!({
+            "name": name, "head": [p[0], p[1], p[2] - 0.5], "tail": [p[0], p[1], p[2] + 0.5],
+        }));
+    }
+    let rig = serde_json::json!({"format": "relic-rig", "version": 1, "segments": segments});
+    std::fs::write(env.path().join("rig.json"), rig.to_string()).expect("rig");
+    env.run(&["init", path.to_str().expect("path")]).ok();
+    env.run(&["rig", "import", "rig.json"]).ok();
+    env.run(&["weights", "auto", "--blend", "2"]).ok();
+    let show = json(env.run(&["show", "--json"]).ok());
+    assert_eq!(show["op"]["components"], 8);
+    assert_eq!(show["op"]["blended_vertices"], 0);
+    // Every vertex weighs 1.0 to its own piece's segment: export each segment's weights.
+    for k in 0..8 {
+        let name = format!("piece{k}");
+        env.run(&["export", "-o", "w.ply", "--color", &format!("weights:{name}")]).ok();
+        let bytes = std::fs::read(env.path().join("w.ply")).expect("ply");
+        let body = bytes.windows(11).position(|w| w == b"end_header\n").expect("header") + 11;
+        for v in 0..mesh.vertex_count() {
+            let red = bytes[body + v * 15 + 12];
+            assert_eq!(red == 255, owner[v] == name, "vertex {v} and {name}");
+        }
+    }
+}
+
+/// Bad input: exit 2, a message, and no commit.
+#[test]
+fn bad_rigs_poses_and_weights_are_refused() {
+    let env = TestEnv::new();
+    replay(&env, "rib");
+    let commits = || json(env.run(&["log", "--json"]).ok()).as_array().expect("log").len();
+    let before = commits();
+    let write = |name: &str, v: Value| {
+        std::fs::write(env.path().join(name), v.to_string()).expect("write");
+    };
+    let seg = |name: &str, parent: Option<&str>, tail: [f32; 3]| serde_json::json!({"name": name, "head": [0.0, 0.0, 0.0], "tail": tail, "parent": parent});
+    write(
+        "cycle.json",
+        serde_json::json!({"format": "relic-rig", "version": 1,
+        "segments": [seg("a", Some("b"), [1.0, 0.0, 0.0]), seg("b", Some("a"), [0.0, 1.0, 0.0])]}),
+    );
+    write(
+        "zero.json",
+        serde_json::json!({"format": "relic-rig", "version": 1, "segments": [seg("a", None, [0.0, 0.0, 0.0])]}),
+    );
+    write(
+        "orphan.json",
+        serde_json::json!({"format": "relic-rig", "version": 1, "segments": [seg("a", Some("ghost"), [1.0, 0.0, 0.0])]}),
+    );
+    let weights = |w: f64, v: u64| serde_json::json!({"format": "relic-weights", "version": 1, "groups": [{"name": "seg1", "weights": [[v, w]]}]});
+    write("negative.json", weights(-0.5, 0));
+    write("heavy.json", weights(1.5, 0));
+    write("vertex.json", weights(0.5, 999_999));
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["pose", "nosuch", "--translate", "1,0,0"], "no segment named \"nosuch\""),
+        (vec!["pose", "seg2", "--translate", "nan,0,0"], "is not a finite number"),
+        (vec!["pose", "seg2", "--rotate", "Z:inf"], "is not an angle"),
+        (vec!["pose", "seg2", "--rotate", "0,0,0:5"], "non-zero vector"),
+        (vec!["pose", "seg2", "--scale", "0"], "non-zero"),
+        (vec!["pose", "seg2"], "needs --translate"),
+        (vec!["rig", "import", "cycle.json"], "form a cycle"),
+        (vec!["rig", "import", "zero.json"], "zero length"),
+        (vec!["rig", "import", "orphan.json"], "names parent \"ghost\""),
+        (vec!["rig", "add", "x", "--head", "1,1,1", "--tail", "1,1,1"], "zero length"),
+        (vec!["rig", "add", "seg2", "--head", "1,1,1", "--tail", "2,1,1"], "already exists"),
+        (vec!["rig", "subdivide", "nosuch"], "no segment named"),
+        (vec!["rig", "subdivide", "seg2", "--parts", "1"], "--parts 1"),
+        (vec!["weights", "import", "negative.json"], "weight -0.5"),
+        (vec!["weights", "import", "heavy.json"], "weight 1.5"),
+        (vec!["weights", "import", "vertex.json"], "vertex 999999"),
+        (vec!["weights", "import", "missing.json"], "cannot read"),
+        (vec!["weights", "auto", "--blend", "-1"], "--blend -1"),
+        (vec!["axes", "--anterior", "+X", "--dorsal", "-X"], "different axes"),
+        (vec!["axes", "--anterior", "+Q", "--dorsal", "+Z"], "not an axis"),
+    ];
+    for (args, needle) in cases {
+        let out = env.run(&args);
+        out.fails(2, needle);
+        assert_eq!(commits(), before, "{args:?} recorded a commit");
+    }
+    env.run(&["fsck"]).ok();
+}
