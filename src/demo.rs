@@ -61,8 +61,12 @@ pub struct Fragment {
     pub axis_points: [[f64; 3]; 2],
     /// Its motion relative to the previous fragment (none for fragment 1).
     pub relative: Option<Motion>,
-    /// The full displacement: rows of a 4×4 matrix applied to the true position, swelling included.
+    /// The full displacement: rows of a 4×4 matrix applied to the true position, swelling included
+    /// (`chain · swelling`).
     pub absolute: [[f64; 4]; 4],
+    /// The fragment's motions without the swelling: rows of the product of the relative motions
+    /// of fragments 1 to this one.
+    pub chain: [[f64; 4]; 4],
 }
 
 /// The ground truth of a synthetic rib.
@@ -72,7 +76,7 @@ pub struct GroundTruth {
     pub seed: u64,
     /// Centre-line length (mm).
     pub length_mm: f64,
-    /// The uniform scale swelling applied about the head end's centre, after the fragments' motions.
+    /// The uniform scale swelling applied about the head end's centre, before the fragments moved.
     pub swelling: f64,
     /// The fragments.
     pub fragments: Vec<Fragment>,
@@ -247,12 +251,14 @@ pub fn rib(params: RibParams) -> Result<Rib, MeshError> {
         swell[i][3] = origin[i] * (1.0 - SWELLING);
     }
     let mut chain = identity();
+    let mut chains = Vec::new();
     let mut absolutes = Vec::new();
     for r in &relatives {
         if let Some(r) = r {
             chain = mul(&chain, &motion_matrix(r));
         }
-        absolutes.push(mul(&swell, &chain));
+        chains.push(chain);
+        absolutes.push(mul(&chain, &swell));
     }
 
     let mut truth: Vec<V3> = Vec::new();
@@ -351,6 +357,7 @@ pub fn rib(params: RibParams) -> Result<Rib, MeshError> {
             axis_points: [frame(s0).0, frame(s1).0],
             relative: relatives[f].clone(),
             absolute: absolutes[f],
+            chain: chains[f],
         })
         .collect();
     Ok(Rib {
@@ -364,6 +371,102 @@ pub fn rib(params: RibParams) -> Result<Rib, MeshError> {
             missing_pieces: missing,
         },
     })
+}
+
+/// One step of the paper's rib workflow, as a preparator would give it (armature space, mm).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DemoStep {
+    /// The commit message, in the paper's words.
+    pub message: String,
+    /// The segment moved.
+    pub segment: String,
+    /// Rotation about the segment's head: unit axis (armature space) and degrees.
+    pub rotate: Option<([f64; 3], f64)>,
+    /// Translation of the segment's head (armature space, mm).
+    pub translate: Option<[f64; 3]>,
+    /// Uniform scale about the segment's head.
+    pub scale: Option<f64>,
+}
+
+/// A segment per fragment, on the fragmented (displaced) rib: head and tail are the
+/// fragment's centre-line ends where taphonomy left them; fragment 1 is the root and each
+/// later one the child of the previous, not connected, so every fragment can be translated.
+pub fn rib_segments(truth: &GroundTruth) -> Vec<crate::rig::formats::SegmentFile> {
+    truth
+        .fragments
+        .iter()
+        .map(|f| {
+            let end = |p: [f64; 3]| apply(&f.absolute, p).map(|x| x as f32);
+            crate::rig::formats::SegmentFile {
+                name: format!("seg{}", f.number),
+                head: end(f.axis_points[0]),
+                tail: end(f.axis_points[1]),
+                roll_deg: 0.0,
+                parent: (f.number > 1).then(|| format!("seg{}", f.number - 1)),
+                connect: false,
+                inherit_rotation: true,
+                inherit_scale: Default::default(),
+                local_location: true,
+                deform: true,
+            }
+        })
+        .collect()
+}
+
+fn invert(m: &M4) -> M4 {
+    // Rigid motions only (rotation + translation): the inverse is [Rᵀ | −Rᵀ t].
+    let mut r = identity();
+    for i in 0..3 {
+        for j in 0..3 {
+            r[i][j] = m[j][i];
+        }
+        r[i][3] = -(0..3).map(|k| m[k][i] * m[k][3]).sum::<f64>();
+    }
+    r
+}
+
+/// The paper's rib workflow on the synthetic rib, from its ground truth: "translate 2;
+/// translate 3; rotate 4 then translate; translate 5; translate 6", then the small global scale
+/// of fragment 1 that reverses the swelling. After every step, each restored fragment has moved
+/// as a preparator who matched the fracture surfaces would move it.
+pub fn rib_steps(truth: &GroundTruth) -> Vec<DemoStep> {
+    let f = &truth.fragments;
+    let mut steps = Vec::new();
+    for k in 1..f.len() {
+        // Before this step fragment k+1 sits as its predecessor's restoration left it
+        // (deform = chain[k-1]⁻¹); afterwards it is restored too (deform = chain[k]⁻¹).
+        let before = invert(&f[k - 1].chain);
+        let after = invert(&f[k].chain);
+        let head = apply(&f[k].absolute, f[k].axis_points[0]);
+        let h0 = apply(&before, head);
+        let h1 = apply(&after, head);
+        let translate = [h1[0] - h0[0], h1[1] - h0[1], h1[2] - h0[2]];
+        let rot = mul(&after, &invert(&before));
+        let tr = rot[0][0] + rot[1][1] + rot[2][2];
+        let angle = ((tr - 1.0) / 2.0).clamp(-1.0, 1.0).acos();
+        let rotate = (angle > 1e-9).then(|| {
+            let v = [rot[2][1] - rot[1][2], rot[0][2] - rot[2][0], rot[1][0] - rot[0][1]];
+            (normalize(v), angle.to_degrees())
+        });
+        let n = f[k].number;
+        let message =
+            if rotate.is_some() { format!("rotate {n} then translate") } else { format!("translate {n}") };
+        steps.push(DemoStep {
+            message,
+            segment: format!("seg{n}"),
+            rotate,
+            translate: Some(translate),
+            scale: None,
+        });
+    }
+    steps.push(DemoStep {
+        message: format!("scale the rib by {:.2} to reverse swelling", 1.0 / truth.swelling),
+        segment: "seg1".into(),
+        rotate: None,
+        translate: None,
+        scale: Some(1.0 / truth.swelling),
+    });
+    steps
 }
 
 /// Per-vertex distance between two meshes with the same vertices: `(rms, max)` in mm.

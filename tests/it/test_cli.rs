@@ -209,6 +209,27 @@ fn demo_builds_a_rib_and_scores_it() {
     let show = json(env.run(&["-C", "rib", "show", "--json"]).ok());
     assert_eq!(show["mesh"]["components"], 6);
     assert_eq!(show["mesh"]["boundary_edges"], 20);
+    // The paper's rib workflow: armature, weights, five brittle steps and the global scale.
+    let log = json(env.run(&["-C", "rib", "log", "--json"]).ok());
+    let messages: Vec<&str> =
+        log.as_array().expect("log").iter().rev().map(|c| c["message"].as_str().expect("m")).collect();
+    assert_eq!(
+        messages[3..8],
+        ["translate 2", "translate 3", "rotate 4 then translate", "translate 5", "translate 6"]
+    );
+    assert!(messages[8].starts_with("scale the rib by 0.98"), "{messages:?}");
+    // Each brittle step moved the fragment it names; the rotation is the taphonomic one, undone.
+    let rot = json(env.run(&["-C", "rib", "show", "HEAD~3", "--json"]).ok());
+    let angle = rot["measurements"][0]["angle_deg"].as_f64().expect("angle");
+    let truth_angle = truth["fragments"][3]["relative"]["angle_deg"].as_f64().expect("angle");
+    assert!((angle - truth_angle).abs() < 1e-3, "{angle} vs {truth_angle}");
+    assert_eq!(rot["measurements"][0]["segment"], "seg4");
+    // Restored: every vertex back where it was in life, to float32 rounding.
+    let report = json(env.run(&["--json", "demo", "rib3", "--vertices", "6000", "--seed", "3"]).ok());
+    let commits = report["commits"].as_array().expect("commits");
+    assert!(commits[0]["rms_mm"].as_f64().expect("rms") > 1.0);
+    let last = commits.last().expect("last");
+    assert!(last["max_mm"].as_f64().expect("max") < 1e-3, "{last}");
     // The same seed gives the same result on a second run, anywhere.
     let again = env.run(&["demo", "rib2", "--vertices", "6000", "--seed", "3"]);
     again.ok();

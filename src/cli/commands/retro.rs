@@ -186,7 +186,7 @@ pub struct AxesArgs {
     pub message: Option<String>,
 }
 
-fn step_err(e: StepError) -> CliError {
+pub fn step_err(e: StepError) -> CliError {
     match e {
         StepError::Store(s) => CliError::from(s),
         other => CliError::input(other.into()),
@@ -197,7 +197,7 @@ fn rig_err(path: &Path) -> impl Fn(RigError) -> CliError + '_ {
     move |e| CliError::input(anyhow::anyhow!("{}: {e}", path.display()))
 }
 
-fn head_state(repo: &Repo) -> CliResult<(CommitId, State)> {
+pub fn head_state(repo: &Repo) -> CliResult<(CommitId, State)> {
     let head = repo.head()?.commit();
     let c = repo.commit(&head)?;
     Ok((head, store::read_state(repo.store(), &c.state)?))
@@ -238,7 +238,7 @@ fn print_json_commit(env: &Env, repo: &Repo, ids: &[CommitId]) -> CliResult<()> 
     Ok(())
 }
 
-fn import_rig(
+pub fn import_rig(
     env: &Env,
     repo: &Repo,
     state: &State,
