@@ -21,13 +21,19 @@ pub fn deform(
     premat: &M4,
     postmat: &M4,
 ) -> Vec<Position> {
+    // An identity object matrix maps every finite coordinate to itself, up to the sign of a
+    // zero, which the result canonicalises anyway: skipping it changes no bit of the result.
+    let (pre, post) = ((*premat != math::I4).then_some(premat), (*postmat != math::I4).then_some(postmat));
     let mut out = vec![[0f32; 3]; positions.len()];
     const BLOCK: usize = 4096;
     out.par_chunks_mut(BLOCK).enumerate().for_each(|(b, chunk)| {
         let first = b * BLOCK;
         for (k, o) in chunk.iter_mut().enumerate() {
             let v = first + k;
-            let mut a = math::xform(premat, positions[v]);
+            let mut a = match pre {
+                Some(m) => math::xform(m, positions[v]),
+                None => positions[v],
+            };
             let (lo, hi) = (weights.start[v] as usize, weights.start[v + 1] as usize);
             if lo < hi {
                 let mut vec = [0f32; 3];
@@ -44,7 +50,10 @@ pub fn deform(
                     a = [vec[0] * s + a[0], vec[1] * s + a[1], vec[2] * s + a[2]];
                 }
             }
-            *o = math::xform(postmat, a);
+            *o = match post {
+                Some(m) => math::xform(m, a),
+                None => a,
+            };
         }
     });
     out
