@@ -126,6 +126,25 @@ fn the_frontal_stage_b_rig_and_weights_are_imported_from_the_steps_folder() {
     assert_eq!(st["segments"].as_array().expect("segments").len(), 9);
 }
 
+#[test]
+fn a_rig_import_onto_a_posed_state_keeps_the_channels_of_segments_that_stay() {
+    let env = TestEnv::new();
+    replay(&env, "rib");
+    env.run(&["export", "-o", "posed.ply"]).ok();
+    let posed = json(env.run(&["status", "--json"]).ok())["posed_segments"].clone();
+    assert!(posed.as_array().expect("posed").len() >= 5);
+    // The same rig plus one new segment, in relic's format: the pose stays, the new one rests.
+    env.run(&["rig", "import", "--format", "blender", fixture("blender/rib/rig.json").to_str().expect("p")])
+        .ok();
+    env.run(&["rig", "add", "extra", "--head", "0,0,30", "--tail", "0,0,40", "--parent", "seg6"]).ok();
+    env.run(&["export", "-o", "again.ply"]).ok();
+    assert_eq!(read_mesh(&env.path().join("posed.ply")), read_mesh(&env.path().join("again.ply")));
+    let st = json(env.run(&["status", "--json"]).ok());
+    assert_eq!(st["posed_segments"], posed);
+    let show = json(env.run(&["show", "HEAD~1", "--json"]).ok());
+    assert_eq!(show["op"]["kept_pose"].as_array().expect("kept").len(), 6);
+}
+
 /// A rib restored in Blender, replayed, then one segment subdivided: the mesh must not move.
 #[test]
 fn subdivide_never_moves_the_mesh() {
