@@ -80,6 +80,16 @@ enum Command {
     Pose(commands::retro::PoseArgs),
     /// Set the anatomical frame used to word measurements
     Axes(commands::retro::AxesArgs),
+    /// Record an edit made elsewhere (e.g. a Blender sculpt) as a delta on the stack
+    Commit(commands::recon::CommitArgs),
+    /// Infill: triangulate boundary loops of at most N edges
+    FillHoles(commands::recon::FillArgs),
+    /// Smooth the whole mesh or a region (Laplacian or Taubin)
+    Smooth(commands::recon::SmoothArgs),
+    /// Remove connected components of fewer than N triangles
+    RemoveIslands(commands::recon::IslandArgs),
+    /// Mirror about a plane (retrodeformation by symmetry)
+    Reflect(commands::recon::ReflectArgs),
     /// Build a synthetic fragmented rib and record the restoration workflow on it
     Demo(commands::demo::DemoArgs),
 }
@@ -237,6 +247,11 @@ fn run(env: &Env, command: Command) -> CliResult<ExitCode> {
         Command::Weights(c) => commands::retro::weights(env, c),
         Command::Pose(a) => commands::retro::pose(env, a),
         Command::Axes(a) => commands::retro::axes(env, a),
+        Command::Commit(a) => commands::recon::commit(env, a),
+        Command::FillHoles(a) => commands::recon::fill_holes(env, a),
+        Command::Smooth(a) => commands::recon::smooth(env, a),
+        Command::RemoveIslands(a) => commands::recon::remove_islands(env, a),
+        Command::Reflect(a) => commands::recon::reflect(env, a),
         Command::Demo(a) => commands::demo::run(env, a),
     }
 }

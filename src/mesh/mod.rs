@@ -4,8 +4,11 @@
 //! indices below its vertex count. Every constructor checks it; nothing else in relic rechecks.
 
 mod canon;
+pub mod fill;
 mod metrics;
+pub mod smooth;
 pub mod tension;
+pub mod topology;
 
 pub use canon::{ResultHash, result_hash, write_canonical};
 pub use metrics::{MeshStats, edge_use_counts, stats, vertex_components};

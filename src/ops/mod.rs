@@ -4,6 +4,7 @@
 //! addition, subtraction, multiplication, division and square root in a fixed order (DESIGN.md section 3); any transcendental value an operation
 //! needs is computed when it is recorded and stored in it.
 
+pub mod recon;
 pub mod retro;
 
 use crate::mesh::Mesh;
@@ -34,6 +35,16 @@ pub enum Operation {
     PoseImport(retro::PoseImport),
     /// The anatomical frame set.
     Axes(retro::AxesOp),
+    /// An edit made elsewhere (e.g. a Blender sculpt), recorded as a delta.
+    CommitMesh(recon::CommitMesh),
+    /// Infill: boundary loops triangulated.
+    FillHoles(recon::FillHoles),
+    /// Laplacian or Taubin smoothing.
+    Smooth(recon::Smooth),
+    /// Small connected components removed.
+    RemoveIslands(recon::RemoveIslands),
+    /// Mirrored about a plane.
+    Reflect(recon::Reflect),
 }
 
 /// Parameters of the delineation: where the base mesh came from.
@@ -76,6 +87,11 @@ impl Operation {
             Operation::Pose(_) => "pose",
             Operation::PoseImport(_) => "pose-import",
             Operation::Axes(_) => "axes",
+            Operation::CommitMesh(_) => "commit-mesh",
+            Operation::FillHoles(_) => "fill-holes",
+            Operation::Smooth(_) => "smooth",
+            Operation::RemoveIslands(_) => "remove-islands",
+            Operation::Reflect(_) => "reflect",
         }
     }
 
@@ -132,6 +148,34 @@ impl Operation {
             Operation::Axes(a) => {
                 format!("axes: anterior {}, dorsal {}, lateral {}", a.anterior, a.dorsal, a.lateral)
             }
+            Operation::CommitMesh(c) => format!(
+                "commit {} ({}) as a {}; {} vertices moved, {} added",
+                c.source, c.edit, c.representation, c.moved_vertices, c.added_vertices
+            ),
+            Operation::FillHoles(f) => format!(
+                "fill-holes (max {} edges): {} loops filled with {} triangles, {} left",
+                f.max_edges,
+                f.filled.len(),
+                f.triangles_added,
+                f.left.len()
+            ),
+            Operation::Smooth(s) => format!(
+                "smooth: {} x{} (factor {}){}; {} vertices moved",
+                s.method,
+                s.iterations,
+                s.factor,
+                s.region.as_ref().map(|r| format!(" in {r}")).unwrap_or_default(),
+                s.moved_vertices
+            ),
+            Operation::RemoveIslands(r) => format!(
+                "remove-islands (< {} triangles): {} components, {} triangles, {} vertices removed",
+                r.min_triangles, r.removed_components, r.removed_triangles, r.removed_vertices
+            ),
+            Operation::Reflect(r) => format!(
+                "reflect about {}{}",
+                r.plane,
+                if r.cancels_previous { " (undoes the previous reflection)" } else { "" }
+            ),
         }
     }
 }
@@ -139,7 +183,30 @@ impl Operation {
 /// Evaluates `state`: the reconstruction stack applied to the armature-deformed base mesh.
 pub fn evaluate(store: &dyn ObjectStore, state: &State) -> StoreResult<Mesh> {
     let base = store::read_mesh(store, &state.base)?;
-    deform(store, state, base)
+    let deformed = deform(store, state, base)?;
+    recon::apply_stack(store, &state.recon, deformed, None)
+}
+
+/// Evaluates `state` and says where every vertex of the result comes from; also returns the
+/// base mesh.
+pub fn evaluate_with_provenance(
+    store: &dyn ObjectStore,
+    state: &State,
+) -> StoreResult<(Mesh, Vec<recon::Provenance>, Mesh)> {
+    let base = store::read_mesh(store, &state.base)?;
+    let deformed = deform(store, state, base.clone())?;
+    let mut prov: Vec<recon::Provenance> = base
+        .positions()
+        .iter()
+        .zip(deformed.positions())
+        .map(|(a, b)| {
+            let t = crate::mesh::MOVED_TOLERANCE_MM;
+            let d2: f64 = (0..3).map(|k| (f64::from(a[k]) - f64::from(b[k])).powi(2)).sum();
+            if d2 > t * t { recon::Provenance::Moved } else { recon::Provenance::Original }
+        })
+        .collect();
+    let result = recon::apply_stack(store, &state.recon, deformed, Some(&mut prov))?;
+    Ok((result, prov, base))
 }
 
 /// Applies the state's armature deformation to its base mesh (unchanged without rig, weights

@@ -117,6 +117,9 @@ impl Object {
                 v.extend(s.rig.iter().map(|r| r.0));
                 v.extend(s.weights.iter().map(|w| w.0));
                 v.extend(s.pose.iter().map(|p| p.0));
+                for r in &s.recon {
+                    v.extend(r.data.chunks().iter().map(|c| c.0));
+                }
                 v
             }
             Object::Rig(_) | Object::Pose(_) => vec![],
@@ -151,6 +154,12 @@ pub enum ChunkKind {
     Triangles,
     /// `u32` vertex then `f32` weight, little-endian, per element.
     Weights,
+    /// `u32` vertex then `f32` dx, dy, dz: a displacement.
+    Offsets,
+    /// `u32` vertex then `f32` x, y, z: an absolute position.
+    Pins,
+    /// `u32` new vertex, `u32` source vertex (`u32::MAX`: none), `f32` dx, dy, dz.
+    Anchors,
 }
 
 impl ChunkKind {
@@ -159,6 +168,8 @@ impl ChunkKind {
         match self {
             ChunkKind::Positions | ChunkKind::Triangles => 12,
             ChunkKind::Weights => 8,
+            ChunkKind::Offsets | ChunkKind::Pins => 16,
+            ChunkKind::Anchors => 20,
         }
     }
 }
@@ -211,12 +222,23 @@ pub struct State {
     /// The anatomical frame used to word measurements.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub axes: Option<Axes>,
+    /// The reconstruction stack, applied in order to the armature-deformed mesh.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub recon: Vec<crate::ops::recon::ReconStep>,
 }
 
 impl State {
     /// A state of only a base mesh.
     pub fn of_base(base: MeshId) -> State {
-        State { version: FORMAT_VERSION, base, rig: None, weights: None, pose: None, axes: None }
+        State {
+            version: FORMAT_VERSION,
+            base,
+            rig: None,
+            weights: None,
+            pose: None,
+            axes: None,
+            recon: Vec::new(),
+        }
     }
 }
 
@@ -408,6 +430,48 @@ pub fn write_state(store: &dyn ObjectStore, state: &State) -> StoreResult<StateI
 /// Writes a commit; returns its id.
 pub fn write_commit(store: &dyn ObjectStore, commit: &Commit) -> StoreResult<CommitId> {
     store.write(&Object::Commit(commit.clone())).map(CommitId)
+}
+
+/// Stores elements as chunks of `kind`; returns their count and chunk ids.
+pub fn write_elements<T: Sync>(
+    store: &dyn ObjectStore,
+    items: &[T],
+    kind: ChunkKind,
+    bytes_of: impl Fn(&T, &mut Vec<u8>) + Sync,
+) -> StoreResult<(u64, Vec<ChunkId>)> {
+    let objs = chunk_objects(items, kind, bytes_of);
+    let ids = objs.par_iter().map(|o| store.write(o).map(ChunkId)).collect::<StoreResult<Vec<_>>>()?;
+    Ok((items.len() as u64, ids))
+}
+
+/// Reads elements of `kind` back from chunks, checking kinds and the total `count`.
+pub fn read_elements<T: Send>(
+    store: &dyn ObjectStore,
+    ids: &[ChunkId],
+    kind: ChunkKind,
+    count: u64,
+    decode: impl Fn(&[u8]) -> T + Sync,
+) -> StoreResult<Vec<T>> {
+    let chunks: Vec<Chunk> = ids.par_iter().map(|c| read_chunk(store, c)).collect::<StoreResult<_>>()?;
+    let mut out = Vec::with_capacity(count.min(1 << 26) as usize);
+    let size = kind.element_size();
+    for (c, cid) in chunks.iter().zip(ids) {
+        if c.kind != kind || c.data.len() != c.count as usize * size {
+            return Err(StoreError::Corrupt {
+                id: cid.0,
+                reason: format!("not a {kind:?} chunk of {} elements", c.count),
+            });
+        }
+        out.extend(c.data.chunks_exact(size).map(&decode));
+    }
+    if out.len() as u64 != count {
+        let id = ids.first().map(|c| c.0).unwrap_or(ObjectId([0; 32]));
+        return Err(StoreError::Corrupt {
+            id,
+            reason: format!("{} elements where {count} were recorded", out.len()),
+        });
+    }
+    Ok(out)
 }
 
 fn chunk_objects<T: Sync>(

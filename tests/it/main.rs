@@ -4,6 +4,7 @@ mod common;
 mod test_blender;
 mod test_cli;
 mod test_io;
+mod test_recon;
 mod test_repo;
 mod test_retro;
 mod test_schema;

@@ -17,15 +17,18 @@ pub enum ColorMode {
     Tension,
     /// A segment's normalised weight: blue (0) to red (1).
     Weights(String),
+    /// Reconstructed vertices gray, retrodeformed ones tan, original ones ivory.
+    Provenance,
 }
 
 fn parse_color(s: &str) -> Result<ColorMode, String> {
     match s {
         "none" => Ok(ColorMode::None),
         "tension" => Ok(ColorMode::Tension),
+        "provenance" => Ok(ColorMode::Provenance),
         _ => match s.strip_prefix("weights:") {
             Some(seg) if !seg.is_empty() => Ok(ColorMode::Weights(seg.to_string())),
-            _ => Err(format!("{s:?}: use none, tension or weights:SEGMENT")),
+            _ => Err(format!("{s:?}: use none, tension, provenance or weights:SEGMENT")),
         },
     }
 }
@@ -38,7 +41,7 @@ pub struct ExportArgs {
     /// The file to write; .stl, .ply or .obj
     #[arg(short, long, value_name = "FILE")]
     pub output: PathBuf,
-    /// Vertex colours (PLY only): none, tension, weights:SEGMENT
+    /// Vertex colours (PLY only): none, tension, provenance, weights:SEGMENT
     #[arg(long, value_parser = parse_color, default_value = "none")]
     pub color: ColorMode,
 }
@@ -59,14 +62,19 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
     let id = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
     let c = repo.commit(&id)?;
     let state = relic::store::read_state(repo.store(), &c.state)?;
-    let base = relic::store::read_mesh(repo.store(), &state.base)?;
-    let mesh = relic::ops::deform(repo.store(), &state, base.clone())?;
+    let (mesh, prov, base) = relic::ops::evaluate_with_provenance(repo.store(), &state)?;
     if args.color != ColorMode::None && format != Format::Ply {
         return Err(CliError::usage(format!("{}: vertex colours need a .ply file", args.output.display())));
     }
     let colors: Option<Vec<relic::io::Rgb>> = match &args.color {
         ColorMode::None => None,
+        ColorMode::Provenance => Some(prov.iter().map(|&p| provenance_color(p)).collect()),
         ColorMode::Tension => {
+            if mesh.vertex_count() != base.vertex_count() {
+                return Err(CliError::usage(
+                    "--color tension compares with the delineated mesh's edges, and this result has a new topology",
+                ));
+            }
             let (per_vertex, _) = relic::mesh::tension::tension(&base, &mesh);
             Some(per_vertex.iter().map(|&r| relic::mesh::tension::tension_color(r)).collect())
         }
@@ -81,6 +89,11 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
                 Some(w) => relic::store::read_weights(repo.store(), &w)?.0,
                 None => return Err(CliError::usage("--color weights:SEGMENT needs weights")),
             };
+            if mesh.vertex_count() != base.vertex_count() {
+                return Err(CliError::usage(
+                    "--color weights: this result has a new topology; weights belong to the delineated mesh's vertices",
+                ));
+            }
             let vw = relic::rig::weights::VertexWeights::build(&arm.rig, &w, mesh.vertex_count());
             Some(vw.normalized_for(s as u32).iter().map(|&x| weight_color(x)).collect())
         }
@@ -104,6 +117,16 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
     ));
     out!("{}", c.result);
     Ok(ExitCode::SUCCESS)
+}
+
+/// Provenance colours: reconstructed gray, as the paper marks reconstructed bone; moved tan;
+/// original ivory.
+fn provenance_color(p: relic::ops::recon::Provenance) -> relic::io::Rgb {
+    match p {
+        relic::ops::recon::Provenance::Original => [235, 225, 200],
+        relic::ops::recon::Provenance::Moved => [205, 160, 100],
+        relic::ops::recon::Provenance::Reconstructed => [128, 128, 128],
+    }
 }
 
 /// A weight as a colour: blue at 0, red at 1, linear in between.

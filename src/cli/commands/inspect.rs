@@ -165,8 +165,7 @@ pub fn show(env: &Env, args: ShowArgs) -> CliResult<ExitCode> {
     let id = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
     let c = repo.commit(&id)?;
     let state = relic::store::read_state(repo.store(), &c.state)?;
-    let base = relic::store::read_mesh(repo.store(), &state.base)?;
-    let mesh = relic::ops::deform(repo.store(), &state, base.clone())?;
+    let (mesh, prov, base) = relic::ops::evaluate_with_provenance(repo.store(), &state)?;
     let stats = relic::mesh::stats(&mesh);
     let internal = |e: relic::ops::retro::StepError| crate::cli::error::CliError::internal(e.into());
     let arm = relic::ops::retro::armature(repo.store(), &state).map_err(internal)?;
@@ -186,9 +185,10 @@ pub fn show(env: &Env, args: ShowArgs) -> CliResult<ExitCode> {
             }
         }
     }
-    let moved = relic::mesh::moved_vertices(&base, &mesh) as u64;
-    let tension =
-        (state.weights.is_some() && arm.is_some()).then(|| relic::mesh::tension::tension(&base, &mesh).1);
+    let count = |p: relic::ops::recon::Provenance| prov.iter().filter(|&&x| x == p).count() as u64;
+    let same_vertices = mesh.vertex_count() == base.vertex_count();
+    let tension = (same_vertices && (state.weights.is_some() || !state.recon.is_empty()))
+        .then(|| relic::mesh::tension::tension(&base, &mesh).1);
     let segments = arm
         .as_ref()
         .map(|a| {
@@ -209,7 +209,11 @@ pub fn show(env: &Env, args: ShowArgs) -> CliResult<ExitCode> {
         state: c.state,
         relic_version: c.relic_version.clone(),
         measurements,
-        provenance: Provenance { original: stats.vertices - moved, moved, reconstructed: 0 },
+        provenance: Provenance {
+            original: count(relic::ops::recon::Provenance::Original),
+            moved: count(relic::ops::recon::Provenance::Moved),
+            reconstructed: count(relic::ops::recon::Provenance::Reconstructed),
+        },
         mesh: stats,
         tension,
         segments,

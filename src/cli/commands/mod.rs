@@ -5,6 +5,7 @@ pub mod demo;
 pub mod export;
 pub mod init;
 pub mod inspect;
+pub mod recon;
 pub mod refs;
 pub mod retro;
 

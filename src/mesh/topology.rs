@@ -1,0 +1,199 @@
+//! Mesh topology: vertex neighbours, boundary loops and triangle components.
+
+use super::Mesh;
+
+/// Each vertex's neighbours (sorted, unique) as a compressed table: the neighbours of `v` are
+/// `list[start[v]..start[v + 1]]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Neighbors {
+    /// Offsets, one per vertex plus one.
+    pub start: Vec<u32>,
+    /// Neighbour indices.
+    pub list: Vec<u32>,
+}
+
+impl Neighbors {
+    /// Builds the table from the mesh's edges.
+    pub fn new(mesh: &Mesh) -> Neighbors {
+        let n = mesh.vertex_count();
+        let edges = super::edge_use_counts(mesh);
+        let mut count = vec![0u32; n + 1];
+        for &((a, b), _) in &edges {
+            count[a as usize + 1] += 1;
+            count[b as usize + 1] += 1;
+        }
+        for i in 1..=n {
+            count[i] += count[i - 1];
+        }
+        let mut fill = count.clone();
+        let mut list = vec![0u32; count[n] as usize];
+        for &((a, b), _) in &edges {
+            list[fill[a as usize] as usize] = b;
+            fill[a as usize] += 1;
+            list[fill[b as usize] as usize] = a;
+            fill[b as usize] += 1;
+        }
+        for v in 0..n {
+            list[count[v] as usize..count[v + 1] as usize].sort_unstable();
+        }
+        Neighbors { start: count, list }
+    }
+
+    /// The neighbours of `v`.
+    pub fn of(&self, v: usize) -> &[u32] {
+        &self.list[self.start[v] as usize..self.start[v + 1] as usize]
+    }
+}
+
+/// Returns, per vertex, whether it lies on a boundary edge (an edge of one triangle).
+pub fn boundary_vertices(mesh: &Mesh) -> Vec<bool> {
+    let mut on = vec![false; mesh.vertex_count()];
+    for ((a, b), n) in super::edge_use_counts(mesh) {
+        if n == 1 {
+            on[a as usize] = true;
+            on[b as usize] = true;
+        }
+    }
+    on
+}
+
+/// A hole in the surface: a connected chain of boundary edges (edges of one triangle).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct BoundaryLoop {
+    /// Vertices in order, oriented so that a patch over them, in this order, faces like the
+    /// surrounding surface.
+    pub vertices: Vec<u32>,
+    /// Boundary edges in the loop: as many as vertices for a closed loop; one fewer for a chain
+    /// whose two ends are joined by an edge of the surface (a pocket next to a non-manifold edge).
+    pub boundary_edges: u32,
+    /// Whether the chain is a plain cycle or path; a branching one no fill handles.
+    pub simple: bool,
+}
+
+/// Finds the holes, in order of their smallest vertex (deterministic).
+pub fn boundary_loops(mesh: &Mesh) -> Vec<BoundaryLoop> {
+    let counts: std::collections::BTreeMap<(u32, u32), u32> =
+        super::edge_use_counts(mesh).into_iter().collect();
+    let key = |a: u32, b: u32| if a < b { (a, b) } else { (b, a) };
+    // Undirected boundary graph, and the direction each boundary edge runs in its triangle.
+    let mut adj: std::collections::BTreeMap<u32, Vec<u32>> = Default::default();
+    let mut runs: std::collections::BTreeSet<(u32, u32)> = Default::default();
+    for t in mesh.triangles() {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            if counts.get(&key(a, b)) == Some(&1) {
+                adj.entry(a).or_default().push(b);
+                adj.entry(b).or_default().push(a);
+                runs.insert((a, b));
+            }
+        }
+    }
+    for v in adj.values_mut() {
+        v.sort_unstable();
+        v.dedup();
+    }
+    let mut done: std::collections::BTreeSet<u32> = Default::default();
+    let mut loops = Vec::new();
+    for &start in adj.keys() {
+        if done.contains(&start) {
+            continue;
+        }
+        // The component.
+        let mut comp = vec![start];
+        done.insert(start);
+        let mut i = 0;
+        while i < comp.len() {
+            for &u in &adj[&comp[i]] {
+                if done.insert(u) {
+                    comp.push(u);
+                }
+            }
+            i += 1;
+        }
+        comp.sort_unstable();
+        let degree = |v: u32| adj[&v].len();
+        let edges = comp.iter().map(|&v| degree(v)).sum::<usize>() / 2;
+        let ends: Vec<u32> = comp.iter().copied().filter(|&v| degree(v) == 1).collect();
+        let branching = comp.iter().any(|&v| degree(v) > 2);
+        let closed = ends.is_empty();
+        let simple = !branching && (closed || ends.len() == 2);
+        if !simple {
+            loops.push(BoundaryLoop { vertices: comp, boundary_edges: edges as u32, simple: false });
+            continue;
+        }
+        // Walk it from its smallest vertex (a cycle) or its smaller end (a chain).
+        let first = if closed { comp[0] } else { ends[0] };
+        let mut order = vec![first];
+        let mut prev = u32::MAX;
+        let mut cur = first;
+        loop {
+            let next = adj[&cur].iter().copied().find(|&u| {
+                u != prev && !(order.len() > 1 && u == order[order.len() - 2]) && (u != first || false)
+            });
+            match next {
+                Some(u) if !order.contains(&u) => {
+                    order.push(u);
+                    prev = cur;
+                    cur = u;
+                }
+                _ => break,
+            }
+        }
+        // A chain closes through the surface: directly, by an edge joining its ends, or through
+        // a vertex joined to both (a fin next to non-manifold edges: one boundary edge and the
+        // apex of its triangle). Without either it is no hole relic can close.
+        if !closed {
+            let (e0, e1) = (order[0], order[order.len() - 1]);
+            if order.len() < 3 || !counts.contains_key(&key(e0, e1)) {
+                let apex = counts
+                    .keys()
+                    .filter_map(|&(a, b)| {
+                        if a == e0 {
+                            Some(b)
+                        } else if b == e0 {
+                            Some(a)
+                        } else {
+                            None
+                        }
+                    })
+                    .filter(|&c| !order.contains(&c) && counts.contains_key(&key(c, e1)))
+                    .min();
+                match apex {
+                    Some(c) => order.push(c),
+                    None => {
+                        loops.push(BoundaryLoop {
+                            vertices: order,
+                            boundary_edges: edges as u32,
+                            simple: false,
+                        });
+                        continue;
+                    }
+                }
+            }
+        }
+        // Orient against the surrounding triangles: they run each boundary edge one way, the
+        // patch must run it the other way. Majority vote; ties keep the walk's order.
+        let n = order.len();
+        let pairs = if closed { n } else { n - 1 };
+        let mut same = 0i64;
+        for k in 0..pairs {
+            let (a, b) = (order[k], order[(k + 1) % n]);
+            if runs.contains(&(a, b)) {
+                same += 1;
+            } else if runs.contains(&(b, a)) {
+                same -= 1;
+            }
+        }
+        if same > 0 {
+            order.reverse();
+        }
+        loops.push(BoundaryLoop { vertices: order, boundary_edges: edges as u32, simple: true });
+    }
+    loops
+}
+
+/// Returns, per triangle, its component (the smallest vertex index of the component).
+pub fn triangle_components(mesh: &Mesh) -> Vec<u32> {
+    let roots = super::vertex_components(mesh);
+    mesh.triangles().iter().map(|t| roots[t[0] as usize]).collect()
+}

@@ -1,0 +1,648 @@
+//! Reconstruction: the stack of steps applied to the armature-deformed mesh — displacements
+//! (sculpt, smooth), added triangles (infill), new topology (remesh, island removal) and
+//! reflection — and the record-time work that produces them.
+//!
+//! A step refers to vertices by their index at its place in the stack, so a pose change
+//! earlier in the history flows through it: a displacement stays on its vertices, added
+//! geometry follows the vertices it was anchored to. Evaluation only adds, copies and, for a
+//! reflection, multiplies and subtracts; everything else is decided when the step is recorded.
+
+use crate::mesh::{Mesh, Position, canonical_zero};
+use crate::store::{self, ChunkId, ChunkKind, ObjectStore, StoreError, StoreResult};
+use rayon::prelude::*;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// Where a vertex of a result comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Provenance {
+    /// Where the delineation put it.
+    Original,
+    /// Moved by retrodeformation (the armature or a reflection).
+    Moved,
+    /// Added, or displaced by a reconstruction step, beyond [`crate::mesh::MOVED_TOLERANCE_MM`].
+    Reconstructed,
+}
+
+/// What kind of reconstruction a step is, as the user calls it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum ReconKind {
+    /// Infilling fractures or missing patches.
+    Infill,
+    /// Sculpting missing pieces or edges.
+    Sculpt,
+    /// Smoothing surface disturbances.
+    Smooth,
+    /// Removing segmentation specks.
+    RemoveIslands,
+    /// Mirroring about a plane.
+    Reflect,
+    /// Anything else.
+    Other,
+}
+
+/// One step of the reconstruction stack.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReconStep {
+    /// What the user called it.
+    pub kind: ReconKind,
+    /// What it does to the mesh.
+    pub data: ReconData,
+}
+
+/// What a reconstruction step does.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ReconData {
+    /// Adds an `f32` offset to some vertices, then sets some (rare) to absolute positions.
+    Displace {
+        /// Number of offsets.
+        count: u64,
+        /// Chunks of `(vertex, dx, dy, dz)`.
+        offsets: Vec<ChunkId>,
+        /// Number of pinned vertices.
+        pinned_count: u64,
+        /// Chunks of `(vertex, x, y, z)`: vertices no offset reproduces bit-exactly.
+        pinned: Vec<ChunkId>,
+    },
+    /// Appends triangles over the existing vertices.
+    AddTriangles {
+        /// Number of triangles.
+        count: u64,
+        /// Chunks of triangles.
+        triangles: Vec<ChunkId>,
+    },
+    /// Replaces the mesh: each new vertex copies a previous one (runs) or is anchored to one
+    /// with an offset; the triangles are new.
+    Remesh {
+        /// Vertices of the new mesh.
+        vertex_count: u64,
+        /// `[first new vertex, first previous vertex, length]`: copied runs.
+        runs: Vec<[u32; 3]>,
+        /// Number of anchored vertices.
+        anchors_count: u64,
+        /// Chunks of `(new vertex, previous vertex or u32::MAX, dx, dy, dz)`.
+        anchors: Vec<ChunkId>,
+        /// Number of triangles.
+        triangle_count: u64,
+        /// Chunks of triangles.
+        triangles: Vec<ChunkId>,
+    },
+    /// Mirrors every vertex about the plane `normal · p = offset` (unit normal) and reverses
+    /// every triangle, so the surface keeps facing outwards.
+    Reflect {
+        /// Unit plane normal.
+        normal: [f64; 3],
+        /// Plane offset along the normal (mm).
+        offset: f64,
+    },
+}
+
+impl ReconData {
+    /// Every chunk the step refers to.
+    pub fn chunks(&self) -> Vec<ChunkId> {
+        match self {
+            ReconData::Displace { offsets, pinned, .. } => offsets.iter().chain(pinned).copied().collect(),
+            ReconData::AddTriangles { triangles, .. } => triangles.clone(),
+            ReconData::Remesh { anchors, triangles, .. } => {
+                anchors.iter().chain(triangles).copied().collect()
+            }
+            ReconData::Reflect { .. } => vec![],
+        }
+    }
+}
+
+fn u32_at(e: &[u8], k: usize) -> u32 {
+    u32::from_le_bytes([e[k], e[k + 1], e[k + 2], e[k + 3]])
+}
+fn f32_at(e: &[u8], k: usize) -> f32 {
+    f32::from_le_bytes([e[k], e[k + 1], e[k + 2], e[k + 3]])
+}
+
+fn push_vertex_xyz(v: u32, p: [f32; 3], out: &mut Vec<u8>) {
+    out.extend_from_slice(&v.to_le_bytes());
+    for c in p {
+        out.extend_from_slice(&c.to_le_bytes());
+    }
+}
+
+fn read_vertex_xyz(e: &[u8]) -> (u32, [f32; 3]) {
+    (u32_at(e, 0), [f32_at(e, 4), f32_at(e, 8), f32_at(e, 12)])
+}
+
+/// Stores a displacement step.
+pub fn write_displace(
+    store: &dyn ObjectStore,
+    offsets: &[(u32, [f32; 3])],
+    pinned: &[(u32, [f32; 3])],
+) -> StoreResult<ReconData> {
+    let (count, offsets) =
+        store::write_elements(store, offsets, ChunkKind::Offsets, |&(v, d), out| push_vertex_xyz(v, d, out))?;
+    let (pinned_count, pinned) =
+        store::write_elements(store, pinned, ChunkKind::Pins, |&(v, p), out| push_vertex_xyz(v, p, out))?;
+    Ok(ReconData::Displace { count, offsets, pinned_count, pinned })
+}
+
+/// Stores an add-triangles step.
+pub fn write_add_triangles(store: &dyn ObjectStore, triangles: &[[u32; 3]]) -> StoreResult<ReconData> {
+    let (count, triangles) = store::write_elements(store, triangles, ChunkKind::Triangles, |t, out| {
+        for i in t {
+            out.extend_from_slice(&i.to_le_bytes());
+        }
+    })?;
+    Ok(ReconData::AddTriangles { count, triangles })
+}
+
+/// A new topology, as [`remesh_from`] or [`remove_islands`] computes it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Remesh {
+    /// Vertices of the new mesh.
+    pub vertex_count: u32,
+    /// Copied runs `[new, previous, length]`.
+    pub runs: Vec<[u32; 3]>,
+    /// Anchored vertices `(new, previous or u32::MAX, offset or absolute position)`.
+    pub anchors: Vec<(u32, u32, [f32; 3])>,
+    /// The triangles.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// Stores a remesh step.
+pub fn write_remesh(store: &dyn ObjectStore, r: &Remesh) -> StoreResult<ReconData> {
+    let (anchors_count, anchors) =
+        store::write_elements(store, &r.anchors, ChunkKind::Anchors, |&(n, s, d), out| {
+            out.extend_from_slice(&n.to_le_bytes());
+            push_vertex_xyz(s, d, out);
+        })?;
+    let (triangle_count, triangles) =
+        store::write_elements(store, &r.triangles, ChunkKind::Triangles, |t, out| {
+            for i in t {
+                out.extend_from_slice(&i.to_le_bytes());
+            }
+        })?;
+    Ok(ReconData::Remesh {
+        vertex_count: u64::from(r.vertex_count),
+        runs: r.runs.clone(),
+        anchors_count,
+        anchors,
+        triangle_count,
+        triangles,
+    })
+}
+
+fn corrupt(msg: String) -> StoreError {
+    StoreError::Corrupt { id: crate::store::ObjectId([0; 32]), reason: msg }
+}
+
+fn read_triangles(store: &dyn ObjectStore, ids: &[ChunkId], count: u64) -> StoreResult<Vec<[u32; 3]>> {
+    store::read_elements(store, ids, ChunkKind::Triangles, count, |e| {
+        [u32_at(e, 0), u32_at(e, 4), u32_at(e, 8)]
+    })
+}
+
+fn moved_beyond_tolerance(a: Position, b: Position) -> bool {
+    let t = crate::mesh::MOVED_TOLERANCE_MM;
+    (0..3).map(|k| (f64::from(a[k]) - f64::from(b[k])).powi(2)).sum::<f64>() > t * t
+}
+
+/// Applies one step to `mesh`, updating per-vertex provenance when given.
+pub fn apply(
+    store: &dyn ObjectStore,
+    step: &ReconStep,
+    mesh: Mesh,
+    prov: Option<&mut Vec<Provenance>>,
+) -> StoreResult<Mesh> {
+    let n = mesh.vertex_count();
+    match &step.data {
+        ReconData::Displace { count, offsets, pinned_count, pinned } => {
+            let offs = store::read_elements(store, offsets, ChunkKind::Offsets, *count, read_vertex_xyz)?;
+            let pins = store::read_elements(store, pinned, ChunkKind::Pins, *pinned_count, read_vertex_xyz)?;
+            let (mut pos, tris) = mesh.into_parts();
+            let before = prov.as_ref().map(|_| pos.clone());
+            for &(v, _) in offs.iter().chain(&pins) {
+                if v as usize >= n {
+                    return Err(corrupt(format!("a displacement names vertex {v} of a mesh of {n}")));
+                }
+            }
+            for &(v, d) in &offs {
+                let p = &mut pos[v as usize];
+                *p = [p[0] + d[0], p[1] + d[1], p[2] + d[2]];
+            }
+            for &(v, p) in &pins {
+                pos[v as usize] = p;
+            }
+            if let (Some(prov), Some(before)) = (prov, before) {
+                for &(v, _) in offs.iter().chain(&pins) {
+                    if moved_beyond_tolerance(before[v as usize], pos[v as usize]) {
+                        prov[v as usize] = Provenance::Reconstructed;
+                    }
+                }
+            }
+            Mesh::new(pos, tris).map_err(|e| corrupt(format!("a displacement gives {e}")))
+        }
+        ReconData::AddTriangles { count, triangles } => {
+            let add = read_triangles(store, triangles, *count)?;
+            let (pos, mut tris) = mesh.into_parts();
+            tris.extend(add);
+            Mesh::new(pos, tris).map_err(|e| corrupt(format!("added triangles give {e}")))
+        }
+        ReconData::Remesh { vertex_count, runs, anchors_count, anchors, triangle_count, triangles } => {
+            let m = *vertex_count as usize;
+            let anc = store::read_elements(store, anchors, ChunkKind::Anchors, *anchors_count, |e| {
+                let (s, d) = read_vertex_xyz(&e[4..]);
+                (u32_at(e, 0), s, d)
+            })?;
+            let tris = read_triangles(store, triangles, *triangle_count)?;
+            if m > (1 << 31) {
+                return Err(corrupt(format!("a remesh of {m} vertices")));
+            }
+            let prev = mesh.positions();
+            let mut pos = vec![[0f32; 3]; m];
+            let mut filled = vec![false; m];
+            let mut new_prov = vec![Provenance::Original; m];
+            let old_prov = prov.as_ref().map(|p| p.as_slice());
+            for &[dst, src, len] in runs {
+                let (d, s, l) = (dst as usize, src as usize, len as usize);
+                if d + l > m || s + l > n {
+                    return Err(corrupt(format!("a remesh run {dst}+{len} from {src} is out of range")));
+                }
+                pos[d..d + l].copy_from_slice(&prev[s..s + l]);
+                filled[d..d + l].iter_mut().for_each(|f| *f = true);
+                if let Some(op) = old_prov {
+                    new_prov[d..d + l].copy_from_slice(&op[s..s + l]);
+                }
+            }
+            for &(dst, src, d) in &anc {
+                let dst = dst as usize;
+                if dst >= m || (src != u32::MAX && src as usize >= n) {
+                    return Err(corrupt(format!("a remesh anchor {dst} → {src} is out of range")));
+                }
+                if src == u32::MAX {
+                    pos[dst] = d;
+                    new_prov[dst] = Provenance::Reconstructed;
+                } else {
+                    let p = prev[src as usize];
+                    pos[dst] = [p[0] + d[0], p[1] + d[1], p[2] + d[2]];
+                    new_prov[dst] = if moved_beyond_tolerance(p, pos[dst]) {
+                        Provenance::Reconstructed
+                    } else {
+                        old_prov.map_or(Provenance::Original, |op| op[src as usize])
+                    };
+                }
+                filled[dst] = true;
+            }
+            if let Some(v) = filled.iter().position(|f| !f) {
+                return Err(corrupt(format!("a remesh leaves vertex {v} without a source")));
+            }
+            if let Some(p) = prov {
+                *p = new_prov;
+            }
+            Mesh::new(pos, tris).map_err(|e| corrupt(format!("a remesh gives {e}")))
+        }
+        ReconData::Reflect { normal, offset } => {
+            let out: Vec<Position> =
+                mesh.positions().par_iter().map(|&p| reflect_point(p, *normal, *offset)).collect();
+            if let Some(prov) = prov {
+                for (v, (a, b)) in mesh.positions().iter().zip(&out).enumerate() {
+                    if prov[v] == Provenance::Original && moved_beyond_tolerance(*a, *b) {
+                        prov[v] = Provenance::Moved;
+                    }
+                }
+            }
+            let (_, tris) = mesh.into_parts();
+            let tris = tris.into_iter().map(|[a, b, c]| [a, c, b]).collect();
+            Mesh::new(out, tris).map_err(|e| corrupt(format!("a reflection gives {e}")))
+        }
+    }
+}
+
+/// `p − 2 (n·p − offset) n`, in `f64`, rounded to `f32`.
+pub fn reflect_point(p: Position, n: [f64; 3], offset: f64) -> Position {
+    let q = p.map(f64::from);
+    let s = 2.0 * ((n[0] * q[0] + n[1] * q[1] + n[2] * q[2]) - offset);
+    [(q[0] - s * n[0]) as f32, (q[1] - s * n[1]) as f32, (q[2] - s * n[2]) as f32]
+}
+
+/// Applies the whole stack.
+pub fn apply_stack(
+    store: &dyn ObjectStore,
+    steps: &[ReconStep],
+    mut mesh: Mesh,
+    mut prov: Option<&mut Vec<Provenance>>,
+) -> StoreResult<Mesh> {
+    for s in steps {
+        mesh = apply(store, s, mesh, prov.as_deref_mut())?;
+    }
+    Ok(mesh)
+}
+
+/// An `f32` offset `d` with `c + d == t` bit for bit, searching a few ulps around `t − c`.
+pub fn exact_offset(c: f32, t: f32) -> Option<f32> {
+    let d0 = t - c;
+    let hit = |d: f32| canonical_zero(c + d).to_bits() == canonical_zero(t).to_bits();
+    if hit(d0) {
+        return Some(d0);
+    }
+    let (mut up, mut down) = (d0, d0);
+    for _ in 0..8 {
+        up = up.next_up();
+        down = down.next_down();
+        if hit(up) {
+            return Some(up);
+        }
+        if hit(down) {
+            return Some(down);
+        }
+    }
+    None
+}
+
+/// The sparse displacement that turns `current` into `target` (same vertices): offsets for
+/// the vertices that moved, and pins for the rare ones no offset reproduces exactly.
+pub fn displacement(current: &Mesh, target: &Mesh) -> (Vec<(u32, [f32; 3])>, Vec<(u32, [f32; 3])>) {
+    let mut offsets = Vec::new();
+    let mut pins = Vec::new();
+    for (v, (c, t)) in current.positions().iter().zip(target.positions()).enumerate() {
+        if c.map(f32::to_bits) == t.map(f32::to_bits) {
+            continue;
+        }
+        match (exact_offset(c[0], t[0]), exact_offset(c[1], t[1]), exact_offset(c[2], t[2])) {
+            (Some(x), Some(y), Some(z)) => offsets.push((v as u32, [x, y, z])),
+            _ => pins.push((v as u32, *t)),
+        }
+    }
+    (offsets, pins)
+}
+
+/// A point of the previous mesh in the spatial index.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Indexed {
+    p: [f32; 3],
+    v: u32,
+}
+
+impl rstar::RTreeObject for Indexed {
+    type Envelope = rstar::AABB<[f32; 3]>;
+    fn envelope(&self) -> Self::Envelope {
+        rstar::AABB::from_point(self.p)
+    }
+}
+
+impl rstar::PointDistance for Indexed {
+    fn distance_2(&self, q: &[f32; 3]) -> f32 {
+        (self.p[0] - q[0]).powi(2) + (self.p[1] - q[1]).powi(2) + (self.p[2] - q[2]).powi(2)
+    }
+}
+
+/// Packs `(new, previous)` copies into runs and the rest into anchors.
+fn pack(pairs: Vec<(u32, u32, [f32; 3])>) -> (Vec<[u32; 3]>, Vec<(u32, u32, [f32; 3])>) {
+    let mut runs: Vec<[u32; 3]> = Vec::new();
+    let mut anchors = Vec::new();
+    for (dst, src, d) in pairs {
+        if src != u32::MAX && d == [0.0; 3] {
+            if let Some(last) = runs.last_mut() {
+                if last[0] + last[2] == dst && last[1] + last[2] == src {
+                    last[2] += 1;
+                    continue;
+                }
+            }
+            runs.push([dst, src, 1]);
+        } else {
+            anchors.push((dst, src, d));
+        }
+    }
+    (runs, anchors)
+}
+
+/// The new topology `target` relative to `current`: vertices at a bit-identical position copy
+/// it, the others are anchored to the nearest vertex of `current` with an exact offset.
+pub fn remesh_from(current: &Mesh, target: &Mesh) -> (Remesh, u64) {
+    let mut exact: std::collections::HashMap<[u32; 3], u32> =
+        std::collections::HashMap::with_capacity(current.vertex_count());
+    for (v, p) in current.positions().iter().enumerate() {
+        exact.entry(p.map(f32::to_bits)).or_insert(v as u32);
+    }
+    let tree = rstar::RTree::bulk_load(
+        current.positions().iter().enumerate().map(|(v, &p)| Indexed { p, v: v as u32 }).collect(),
+    );
+    let mut added = 0u64;
+    let pairs: Vec<(u32, u32, [f32; 3])> = target
+        .positions()
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let i = i as u32;
+            if let Some(&v) = exact.get(&t.map(f32::to_bits)) {
+                return (i, v, [0.0; 3]);
+            }
+            added += 1;
+            // Nearest previous vertex; ties go to the lowest index (rstar's order is by distance).
+            let near = tree
+                .nearest_neighbor_iter_with_distance_2(*t)
+                .take_while({
+                    let mut best = None;
+                    move |(_, d)| {
+                        let b = *best.get_or_insert(*d);
+                        *d <= b
+                    }
+                })
+                .map(|(x, _)| x.v)
+                .min();
+            match near {
+                Some(v) => {
+                    let c = current.positions()[v as usize];
+                    match (exact_offset(c[0], t[0]), exact_offset(c[1], t[1]), exact_offset(c[2], t[2])) {
+                        (Some(x), Some(y), Some(z)) => (i, v, [x, y, z]),
+                        _ => (i, u32::MAX, *t),
+                    }
+                }
+                None => (i, u32::MAX, *t),
+            }
+        })
+        .collect();
+    let (runs, anchors) = pack(pairs);
+    (
+        Remesh {
+            vertex_count: target.vertex_count() as u32,
+            runs,
+            anchors,
+            triangles: target.triangles().to_vec(),
+        },
+        added,
+    )
+}
+
+/// What [`remove_islands`] removed.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct IslandReport {
+    /// Components removed.
+    pub components: u64,
+    /// Triangles removed.
+    pub triangles: u64,
+    /// Vertices removed (those only removed triangles used).
+    pub vertices: u64,
+    /// Components kept.
+    pub kept_components: u64,
+}
+
+/// Drops connected components of fewer than `min_triangles` triangles and the vertices only
+/// they use; vertices no triangle used before stay.
+pub fn remove_islands(mesh: &Mesh, min_triangles: u64) -> (Remesh, IslandReport) {
+    let comp = crate::mesh::topology::triangle_components(mesh);
+    let mut size: std::collections::BTreeMap<u32, u64> = Default::default();
+    for c in &comp {
+        *size.entry(*c).or_default() += 1;
+    }
+    let drop_tri: Vec<bool> = comp.iter().map(|c| size[c] < min_triangles).collect();
+    let mut used_kept = vec![false; mesh.vertex_count()];
+    let mut used_any = vec![false; mesh.vertex_count()];
+    for (t, tri) in mesh.triangles().iter().enumerate() {
+        for &v in tri {
+            used_any[v as usize] = true;
+            if !drop_tri[t] {
+                used_kept[v as usize] = true;
+            }
+        }
+    }
+    let keep: Vec<bool> = (0..mesh.vertex_count()).map(|v| used_kept[v] || !used_any[v]).collect();
+    let mut new_index = vec![u32::MAX; mesh.vertex_count()];
+    let mut pairs = Vec::new();
+    for v in 0..mesh.vertex_count() {
+        if keep[v] {
+            new_index[v] = pairs.len() as u32;
+            pairs.push((pairs.len() as u32, v as u32, [0.0; 3]));
+        }
+    }
+    let triangles: Vec<[u32; 3]> = mesh
+        .triangles()
+        .iter()
+        .zip(&drop_tri)
+        .filter(|(_, d)| !**d)
+        .map(|(t, _)| t.map(|v| new_index[v as usize]))
+        .collect();
+    let report = IslandReport {
+        components: size.values().filter(|&&n| n < min_triangles).count() as u64,
+        triangles: drop_tri.iter().filter(|d| **d).count() as u64,
+        vertices: keep.iter().filter(|k| !**k).count() as u64,
+        kept_components: size.values().filter(|&&n| n >= min_triangles).count() as u64,
+    };
+    let vertex_count = pairs.len() as u32;
+    let (runs, anchors) = pack(pairs);
+    (Remesh { vertex_count, runs, anchors, triangles }, report)
+}
+
+/// Parameters and outcome of `relic commit --mesh`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct CommitMesh {
+    /// The file name.
+    pub source: String,
+    /// blake3 of the file.
+    pub source_blake3: String,
+    /// `infill`, `sculpt`, `smooth` or `other`.
+    pub edit: String,
+    /// `displacement` (same vertices and triangles) or `remesh` (new topology).
+    pub representation: String,
+    /// Vertices of the result.
+    pub vertices: u64,
+    /// Triangles of the result.
+    pub triangles: u64,
+    /// Vertices displaced.
+    pub moved_vertices: u64,
+    /// Vertices at no previous vertex's position (anchored to the nearest one).
+    pub added_vertices: u64,
+}
+
+/// Parameters and outcome of `relic fill-holes`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct FillHoles {
+    /// Longest loop filled (edges).
+    pub max_edges: u32,
+    /// Sizes of the loops filled.
+    pub filled: Vec<u32>,
+    /// Sizes of the loops left.
+    pub left: Vec<u32>,
+    /// Triangles added.
+    pub triangles_added: u64,
+}
+
+/// Parameters and outcome of `relic smooth`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Smooth {
+    /// `laplacian` or `taubin`.
+    pub method: String,
+    /// Iterations.
+    pub iterations: u32,
+    /// λ.
+    pub factor: f64,
+    /// μ (Taubin only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mu: Option<f64>,
+    /// The region as given, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub region: Option<String>,
+    /// Whether boundary vertices were kept in place.
+    pub boundary_kept: bool,
+    /// Vertices allowed to move.
+    pub movable_vertices: u64,
+    /// Vertices that moved.
+    pub moved_vertices: u64,
+}
+
+/// Parameters and outcome of `relic remove-islands`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct RemoveIslands {
+    /// Components with fewer triangles are removed.
+    pub min_triangles: u64,
+    /// Components removed.
+    pub removed_components: u64,
+    /// Triangles removed.
+    pub removed_triangles: u64,
+    /// Vertices removed.
+    pub removed_vertices: u64,
+    /// Components kept.
+    pub kept_components: u64,
+}
+
+/// Parameters of `relic reflect`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Reflect {
+    /// The plane as given (`X=0`, `1,0,0,-5`).
+    pub plane: String,
+    /// Unit normal.
+    pub normal: [f64; 3],
+    /// Offset along the normal (mm).
+    pub offset: f64,
+    /// Whether it mirrored back the reflection right below it in the stack, which it then
+    /// removed: two equal reflections give the original bits back.
+    pub cancels_previous: bool,
+}
+
+/// Parses `X=0`, `Y=-2.5`, `Z=1` or `A,B,C,D` (the plane `Ax + By + Cz + D = 0`).
+pub fn parse_plane(s: &str) -> Result<([f64; 3], f64), String> {
+    let bad = || format!("--plane {s:?}: use X=0, Y=c, Z=c or A,B,C,D");
+    if let Some((axis, c)) = s.split_once('=') {
+        let k = match axis.trim().to_ascii_uppercase().as_str() {
+            "X" => 0,
+            "Y" => 1,
+            "Z" => 2,
+            _ => return Err(bad()),
+        };
+        let c: f64 = c.trim().parse().map_err(|_| bad())?;
+        if !c.is_finite() {
+            return Err(bad());
+        }
+        let mut n = [0.0; 3];
+        n[k] = 1.0;
+        return Ok((n, c));
+    }
+    let v: Vec<f64> =
+        s.split(',').map(|x| x.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| bad())?;
+    if v.len() != 4 || v.iter().any(|x| !x.is_finite()) {
+        return Err(bad());
+    }
+    let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    if l == 0.0 {
+        return Err(format!("--plane {s:?}: the normal (A, B, C) must not be zero"));
+    }
+    Ok(([v[0] / l, v[1] / l, v[2] / l], -v[3] / l))
+}
