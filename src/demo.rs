@@ -311,10 +311,11 @@ pub fn rib(params: RibParams) -> Result<Rib, MeshError> {
         }
         for j in 0..rings {
             for i in 0..m {
-                if let Some((gj, gi)) = gap {
-                    if j == gj && (gi..gi + 4).contains(&i) {
-                        continue;
-                    }
+                if let Some((gj, gi)) = gap
+                    && j == gj
+                    && (gi..gi + 4).contains(&i)
+                {
+                    continue;
                 }
                 let (a, b, c, d) = (idx(j, i), idx(j, i + 1), idx(j + 1, i + 1), idx(j + 1, i));
                 triangles.push([a, b, c]);

@@ -127,9 +127,10 @@ pub fn boundary_loops(mesh: &Mesh) -> Vec<BoundaryLoop> {
         let mut prev = u32::MAX;
         let mut cur = first;
         loop {
-            let next = adj[&cur].iter().copied().find(|&u| {
-                u != prev && !(order.len() > 1 && u == order[order.len() - 2]) && (u != first || false)
-            });
+            let next = adj[&cur]
+                .iter()
+                .copied()
+                .find(|&u| u != prev && !(order.len() > 1 && u == order[order.len() - 2]) && u != first);
             match next {
                 Some(u) if !order.contains(&u) => {
                     order.push(u);

@@ -336,6 +336,17 @@ pub fn apply_stack(
     Ok(mesh)
 }
 
+/// The next `f32` after `x` in the direction of `to` (for finite `x`).
+fn next_toward(x: f32, to: f32) -> f32 {
+    if x == 0.0 {
+        let tiny = f32::from_bits(1);
+        return if to > 0.0 { tiny } else { -tiny };
+    }
+    let bits = x.to_bits();
+    let away = (to > x) == (x > 0.0);
+    f32::from_bits(if away { bits + 1 } else { bits - 1 })
+}
+
 /// An `f32` offset `d` with `c + d == t` bit for bit, searching a few ulps around `t − c`.
 pub fn exact_offset(c: f32, t: f32) -> Option<f32> {
     let d0 = t - c;
@@ -345,8 +356,8 @@ pub fn exact_offset(c: f32, t: f32) -> Option<f32> {
     }
     let (mut up, mut down) = (d0, d0);
     for _ in 0..8 {
-        up = up.next_up();
-        down = down.next_down();
+        up = next_toward(up, f32::INFINITY);
+        down = next_toward(down, f32::NEG_INFINITY);
         if hit(up) {
             return Some(up);
         }
@@ -357,9 +368,12 @@ pub fn exact_offset(c: f32, t: f32) -> Option<f32> {
     None
 }
 
+/// `(vertex, x, y, z)` entries: offsets or absolute positions.
+pub type VertexVectors = Vec<(u32, [f32; 3])>;
+
 /// The sparse displacement that turns `current` into `target` (same vertices): offsets for
 /// the vertices that moved, and pins for the rare ones no offset reproduces exactly.
-pub fn displacement(current: &Mesh, target: &Mesh) -> (Vec<(u32, [f32; 3])>, Vec<(u32, [f32; 3])>) {
+pub fn displacement(current: &Mesh, target: &Mesh) -> (VertexVectors, VertexVectors) {
     let mut offsets = Vec::new();
     let mut pins = Vec::new();
     for (v, (c, t)) in current.positions().iter().zip(target.positions()).enumerate() {
@@ -395,16 +409,20 @@ impl rstar::PointDistance for Indexed {
 }
 
 /// Packs `(new, previous)` copies into runs and the rest into anchors.
-fn pack(pairs: Vec<(u32, u32, [f32; 3])>) -> (Vec<[u32; 3]>, Vec<(u32, u32, [f32; 3])>) {
+/// `(new vertex, previous vertex or u32::MAX, offset or position)`.
+pub type Anchor = (u32, u32, [f32; 3]);
+
+fn pack(pairs: Vec<Anchor>) -> (Vec<[u32; 3]>, Vec<Anchor>) {
     let mut runs: Vec<[u32; 3]> = Vec::new();
     let mut anchors = Vec::new();
     for (dst, src, d) in pairs {
         if src != u32::MAX && d == [0.0; 3] {
-            if let Some(last) = runs.last_mut() {
-                if last[0] + last[2] == dst && last[1] + last[2] == src {
-                    last[2] += 1;
-                    continue;
-                }
+            if let Some(last) = runs.last_mut()
+                && last[0] + last[2] == dst
+                && last[1] + last[2] == src
+            {
+                last[2] += 1;
+                continue;
             }
             runs.push([dst, src, 1]);
         } else {
@@ -645,4 +663,37 @@ pub fn parse_plane(s: &str) -> Result<([f64; 3], f64), String> {
         return Err(format!("--plane {s:?}: the normal (A, B, C) must not be zero"));
     }
     Ok(([v[0] / l, v[1] / l, v[2] / l], -v[3] / l))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exact_offsets_reproduce_the_target_bits() {
+        assert_eq!(next_toward(1.0, 2.0), 1.0f32 + f32::EPSILON);
+        assert!(next_toward(-1.0, 0.0) > -1.0);
+        assert_eq!(next_toward(0.0, -1.0), -f32::from_bits(1));
+        let mut misses = 0;
+        for k in 0..20_000u32 {
+            let c = (k as f32 * 0.731).sin() * 80.0;
+            let t = c + ((k as f32 * 1.37).cos() * 3.0);
+            match exact_offset(c, t) {
+                Some(d) => assert_eq!((c + d).to_bits(), canonical_zero(t).to_bits()),
+                None => misses += 1,
+            }
+        }
+        assert!(misses < 20, "{misses} targets no offset reaches");
+        // A target finer than the current coordinate's spacing cannot be reached by an offset.
+        assert_eq!(exact_offset(1.0e6, 1.0e-6), None);
+    }
+
+    #[test]
+    fn planes_parse() {
+        assert_eq!(parse_plane("X=0"), Ok(([1.0, 0.0, 0.0], 0.0)));
+        assert_eq!(parse_plane("y=-2.5"), Ok(([0.0, 1.0, 0.0], -2.5)));
+        let (n, d) = parse_plane("0,0,2,-4").expect("plane");
+        assert_eq!((n, d), ([0.0, 0.0, 1.0], 2.0));
+        assert!(parse_plane("0,0,0,1").is_err() && parse_plane("Q=1").is_err());
+    }
 }
