@@ -94,6 +94,39 @@ pub struct Rib {
     pub truth: Mesh,
     /// The fragments and their motions.
     pub ground_truth: GroundTruth,
+    /// The bone in life, missing pieces included: the vertices of `truth`, then those of
+    /// `missing`; the triangles of `truth`, then those of `missing`.
+    pub complete: Mesh,
+    /// What the missing pieces were (in life), for a reconstruction to rebuild.
+    pub missing: Missing,
+}
+
+/// A vertex of a missing piece: one the fragmented mesh has, or one that was lost.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PatchRef {
+    /// A vertex of the fragmented mesh.
+    Existing(u32),
+    /// The k-th lost vertex.
+    New(u32),
+}
+
+impl PatchRef {
+    /// The vertex index in a mesh that appends the lost vertices after `existing` vertices.
+    pub fn index(self, existing: u32) -> u32 {
+        match self {
+            PatchRef::Existing(v) => v,
+            PatchRef::New(k) => existing + k,
+        }
+    }
+}
+
+/// The missing pieces: the lost vertices (positions in life) and the lost triangles.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Missing {
+    /// Positions in life of the vertices only missing triangles used.
+    pub vertices: Vec<[f32; 3]>,
+    /// The missing triangles.
+    pub triangles: Vec<[PatchRef; 3]>,
 }
 
 /// A small deterministic generator (splitmix64).
@@ -265,6 +298,7 @@ pub fn rib(params: RibParams) -> Result<Rib, MeshError> {
     let mut owner: Vec<usize> = Vec::new();
     let mut triangles: Vec<[u32; 3]> = Vec::new();
     let mut missing = 0;
+    let mut removed: Vec<[u32; 3]> = Vec::new();
     let mut ranges = Vec::new();
     for f in 0..6 {
         let (s0, s1) = (bounds[f], bounds[f + 1]);
@@ -300,10 +334,12 @@ pub fn rib(params: RibParams) -> Result<Rib, MeshError> {
         truth.push(centre(s1));
         owner.push(f);
         let idx = |j: usize, i: usize| first + (j * m + i % m) as u32;
-        // A missing piece: a strip of four quads along the fracture edge, on fragments 2 and 5.
+        // A missing piece at the fracture edge of fragments 2 and 5: two rings of four quads,
+        // and with them the three vertices only they used.
         let gap = match f {
+            _ if rings < 4 => None,
             1 => Some((0usize, m / 3)),
-            4 => Some((rings - 1, (2 * m) / 3)),
+            4 => Some((rings - 2, (2 * m) / 3)),
             _ => None,
         };
         if gap.is_some() {
@@ -311,13 +347,14 @@ pub fn rib(params: RibParams) -> Result<Rib, MeshError> {
         }
         for j in 0..rings {
             for i in 0..m {
-                if let Some((gj, gi)) = gap
-                    && j == gj
-                    && (gi..gi + 4).contains(&i)
-                {
-                    continue;
-                }
                 let (a, b, c, d) = (idx(j, i), idx(j, i + 1), idx(j + 1, i + 1), idx(j + 1, i));
+                if let Some((gj, gi)) = gap {
+                    if (gj..gj + 2).contains(&j) && (gi..gi + 4).contains(&i) {
+                        removed.push([a, b, c]);
+                        removed.push([a, c, d]);
+                        continue;
+                    }
+                }
                 triangles.push([a, b, c]);
                 triangles.push([a, c, d]);
             }
@@ -341,13 +378,40 @@ pub fn rib(params: RibParams) -> Result<Rib, MeshError> {
             *i = order[*i as usize];
         }
     }
-    let mut truth_pos = vec![[0f32; 3]; truth.len()];
-    let mut frag_pos = vec![[0f32; 3]; truth.len()];
+    let used = next as usize;
+    let mut truth_pos = vec![[0f32; 3]; used];
+    let mut frag_pos = vec![[0f32; 3]; used];
+    let mut lost: Vec<[f32; 3]> = Vec::new();
+    let mut lost_index = vec![u32::MAX; truth.len()];
     for (old, p) in truth.iter().enumerate() {
+        if order[old] == u32::MAX {
+            lost_index[old] = lost.len() as u32;
+            lost.push(p.map(|x| x as f32));
+            continue;
+        }
         let new = order[old] as usize;
         truth_pos[new] = p.map(|x| x as f32);
         frag_pos[new] = apply(&absolutes[owner[old]], *p).map(|x| x as f32);
     }
+    let patch: Vec<[PatchRef; 3]> = removed
+        .iter()
+        .map(|t| {
+            t.map(|old| {
+                if order[old as usize] == u32::MAX {
+                    PatchRef::New(lost_index[old as usize])
+                } else {
+                    PatchRef::Existing(order[old as usize])
+                }
+            })
+        })
+        .collect();
+    let complete = {
+        let mut pos = truth_pos.clone();
+        pos.extend(&lost);
+        let mut tris = triangles.clone();
+        tris.extend(patch.iter().map(|t| t.map(|r| r.index(used as u32))));
+        Mesh::new(pos, tris)?
+    };
     let fragments = ranges
         .iter()
         .enumerate()
@@ -364,6 +428,8 @@ pub fn rib(params: RibParams) -> Result<Rib, MeshError> {
     Ok(Rib {
         fragmented: Mesh::new(frag_pos, triangles.clone())?,
         truth: Mesh::new(truth_pos, triangles)?,
+        complete,
+        missing: Missing { vertices: lost, triangles: patch },
         ground_truth: GroundTruth {
             seed: params.seed,
             length_mm: LENGTH_MM,
@@ -501,8 +567,12 @@ mod tests {
         assert!(a.fragmented.is_stl_order());
         let s = crate::mesh::stats(&a.fragmented);
         assert_eq!(s.components, 6);
-        // Two missing pieces of four quads each: two loops of 10 edges.
-        assert_eq!(s.boundary_edges, 20);
+        // Two missing pieces of two by four quads each: two loops of 12 edges, 3 vertices lost each.
+        assert_eq!(s.boundary_edges, 24);
+        assert_eq!(a.missing.vertices.len(), 6);
+        assert_eq!(a.missing.triangles.len(), 32);
+        let c = crate::mesh::stats(&a.complete);
+        assert_eq!((c.boundary_edges, c.components), (0, 6));
         let (rms, max) = vertex_distance(&a.fragmented, &a.truth).expect("same vertices");
         assert!(rms > 0.5 && max < 15.0, "rms {rms} max {max}");
         // Fragment 1 is only swollen: its vertices stay within a few mm of the truth.

@@ -4,6 +4,7 @@
 //! indices below its vertex count. Every constructor checks it; nothing else in relic rechecks.
 
 mod canon;
+pub mod distance;
 pub mod fill;
 mod metrics;
 pub mod smooth;

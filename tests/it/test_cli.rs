@@ -206,9 +206,13 @@ fn demo_builds_a_rib_and_scores_it() {
     assert_eq!(truth["fragments"][0]["relative"], Value::Null);
     assert!(truth["fragments"][3]["relative"]["angle_deg"].as_f64().expect("angle") > 6.0);
     env.run(&["-C", "rib", "verify", "--all"]).ok();
+    let delineation = json(env.run(&["-C", "rib", "show", "HEAD~11", "--json"]).ok());
+    assert_eq!(delineation["op"]["kind"], "delineation");
+    assert_eq!(delineation["mesh"]["components"], 6);
+    assert_eq!(delineation["mesh"]["boundary_edges"], 24, "two missing pieces, 12 edges each");
     let show = json(env.run(&["-C", "rib", "show", "--json"]).ok());
-    assert_eq!(show["mesh"]["components"], 6);
-    assert_eq!(show["mesh"]["boundary_edges"], 20);
+    assert_eq!(show["mesh"]["boundary_edges"], 0, "reconstructed");
+    assert_eq!(show["provenance"]["reconstructed"], 6, "the six rebuilt vertices");
     // The paper's rib workflow: armature, weights, five brittle steps and the global scale.
     let log = json(env.run(&["-C", "rib", "log", "--json"]).ok());
     let messages: Vec<&str> =
@@ -218,8 +222,12 @@ fn demo_builds_a_rib_and_scores_it() {
         ["translate 2", "translate 3", "rotate 4 then translate", "translate 5", "translate 6"]
     );
     assert!(messages[8].starts_with("scale the rib by 0.98"), "{messages:?}");
+    assert_eq!(
+        messages[9..],
+        ["infill the missing edge pieces", "sculpt the missing edges", "smooth the rebuilt patches"]
+    );
     // Each brittle step moved the fragment it names; the rotation is the taphonomic one, undone.
-    let rot = json(env.run(&["-C", "rib", "show", "HEAD~3", "--json"]).ok());
+    let rot = json(env.run(&["-C", "rib", "show", "HEAD~6", "--json"]).ok());
     let angle = rot["measurements"][0]["angle_deg"].as_f64().expect("angle");
     let truth_angle = truth["fragments"][3]["relative"]["angle_deg"].as_f64().expect("angle");
     assert!((angle - truth_angle).abs() < 1e-3, "{angle} vs {truth_angle}");
@@ -228,8 +236,12 @@ fn demo_builds_a_rib_and_scores_it() {
     let report = json(env.run(&["--json", "demo", "rib3", "--vertices", "6000", "--seed", "3"]).ok());
     let commits = report["commits"].as_array().expect("commits");
     assert!(commits[0]["rms_mm"].as_f64().expect("rms") > 1.0);
-    let last = commits.last().expect("last");
-    assert!(last["max_mm"].as_f64().expect("max") < 1e-3, "{last}");
+    let restored = &commits[8];
+    assert!(restored["max_mm"].as_f64().expect("max") < 1e-3, "{restored}");
+    // Reconstruction closes the missing pieces: the bone in life lies on the result's surface.
+    let holes = restored["surface_max_mm"].as_f64().expect("surface");
+    let sculpted = commits[10]["surface_max_mm"].as_f64().expect("surface");
+    assert!(holes > 0.05 && sculpted < 1e-3, "{holes} then {sculpted}");
     // The same seed gives the same result on a second run, anywhere.
     let again = env.run(&["demo", "rib2", "--vertices", "6000", "--seed", "3"]);
     again.ok();

@@ -1,10 +1,13 @@
-//! `relic demo [DIR]`: a synthetic fragmented rib, written as STL, imported into a repository.
+//! `relic demo [DIR]`: a synthetic fragmented rib, written as STL, imported into a repository,
+//! and restored with the paper's rib workflow, each stage scored against the ground truth.
 
 use crate::cli::Env;
 use crate::cli::error::{CliError, CliResult};
 use clap::Args;
 use relic::demo::{RibParams, rib, vertex_distance};
 use relic::io::{Format, atomic_write, write_mesh};
+use relic::repo::Repo;
+use relic::store::CommitId;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -20,6 +23,23 @@ pub struct DemoArgs {
     /// Approximate number of vertices
     #[arg(long, default_value_t = 50_000)]
     pub vertices: usize,
+}
+
+/// How far a step's result is from the ground truth.
+#[derive(Debug, Clone, Copy)]
+struct Score {
+    /// Per delineated vertex, against its position in life.
+    rms: f64,
+    max: f64,
+    /// From the bone in life (missing pieces included) to the result's surface.
+    mean_surface: f64,
+    max_surface: f64,
+}
+
+struct Row {
+    step: String,
+    id: CommitId,
+    score: Score,
 }
 
 /// Runs `relic demo`.
@@ -46,6 +66,7 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
     };
     write("rib.stl", &r.fragmented)?;
     write("rib_truth.ply", &r.truth)?;
+    write("rib_truth_complete.ply", &r.complete)?;
     let truth_json = serde_json::to_vec_pretty(&r.ground_truth).map_err(|e| CliError::internal(e.into()))?;
     atomic_write(&dir.join("truth.json"), |w| w.write_all(&truth_json))?;
     env.note(format!(
@@ -65,15 +86,21 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
     };
     let (repo, id) = super::init::init_repo(&sub, &dir, &init)?;
     let truth = &r.ground_truth;
-    let mut rows: Vec<(String, relic::store::CommitId, f64, f64)> = Vec::new();
-    let score = |repo: &relic::repo::Repo, id: &relic::store::CommitId| -> CliResult<(f64, f64)> {
+    let n0 = r.truth.vertex_count();
+    let score = |repo: &Repo, id: &CommitId| -> CliResult<Score> {
         let c = repo.commit(id)?;
         let mesh = repo.evaluate(&c.state)?;
-        vertex_distance(&mesh, &r.truth)
-            .ok_or_else(|| CliError::internal(anyhow::anyhow!("the rib lost vertices")))
+        let mut first = mesh.positions().to_vec();
+        first.truncate(n0);
+        let delineated = r.truth.with_positions(first).map_err(|e| CliError::internal(e.into()))?;
+        let (rms, max) = vertex_distance(&delineated, &r.truth)
+            .ok_or_else(|| CliError::internal(anyhow::anyhow!("the rib lost vertices")))?;
+        let (mean_surface, max_surface) = relic::mesh::distance::one_sided(r.complete.positions(), &mesh);
+        Ok(Score { rms, max, mean_surface, max_surface })
     };
-    let (rms, max) = score(&repo, &id)?;
-    rows.push(("delineation".into(), id, rms, max));
+    let mut rows: Vec<Row> = Vec::new();
+    let delineated = score(&repo, &id)?;
+    rows.push(Row { step: "delineation".into(), id, score: delineated });
 
     // The armature: one segment per fragment, written as a relic rig file and imported.
     let rig_file = relic::rig::formats::RigFile {
@@ -95,7 +122,7 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
         super::retro::FileFormat::Relic,
         Some("armature: one segment per fragment".into()),
     )?;
-    rows.push(("armature".into(), id, rms, max));
+    rows.push(Row { step: "armature".into(), id, score: delineated });
     let (next, op) =
         relic::ops::retro::auto_weights(repo.store(), &state, 2.0).map_err(super::retro::step_err)?;
     let id = super::retro::record(
@@ -105,7 +132,7 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
         &next,
         "automatic fragment weights (blend 2 mm)",
     )?;
-    rows.push(("weights".into(), id, rms, max));
+    rows.push(Row { step: "weights".into(), id, score: delineated });
     let mut state = next;
 
     // The paper's brittle steps and the small global scale, each a commit.
@@ -127,29 +154,93 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
                 .map_err(super::retro::step_err)?;
         let op = relic::ops::Operation::Pose(relic::ops::retro::PoseStep { changes: vec![change] });
         let id = super::retro::record(&quiet, &repo, op, &next, &step.message)?;
-        let (rms, max) = score(&repo, &id)?;
-        rows.push((step.message.clone(), id, rms, max));
+        rows.push(Row { step: step.message.clone(), id, score: score(&repo, &id)? });
         state = next;
     }
+
+    // Reconstruction: infill the holes the missing pieces left, sculpt the missing edges back
+    // (the lost vertices rebuilt where the ground truth puts them, as a preparator sculpts to a
+    // reference), then smooth the rebuilt patches.
+    let fill =
+        super::recon::FillArgs { max_edges: 16, message: Some("infill the missing edge pieces".into()) };
+    let (id, filled, fill_op) = super::recon::fill_step(&quiet, &repo, &state, &fill)?;
+    rows.push(Row { step: "infill (fill-holes)".into(), id, score: score(&repo, &id)? });
+    let restored = repo.evaluate(&repo.commit(&id)?.state)?;
+    let (pos, tris) = restored.into_parts();
+    let kept = tris.len() - fill_op.triangles_added as usize;
+    let before = pos.len() as u32;
+    let mut sculpt_pos = pos;
+    sculpt_pos.extend(&r.missing.vertices);
+    let mut sculpt_tris = tris[..kept].to_vec();
+    sculpt_tris.extend(r.missing.triangles.iter().map(|t| t.map(|p| p.index(before))));
+    let sculpted =
+        relic::mesh::Mesh::new(sculpt_pos, sculpt_tris).map_err(|e| CliError::internal(e.into()))?;
+    write("sculpted.ply", &sculpted)?;
+    let (id, sculpted_state) = super::recon::commit_mesh(
+        &quiet,
+        &repo,
+        &filled,
+        &dir.join("sculpted.ply"),
+        super::recon::KindArg::Sculpt,
+        "sculpt the missing edges",
+    )?;
+    rows.push(Row { step: "sculpt (commit --mesh)".into(), id, score: score(&repo, &id)? });
+    // The smoothing region: the rebuilt vertices (their neighbours hold them in place).
+    let text: String = (before..sculpted.vertex_count() as u32).map(|v| format!("{v}\n")).collect();
+    atomic_write(&dir.join("patch_region.txt"), |w| w.write_all(text.as_bytes()))?;
+    let smooth = super::recon::SmoothArgs {
+        method: super::recon::MethodArg::Taubin,
+        iterations: 2,
+        factor: 0.5,
+        region: Some("patch_region.txt".into()),
+        move_boundary: false,
+        message: Some("smooth the rebuilt patches".into()),
+    };
+    let (id, _) = super::recon::smooth_step(&quiet, &repo, &sculpted_state, &smooth)?;
+    rows.push(Row { step: "smooth (Taubin, patches)".into(), id, score: score(&repo, &id)? });
+
     if env.json {
         let commits: Vec<_> = rows
             .iter()
-            .map(|(step, id, rms, max)| serde_json::json!({ "step": step, "id": id, "rms_mm": rms, "max_mm": max }))
+            .map(|r| {
+                serde_json::json!({
+                    "step": r.step, "id": r.id, "rms_mm": r.score.rms, "max_mm": r.score.max,
+                    "surface_mean_mm": r.score.mean_surface, "surface_max_mm": r.score.max_surface,
+                })
+            })
             .collect();
         env.print_json(&serde_json::json!({ "dir": dir.display().to_string(), "commits": commits }))?;
         return Ok(ExitCode::SUCCESS);
     }
-    out!("distance of the rib to its ground truth (rib_truth.ply, per vertex):");
-    out!("{:<42} {:<13} {:>9} {:>9}", "step", "commit", "rms mm", "max mm");
+    out!("distance of the rib to its ground truth: per delineated vertex (rib_truth.ply), and from");
+    out!("the bone in life, missing pieces included (rib_truth_complete.ply), to the result's surface");
+    out!(
+        "{:<42} {:<13} {:>9} {:>9} {:>10} {:>10}",
+        "step",
+        "commit",
+        "rms mm",
+        "max mm",
+        "surf mean",
+        "surf max"
+    );
     let mm = |x: f64| if x != 0.0 && x < 1e-3 { format!("{x:.1e}") } else { format!("{x:.4}") };
-    for (step, id, rms, max) in &rows {
-        out!("{:<42} {:<13} {:>9} {:>9}", step, id.0.short(12), mm(*rms), mm(*max));
+    for r in &rows {
+        let s = &r.score;
+        out!(
+            "{:<42} {:<13} {:>9} {:>9} {:>10} {:>10}",
+            r.step,
+            r.id.0.short(12),
+            mm(s.rms),
+            mm(s.max),
+            mm(s.mean_surface),
+            mm(s.max_surface)
+        );
     }
     out!("");
     out!("the repository is {}; try:", dir.display());
     out!("  relic -C {} log --oneline", dir.display());
-    out!("  relic -C {} show HEAD~2", dir.display());
-    out!("  relic -C {} export -o restored.ply --color tension", dir.display());
+    out!("  relic -C {} show HEAD~7", dir.display());
+    out!("  relic -C {} export -o restored.ply --color provenance", dir.display());
     out!("  relic -C {} verify --all", dir.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -116,12 +116,28 @@ fn current(repo: &relic::repo::Repo, state: &State) -> CliResult<relic::mesh::Me
 
 /// Runs `relic commit --mesh`.
 pub fn commit(env: &Env, args: CommitArgs) -> CliResult<ExitCode> {
-    let path = if args.mesh.is_absolute() { args.mesh.clone() } else { env.cwd.join(&args.mesh) };
-    let (target, info) = super::read_mesh_arg(&path)?;
     let repo = env.repo()?;
     let (_, state) = head_state(&repo)?;
-    let cur = current(&repo, &state)?;
-    let kind = match args.kind {
+    let (id, _) = commit_mesh(env, &repo, &state, &args.mesh, args.kind, &args.message)?;
+    if env.json {
+        env.print_json(&relic::json::LogEntry::new(id, &repo.commit(&id)?))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Records `file` as an edit of the result of `state`; returns the commit and its state.
+pub fn commit_mesh(
+    env: &Env,
+    repo: &relic::repo::Repo,
+    state: &State,
+    file: &std::path::Path,
+    kind: KindArg,
+    message: &str,
+) -> CliResult<(relic::store::CommitId, State)> {
+    let path = if file.is_absolute() { file.to_path_buf() } else { env.cwd.join(file) };
+    let (target, info) = super::read_mesh_arg(&path)?;
+    let cur = current(repo, state)?;
+    let kind = match kind {
         KindArg::Infill => ReconKind::Infill,
         KindArg::Sculpt => ReconKind::Sculpt,
         KindArg::Smooth => ReconKind::Smooth,
@@ -142,10 +158,10 @@ pub fn commit(env: &Env, args: CommitArgs) -> CliResult<ExitCode> {
             path.display()
         )));
     }
-    let next = push(&state, kind, data);
+    let next = push(state, kind, data);
     // The step must reproduce the file exactly.
     let want = relic::mesh::result_hash(&target);
-    let got = relic::mesh::result_hash(&current(&repo, &next)?);
+    let got = relic::mesh::result_hash(&current(repo, &next)?);
     if got != want {
         return Err(CliError::internal(anyhow::anyhow!(
             "the recorded delta gives {got}, not the file's {want}; nothing committed"
@@ -161,21 +177,39 @@ pub fn commit(env: &Env, args: CommitArgs) -> CliResult<ExitCode> {
         moved_vertices: moved,
         added_vertices: added,
     });
-    let id = record(env, &repo, op, &next, &args.message)?;
+    let id = record(env, repo, op, &next, message)?;
+    Ok((id, next))
+}
+
+/// Runs `relic fill-holes`.
+pub fn fill_holes(env: &Env, args: FillArgs) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    let (_, state) = head_state(&repo)?;
+    let (id, _, report) = fill_step(env, &repo, &state, &args)?;
+    env.note(format!(
+        "filled {} loop(s) with {} triangles; left {} (sizes {:?})",
+        report.filled.len(),
+        report.triangles_added,
+        report.left.len(),
+        report.left
+    ));
     if env.json {
         env.print_json(&relic::json::LogEntry::new(id, &repo.commit(&id)?))?;
     }
     Ok(ExitCode::SUCCESS)
 }
 
-/// Runs `relic fill-holes`.
-pub fn fill_holes(env: &Env, args: FillArgs) -> CliResult<ExitCode> {
+/// Records a fill-holes step on `state`.
+pub fn fill_step(
+    env: &Env,
+    repo: &relic::repo::Repo,
+    state: &State,
+    args: &FillArgs,
+) -> CliResult<(relic::store::CommitId, State, recon::FillHoles)> {
     if args.max_edges < 3 {
         return Err(CliError::usage(format!("--max-edges {}: a hole has at least 3 edges", args.max_edges)));
     }
-    let repo = env.repo()?;
-    let (_, state) = head_state(&repo)?;
-    let cur = current(&repo, &state)?;
+    let cur = current(repo, state)?;
     let (tris, report) = relic::mesh::fill::fill_holes(&cur, args.max_edges);
     if tris.is_empty() {
         return Err(CliError::usage(format!(
@@ -185,28 +219,18 @@ pub fn fill_holes(env: &Env, args: FillArgs) -> CliResult<ExitCode> {
             report.left
         )));
     }
-    let next = push(&state, ReconKind::Infill, recon::write_add_triangles(repo.store(), &tris)?);
+    let next = push(state, ReconKind::Infill, recon::write_add_triangles(repo.store(), &tris)?);
     let op = recon::FillHoles {
         max_edges: args.max_edges as u32,
         filled: report.filled.clone(),
         left: report.left.clone(),
         triangles_added: tris.len() as u64,
     };
-    let msg = args.message.unwrap_or_else(|| {
+    let msg = args.message.clone().unwrap_or_else(|| {
         format!("infill: {} holes of at most {} edges", report.filled.len(), args.max_edges)
     });
-    let id = record(env, &repo, Operation::FillHoles(op), &next, &msg)?;
-    env.note(format!(
-        "filled {} loop(s) with {} triangles; left {} (sizes {:?})",
-        report.filled.len(),
-        tris.len(),
-        report.left.len(),
-        report.left
-    ));
-    if env.json {
-        env.print_json(&relic::json::LogEntry::new(id, &repo.commit(&id)?))?;
-    }
-    Ok(ExitCode::SUCCESS)
+    let id = record(env, repo, Operation::FillHoles(op.clone()), &next, &msg)?;
+    Ok((id, next, op))
 }
 
 /// Parses `--region`: a sphere `X,Y,Z,R` or a file of vertex indices.
@@ -263,15 +287,29 @@ fn region(env: &Env, spec: &str, mesh: &relic::mesh::Mesh) -> CliResult<Vec<bool
 
 /// Runs `relic smooth`.
 pub fn smooth(env: &Env, args: SmoothArgs) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    let (_, state) = head_state(&repo)?;
+    let (id, _) = smooth_step(env, &repo, &state, &args)?;
+    if env.json {
+        env.print_json(&relic::json::LogEntry::new(id, &repo.commit(&id)?))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Records a smoothing step on `state`.
+pub fn smooth_step(
+    env: &Env,
+    repo: &relic::repo::Repo,
+    state: &State,
+    args: &SmoothArgs,
+) -> CliResult<(relic::store::CommitId, State)> {
     if args.iterations == 0 {
         return Err(CliError::usage("--iterations 0 smooths nothing; give 1 or more"));
     }
     if !(args.factor > 0.0 && args.factor <= 1.0) {
         return Err(CliError::usage(format!("--factor {}: λ must be in (0, 1]", args.factor)));
     }
-    let repo = env.repo()?;
-    let (_, state) = head_state(&repo)?;
-    let cur = current(&repo, &state)?;
+    let cur = current(repo, state)?;
     let region = args.region.as_deref().map(|r| region(env, r, &cur)).transpose()?;
     let method = match args.method {
         MethodArg::Laplacian => Method::Laplacian,
@@ -293,7 +331,7 @@ pub fn smooth(env: &Env, args: SmoothArgs) -> CliResult<ExitCode> {
     let target = cur.with_positions(pos).map_err(|e| CliError::internal(e.into()))?;
     let (offsets, pins) = recon::displacement(&cur, &target);
     let moved = (offsets.len() + pins.len()) as u64;
-    let next = push(&state, ReconKind::Smooth, recon::write_displace(repo.store(), &offsets, &pins)?);
+    let next = push(state, ReconKind::Smooth, recon::write_displace(repo.store(), &offsets, &pins)?);
     let name = match method {
         Method::Laplacian => "laplacian",
         Method::Taubin => "taubin",
@@ -308,12 +346,10 @@ pub fn smooth(env: &Env, args: SmoothArgs) -> CliResult<ExitCode> {
         movable_vertices: movable as u64,
         moved_vertices: moved,
     };
-    let msg = args.message.unwrap_or_else(|| format!("smooth ({name}, {} iterations)", args.iterations));
-    let id = record(env, &repo, Operation::Smooth(op), &next, &msg)?;
-    if env.json {
-        env.print_json(&relic::json::LogEntry::new(id, &repo.commit(&id)?))?;
-    }
-    Ok(ExitCode::SUCCESS)
+    let msg =
+        args.message.clone().unwrap_or_else(|| format!("smooth ({name}, {} iterations)", args.iterations));
+    let id = record(env, repo, Operation::Smooth(op), &next, &msg)?;
+    Ok((id, next))
 }
 
 /// Runs `relic remove-islands`.
