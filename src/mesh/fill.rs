@@ -18,10 +18,12 @@ pub struct FillReport {
 pub fn fill_holes(mesh: &Mesh, max_edges: usize) -> (Vec<[u32; 3]>, FillReport) {
     let mut out = Vec::new();
     let mut report = FillReport { filled: vec![], left: vec![] };
-    let counts: std::collections::BTreeMap<(u32, u32), u32> =
-        super::edge_use_counts(mesh).into_iter().collect();
+    let loops = boundary_loops(mesh);
+    let edges = if loops.iter().any(|l| !l.simple) { super::edge_use_counts(mesh) } else { Vec::new() };
     let key = |a: u32, b: u32| if a < b { (a, b) } else { (b, a) };
-    for l in boundary_loops(mesh) {
+    let boundary =
+        |a: u32, b: u32| edges.binary_search_by(|e| e.0.cmp(&key(a, b))).is_ok_and(|i| edges[i].1 == 1);
+    for l in loops {
         let n = l.vertices.len();
         if n > max_edges || n < 2 {
             report.left.push(n as u32);
@@ -37,7 +39,7 @@ pub fn fill_holes(mesh: &Mesh, max_edges: usize) -> (Vec<[u32; 3]>, FillReport) 
                 .filter(|t| {
                     (0..3).any(|k| {
                         let (a, b) = (t[k], t[(k + 1) % 3]);
-                        members.contains(&a) && members.contains(&b) && counts.get(&key(a, b)) == Some(&1)
+                        members.contains(&a) && members.contains(&b) && boundary(a, b)
                     })
                 })
                 .map(|t| [t[0], t[2], t[1]])

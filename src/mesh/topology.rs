@@ -72,16 +72,24 @@ pub struct BoundaryLoop {
 
 /// Finds the holes, in order of their smallest vertex (deterministic).
 pub fn boundary_loops(mesh: &Mesh) -> Vec<BoundaryLoop> {
-    let counts: std::collections::BTreeMap<(u32, u32), u32> =
-        super::edge_use_counts(mesh).into_iter().collect();
-    let key = |a: u32, b: u32| if a < b { (a, b) } else { (b, a) };
+    let all_edges = super::edge_use_counts(mesh);
+    if all_edges.iter().all(|e| e.1 != 1) {
+        return Vec::new();
+    }
+    let count = |a: u32, b: u32| -> Option<u32> {
+        let k = if a < b { (a, b) } else { (b, a) };
+        all_edges.binary_search_by(|e| e.0.cmp(&k)).ok().map(|i| all_edges[i].1)
+    };
+    let nb = std::cell::OnceCell::new();
+    let boundary_set: std::collections::BTreeSet<(u32, u32)> =
+        all_edges.iter().filter(|e| e.1 == 1).map(|e| e.0).collect();
     // Undirected boundary graph, and the direction each boundary edge runs in its triangle.
     let mut adj: std::collections::BTreeMap<u32, Vec<u32>> = Default::default();
     let mut runs: std::collections::BTreeSet<(u32, u32)> = Default::default();
     for t in mesh.triangles() {
         for k in 0..3 {
             let (a, b) = (t[k], t[(k + 1) % 3]);
-            if counts.get(&key(a, b)) == Some(&1) {
+            if !boundary_set.is_empty() && boundary_set.contains(&if a < b { (a, b) } else { (b, a) }) {
                 adj.entry(a).or_default().push(b);
                 adj.entry(b).or_default().push(a);
                 runs.insert((a, b));
@@ -145,19 +153,13 @@ pub fn boundary_loops(mesh: &Mesh) -> Vec<BoundaryLoop> {
         // apex of its triangle). Without either it is no hole relic can close.
         if !closed {
             let (e0, e1) = (order[0], order[order.len() - 1]);
-            if order.len() < 3 || !counts.contains_key(&key(e0, e1)) {
-                let apex = counts
-                    .keys()
-                    .filter_map(|&(a, b)| {
-                        if a == e0 {
-                            Some(b)
-                        } else if b == e0 {
-                            Some(a)
-                        } else {
-                            None
-                        }
-                    })
-                    .filter(|&c| !order.contains(&c) && counts.contains_key(&key(c, e1)))
+            if order.len() < 3 || count(e0, e1).is_none() {
+                let apex = nb
+                    .get_or_init(|| Neighbors::new(mesh))
+                    .of(e0 as usize)
+                    .iter()
+                    .copied()
+                    .filter(|&c| !order.contains(&c) && count(c, e1).is_some())
                     .min();
                 match apex {
                     Some(c) => order.push(c),
