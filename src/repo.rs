@@ -494,6 +494,25 @@ impl Repo {
         Ok(Verified { commit: *id, recorded: c.result, evaluated: result_hash(&mesh), problem })
     }
 
+    /// Verifies many commits, reading shared objects once; calls `progress` after each.
+    pub fn verify_all(
+        &self,
+        ids: &[CommitId],
+        progress: &dyn crate::progress::Progress,
+    ) -> RepoResult<Vec<Verified>> {
+        let mut ev = ops::Evaluator::new(&self.store);
+        let mut out = Vec::with_capacity(ids.len());
+        for id in ids {
+            let c = self.commit(id)?;
+            let state = store::read_state(&self.store, &c.state)?;
+            let mesh = ev.evaluate(&state)?;
+            let problem = ops::check_resolved(&self.store, &state)?;
+            out.push(Verified { commit: *id, recorded: c.result, evaluated: result_hash(&mesh), problem });
+            progress.advance(1);
+        }
+        Ok(out)
+    }
+
     /// Returns every commit a ref or `HEAD` reaches, in log order.
     pub fn all_commits(&self) -> RepoResult<Vec<(CommitId, Commit)>> {
         let mut starts: Vec<CommitId> = Vec::new();

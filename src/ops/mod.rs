@@ -209,6 +209,59 @@ pub fn evaluate_with_provenance(
     Ok((result, prov, base))
 }
 
+/// Evaluates many states, reading each base mesh and building each weight table once (a
+/// history shares them). The results are those of [`evaluate`], bit for bit.
+pub struct Evaluator<'a> {
+    store: &'a dyn ObjectStore,
+    meshes: std::collections::BTreeMap<store::MeshId, Mesh>,
+    tables: std::collections::BTreeMap<(store::RigId, store::WeightsId), crate::rig::weights::VertexWeights>,
+}
+
+impl<'a> Evaluator<'a> {
+    /// An evaluator reading from `store`.
+    pub fn new(store: &'a dyn ObjectStore) -> Self {
+        Evaluator { store, meshes: Default::default(), tables: Default::default() }
+    }
+
+    /// Evaluates `state`.
+    pub fn evaluate(&mut self, state: &State) -> StoreResult<Mesh> {
+        if !self.meshes.contains_key(&state.base) {
+            self.meshes.clear();
+            self.meshes.insert(state.base, store::read_mesh(self.store, &state.base)?);
+        }
+        let base = &self.meshes[&state.base];
+        let deformed = match (state.rig, state.weights, state.pose) {
+            (Some(r), Some(w), Some(p)) => {
+                let rig = store::read_rig(self.store, &r)?.rig;
+                let pose = store::read_pose(self.store, &p)?;
+                if pose.deform.len() != rig.segments.len() {
+                    return Err(StoreError::Corrupt { id: p.0, reason: "pose and rig disagree".into() });
+                }
+                if !self.tables.contains_key(&(r, w)) {
+                    let (weights, _) = store::read_weights(self.store, &w)?;
+                    weights
+                        .check(base.vertex_count())
+                        .map_err(|e| StoreError::Corrupt { id: w.0, reason: e.to_string() })?;
+                    let vw = crate::rig::weights::VertexWeights::build(&rig, &weights, base.vertex_count());
+                    self.tables.clear();
+                    self.tables.insert((r, w), vw);
+                }
+                let out = crate::rig::skin::deform(
+                    base.positions(),
+                    &self.tables[&(r, w)],
+                    &pose.deform,
+                    &rig.premat,
+                    &rig.postmat,
+                );
+                base.with_positions(out)
+                    .map_err(|e| StoreError::Corrupt { id: p.0, reason: format!("evaluation gives {e}") })?
+            }
+            _ => base.clone(),
+        };
+        recon::apply_stack(self.store, &state.recon, deformed, None)
+    }
+}
+
 /// Applies the state's armature deformation to its base mesh (unchanged without rig, weights
 /// and pose).
 pub fn deform(store: &dyn ObjectStore, state: &State, base: Mesh) -> StoreResult<Mesh> {

@@ -31,22 +31,15 @@ pub fn verify(env: &Env, args: VerifyArgs) -> CliResult<ExitCode> {
     };
     let bar = Bar::new(env.quiet || env.json);
     bar.start("verifying", ids.len() as u64);
-    let mut entries = Vec::new();
-    let mut first_bad = None;
-    for id in &ids {
-        let v = match repo.verify(id) {
-            Ok(v) => v,
-            Err(e) => {
-                bar.finish();
-                return Err(CliError::check(format!("verify failed at commit {id}: {e}")));
-            }
-        };
-        bar.advance(1);
-        if !v.ok() && first_bad.is_none() {
-            first_bad = Some(v.clone());
-        }
-        entries.push(VerifyEntry { id: v.commit, recorded: v.recorded, evaluated: v.evaluated, ok: v.ok() });
-    }
+    let verified = repo.verify_all(&ids, &bar).map_err(|e| {
+        bar.finish();
+        CliError::check(format!("verify failed: {e}"))
+    })?;
+    let first_bad = verified.iter().find(|v| !v.ok()).cloned();
+    let entries: Vec<VerifyEntry> = verified
+        .iter()
+        .map(|v| VerifyEntry { id: v.commit, recorded: v.recorded, evaluated: v.evaluated, ok: v.ok() })
+        .collect();
     bar.finish();
     if env.json {
         env.print_json(&entries)?;

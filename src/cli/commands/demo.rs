@@ -87,6 +87,15 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
     let (repo, id) = super::init::init_repo(&sub, &dir, &init)?;
     let truth = &r.ground_truth;
     let n0 = r.truth.vertex_count();
+    // Surface samples of the bone in life: at most about 100,000 of its vertices, evenly
+    // strided, and always every lost vertex (where the holes are).
+    let stride = r.complete.vertex_count().div_ceil(100_000).max(1);
+    let samples: Vec<[f32; 3]> = r.complete.positions()[..n0]
+        .iter()
+        .step_by(stride)
+        .chain(&r.complete.positions()[n0..])
+        .copied()
+        .collect();
     let score = |repo: &Repo, id: &CommitId| -> CliResult<Score> {
         let c = repo.commit(id)?;
         let mesh = repo.evaluate(&c.state)?;
@@ -95,7 +104,7 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
         let delineated = r.truth.with_positions(first).map_err(|e| CliError::internal(e.into()))?;
         let (rms, max) = vertex_distance(&delineated, &r.truth)
             .ok_or_else(|| CliError::internal(anyhow::anyhow!("the rib lost vertices")))?;
-        let (mean_surface, max_surface) = relic::mesh::distance::one_sided(r.complete.positions(), &mesh);
+        let (mean_surface, max_surface) = relic::mesh::distance::one_sided(&samples, &mesh);
         Ok(Score { rms, max, mean_surface, max_surface })
     };
     let mut rows: Vec<Row> = Vec::new();
