@@ -226,5 +226,6 @@ pub fn schemas() -> Vec<(&'static str, schemars::Schema)> {
         ("rig.schema.json", schemars::schema_for!(crate::rig::formats::RigFile)),
         ("weights.schema.json", schemars::schema_for!(crate::rig::formats::WeightsFile)),
         ("pose.schema.json", schemars::schema_for!(crate::rig::formats::PoseFile)),
+        ("diff.schema.json", schemars::schema_for!(crate::history::diff::Diff)),
     ]
 }

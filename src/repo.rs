@@ -378,18 +378,42 @@ impl Repo {
     /// that every ref still has its expected value, writes the new values and appends one
     /// operation-log entry. Returns the entry's id.
     pub fn transact(&self, changes: &[RefChange], ctx: &CommandContext) -> RepoResult<OpEntryId> {
+        self.transact_with(changes, ctx, None)
+    }
+
+    /// Like [`Repo::transact`], recording that the entry takes back `undone`.
+    pub fn transact_undo(
+        &self,
+        changes: &[RefChange],
+        ctx: &CommandContext,
+        undone: OpEntryId,
+    ) -> RepoResult<OpEntryId> {
+        self.transact_with(changes, ctx, Some(undone))
+    }
+
+    fn transact_with(
+        &self,
+        changes: &[RefChange],
+        ctx: &CommandContext,
+        undoes: Option<OpEntryId>,
+    ) -> RepoResult<OpEntryId> {
         let lock = self.dot.join("lock");
         match std::fs::OpenOptions::new().write(true).create_new(true).open(&lock) {
             Ok(_) => {}
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => return Err(RepoError::Locked(lock)),
             Err(e) => return Err(io_err("create", &lock)(e)),
         }
-        let result = self.transact_locked(changes, ctx);
+        let result = self.transact_locked(changes, ctx, undoes);
         let _ = std::fs::remove_file(&lock);
         result
     }
 
-    fn transact_locked(&self, changes: &[RefChange], ctx: &CommandContext) -> RepoResult<OpEntryId> {
+    fn transact_locked(
+        &self,
+        changes: &[RefChange],
+        ctx: &CommandContext,
+        undoes: Option<OpEntryId>,
+    ) -> RepoResult<OpEntryId> {
         for c in changes {
             if self.read_ref(&c.name)? != c.expected {
                 return Err(RepoError::Conflict { name: c.name.clone() });
@@ -406,6 +430,7 @@ impl Repo {
                 .iter()
                 .map(|c| RefUpdate { name: c.name.clone(), old: c.expected.clone(), new: c.new.clone() })
                 .collect(),
+            undoes,
         };
         let entry_id = OpEntryId(self.store.write(&Object::OpEntry(entry))?);
         for c in changes {
@@ -425,12 +450,35 @@ impl Repo {
         message: &str,
         ctx: &CommandContext,
     ) -> RepoResult<CommitId> {
+        self.record_with(op, state, message, ctx, None)
+    }
+
+    /// Records a merge commit on `HEAD` whose second parent is `theirs`.
+    pub fn record_merge(
+        &self,
+        op: Operation,
+        state: &State,
+        message: &str,
+        ctx: &CommandContext,
+        theirs: CommitId,
+    ) -> RepoResult<CommitId> {
+        self.record_with(op, state, message, ctx, Some(theirs))
+    }
+
+    fn record_with(
+        &self,
+        op: Operation,
+        state: &State,
+        message: &str,
+        ctx: &CommandContext,
+        second: Option<CommitId>,
+    ) -> RepoResult<CommitId> {
         let head = self.head()?;
         let state_id = store::write_state(&self.store, state)?;
         let mesh = ops::evaluate(&self.store, state)?;
         let commit = Commit {
             version: FORMAT_VERSION,
-            parents: vec![head.commit()],
+            parents: std::iter::once(head.commit()).chain(second).collect(),
             op,
             state: state_id,
             result: result_hash(&mesh),
@@ -511,6 +559,16 @@ impl Repo {
             progress.advance(1);
         }
         Ok(out)
+    }
+
+    /// The merge base of two commits: the newest common ancestor (log order of `b`).
+    pub fn merge_base(&self, a: CommitId, b: CommitId) -> RepoResult<Option<CommitId>> {
+        let ours: std::collections::BTreeSet<CommitId> =
+            crate::history::walk::ancestors(&self.store, &[a])?.into_iter().map(|(id, _)| id).collect();
+        Ok(crate::history::walk::ancestors(&self.store, &[b])?
+            .into_iter()
+            .map(|(id, _)| id)
+            .find(|id| ours.contains(id)))
     }
 
     /// Returns every commit a ref or `HEAD` reaches, in log order.

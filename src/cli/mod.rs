@@ -90,6 +90,23 @@ enum Command {
     RemoveIslands(commands::recon::IslandArgs),
     /// Mirror about a plane (retrodeformation by symmetry)
     Reflect(commands::recon::ReflectArgs),
+    /// Compare two restorations: steps, poses per segment, surfaces
+    Diff(commands::history::DiffArgs),
+    /// Three-way merge of another line of restoration into this one
+    Merge(commands::merge::MergeArgs),
+    /// Resolve a merge conflict
+    Resolve(commands::merge::ResolveArgs),
+    /// Find the step that first made a result bad
+    #[command(subcommand)]
+    Bisect(commands::bisect::BisectCommand),
+    /// A new commit that undoes one step's effect, later steps kept
+    Revert(commands::history::RevertArgs),
+    /// Move the current branch to a revision
+    Reset(commands::history::ResetArgs),
+    /// Take back the last command that moved a ref (repeatable)
+    Undo,
+    /// Colour each vertex by the step that last changed it
+    Blame(commands::history::BlameArgs),
     /// Build a synthetic fragmented rib and record the restoration workflow on it
     Demo(commands::demo::DemoArgs),
 }
@@ -252,6 +269,14 @@ fn run(env: &Env, command: Command) -> CliResult<ExitCode> {
         Command::Smooth(a) => commands::recon::smooth(env, a),
         Command::RemoveIslands(a) => commands::recon::remove_islands(env, a),
         Command::Reflect(a) => commands::recon::reflect(env, a),
+        Command::Diff(a) => commands::history::diff(env, a),
+        Command::Merge(a) => commands::merge::run(env, a),
+        Command::Resolve(a) => commands::merge::resolve(env, a),
+        Command::Bisect(c) => commands::bisect::run(env, c),
+        Command::Revert(a) => commands::history::revert(env, a),
+        Command::Reset(a) => commands::history::reset(env, a),
+        Command::Undo => commands::history::undo(env),
+        Command::Blame(a) => commands::history::blame(env, a),
         Command::Demo(a) => commands::demo::run(env, a),
     }
 }

@@ -3,6 +3,11 @@
 //! **Invariant:** refs move only through [`crate::repo::Repo::transact`], which compares and
 //! swaps under `.relic/lock` and appends one operation-log entry per command.
 
+pub mod bisect;
+pub mod diff;
+pub mod merge;
 pub mod refs;
+pub mod revert;
 pub mod revision;
+pub mod undo;
 pub mod walk;

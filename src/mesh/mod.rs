@@ -6,6 +6,7 @@
 mod canon;
 pub mod distance;
 pub mod fill;
+pub mod intersect;
 mod metrics;
 pub mod smooth;
 pub mod tension;

@@ -45,6 +45,10 @@ pub enum Operation {
     RemoveIslands(recon::RemoveIslands),
     /// Mirrored about a plane.
     Reflect(recon::Reflect),
+    /// Another step's effect taken out.
+    Revert(retro::RevertOp),
+    /// Two lines of restoration joined.
+    Merge(crate::history::merge::MergeOp),
 }
 
 /// Parameters of the delineation: where the base mesh came from.
@@ -92,6 +96,8 @@ impl Operation {
             Operation::Smooth(_) => "smooth",
             Operation::RemoveIslands(_) => "remove-islands",
             Operation::Reflect(_) => "reflect",
+            Operation::Revert(_) => "revert",
+            Operation::Merge(_) => "merge",
         }
     }
 
@@ -175,6 +181,18 @@ impl Operation {
                 "reflect about {}{}",
                 r.plane,
                 if r.cancels_previous { " (undoes the previous reflection)" } else { "" }
+            ),
+            Operation::Revert(r) => format!("revert {} ({})", r.reverted.0.short(12), r.message),
+            Operation::Merge(m) => format!(
+                "merge {} into {} (base {}{})",
+                m.theirs.0.short(12),
+                m.ours.0.short(12),
+                m.base.0.short(12),
+                if m.resolved.is_empty() {
+                    String::new()
+                } else {
+                    format!("; resolved {}", m.resolved.join(", "))
+                }
             ),
         }
     }

@@ -187,6 +187,15 @@ pub struct PoseImport {
     pub segments: Vec<String>,
 }
 
+/// A revert: which step's effect was taken out.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct RevertOp {
+    /// The reverted commit.
+    pub reverted: crate::store::CommitId,
+    /// Its message.
+    pub message: String,
+}
+
 /// The anatomical frame as given.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct AxesOp {

@@ -23,7 +23,8 @@ pub struct SegmentMotion {
     pub scale: [f64; 3],
 }
 
-fn rows(m: &M4) -> [[f64; 4]; 4] {
+/// A column-major `f32` matrix as `f64` rows.
+pub fn rows(m: &M4) -> [[f64; 4]; 4] {
     let mut r = [[0f64; 4]; 4];
     for c in 0..4 {
         for k in 0..4 {
@@ -33,7 +34,8 @@ fn rows(m: &M4) -> [[f64; 4]; 4] {
     r
 }
 
-fn mul(a: &[[f64; 4]; 4], b: &[[f64; 4]; 4]) -> [[f64; 4]; 4] {
+/// The product of two row-major `f64` matrices.
+pub fn mul(a: &[[f64; 4]; 4], b: &[[f64; 4]; 4]) -> [[f64; 4]; 4] {
     let mut m = [[0f64; 4]; 4];
     for i in 0..4 {
         for j in 0..4 {
@@ -44,7 +46,7 @@ fn mul(a: &[[f64; 4]; 4], b: &[[f64; 4]; 4]) -> [[f64; 4]; 4] {
 }
 
 /// Inverse of an affine 4×4 (f64, by the 3×3 adjugate).
-fn inv_affine(m: &[[f64; 4]; 4]) -> [[f64; 4]; 4] {
+pub fn inv_affine(m: &[[f64; 4]; 4]) -> [[f64; 4]; 4] {
     let a = |r: usize, c: usize| m[r][c];
     let det = a(0, 0) * (a(1, 1) * a(2, 2) - a(1, 2) * a(2, 1))
         - a(0, 1) * (a(1, 0) * a(2, 2) - a(1, 2) * a(2, 0))

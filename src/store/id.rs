@@ -65,15 +65,34 @@ pub fn parse_hex32(s: &str) -> Option<[u8; 32]> {
 }
 
 /// Deserializes a 32-byte hash from hex text (human-readable formats) or 32 bytes (MessagePack).
+///
+/// Both forms are accepted whatever the format claims, because serde buffers the content of
+/// internally tagged enums (an op inside a commit) and then reports itself human-readable.
 pub fn deserialize_hash32<'de, D: Deserializer<'de>>(d: D) -> Result<[u8; 32], D::Error> {
-    use serde::de::Error;
-    if d.is_human_readable() {
-        let s = String::deserialize(d)?;
-        parse_hex32(&s).ok_or_else(|| D::Error::custom(format!("{s:?} is not 64 hex digits")))
-    } else {
-        let b = serde_bytes::ByteBuf::deserialize(d)?;
-        <[u8; 32]>::try_from(b.as_slice()).map_err(|_| D::Error::custom("a hash must be 32 bytes"))
+    struct V;
+    impl<'de> serde::de::Visitor<'de> for V {
+        type Value = [u8; 32];
+        fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            f.write_str("a 32-byte hash, as 64 hex digits or 32 bytes")
+        }
+        fn visit_str<E: serde::de::Error>(self, s: &str) -> Result<[u8; 32], E> {
+            parse_hex32(s).ok_or_else(|| E::custom(format!("{s:?} is not 64 hex digits")))
+        }
+        fn visit_bytes<E: serde::de::Error>(self, b: &[u8]) -> Result<[u8; 32], E> {
+            <[u8; 32]>::try_from(b).map_err(|_| E::custom("a hash must be 32 bytes"))
+        }
+        fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<[u8; 32], A::Error> {
+            let mut out = [0u8; 32];
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = seq.next_element()?.ok_or_else(|| serde::de::Error::invalid_length(i, &self))?;
+            }
+            if seq.next_element::<u8>()?.is_some() {
+                return Err(serde::de::Error::custom("a hash must be 32 bytes"));
+            }
+            Ok(out)
+        }
     }
+    d.deserialize_any(V)
 }
 
 impl Serialize for ObjectId {

@@ -131,6 +131,7 @@ impl Object {
             }
             Object::OpEntry(e) => {
                 let mut v: Vec<ObjectId> = e.parent.iter().map(|p| p.0).collect();
+                v.extend(e.undoes.iter().map(|u| u.0));
                 for u in &e.updates {
                     for t in [&u.old, &u.new].into_iter().flatten() {
                         if let RefTarget::Commit(c) = t {
@@ -399,6 +400,9 @@ pub struct OpEntry {
     pub command: String,
     /// Every ref it moved.
     pub updates: Vec<RefUpdate>,
+    /// The entry this one takes back (`relic undo`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub undoes: Option<OpEntryId>,
 }
 
 macro_rules! typed_read {

@@ -69,6 +69,7 @@ fn decode_then_encode_gives_the_same_bytes() {
                 old: None,
                 new: Some(RefTarget::Symbolic("refs/heads/main".into())),
             }],
+            undoes: None,
         }),
     ];
     for o in objects {

@@ -16,6 +16,9 @@ pub struct LogArgs {
     /// One line per commit
     #[arg(long)]
     pub oneline: bool,
+    /// Only the steps that moved, added or split this segment
+    #[arg(long)]
+    pub segment: Option<String>,
 }
 
 /// Arguments of `relic show`.
@@ -65,7 +68,17 @@ pub fn status(env: &Env) -> CliResult<ExitCode> {
         },
         head: head.commit(),
         detached: matches!(head, Head::Detached(_)),
-        conflicts: vec![],
+        conflicts: super::merge::read_pending(&repo)?
+            .map(|p| {
+                p.conflicts
+                    .iter()
+                    .map(|c| relic::json::Conflict {
+                        path: c.path.clone(),
+                        description: c.description.clone(),
+                    })
+                    .collect()
+            })
+            .unwrap_or_default(),
         state: c.state,
         result: c.result,
         vertices: base.vertex_count,
@@ -97,7 +110,18 @@ pub fn status(env: &Env) -> CliResult<ExitCode> {
             out!("pose     moved: {}", out.posed_segments.join(", "));
         }
     }
-    out!("no conflicts");
+    if out.conflicts.is_empty() {
+        out!("no conflicts");
+    } else {
+        out!("merge in progress, {} conflict(s):", out.conflicts.len());
+        for c in &out.conflicts {
+            out!("  {:<24} {}", c.path, c.description);
+        }
+        out!("resolve with `relic resolve PATH --ours|--theirs|--base|--value V`, or `relic merge --abort`");
+    }
+    if repo.dot_dir().join("BISECT").exists() {
+        out!("bisecting (`relic bisect good|bad|skip|reset`)");
+    }
     Ok(ExitCode::SUCCESS)
 }
 
@@ -105,7 +129,14 @@ pub fn status(env: &Env) -> CliResult<ExitCode> {
 pub fn log(env: &Env, args: LogArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     let start = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
-    let commits = relic::history::walk::ancestors(repo.store(), &[start])?;
+    let mut commits = relic::history::walk::ancestors(repo.store(), &[start])?;
+    if let Some(seg) = &args.segment {
+        commits.retain(|(_, c)| match &c.op {
+            relic::ops::Operation::RigAdd(a) => a.segment.name == *seg,
+            relic::ops::Operation::RigSubdivide(s) => s.segment == *seg || s.new_segments.contains(seg),
+            op => op.posed_segments().contains(seg),
+        });
+    }
     if env.json {
         let entries: Vec<LogEntry> = commits.iter().map(|(id, c)| LogEntry::new(*id, c)).collect();
         return env.print_json(&entries).map(|_| ExitCode::SUCCESS);

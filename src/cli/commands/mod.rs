@@ -1,10 +1,13 @@
 //! One module per group of subcommands.
 
+pub mod bisect;
 pub mod check;
 pub mod demo;
 pub mod export;
+pub mod history;
 pub mod init;
 pub mod inspect;
+pub mod merge;
 pub mod recon;
 pub mod refs;
 pub mod retro;

@@ -219,6 +219,7 @@ fn read_file(env: &Env, file: &Path) -> CliResult<(PathBuf, String, Source)> {
 
 /// Records a commit on HEAD and prints it.
 pub fn record(env: &Env, repo: &Repo, op: Operation, state: &State, message: &str) -> CliResult<CommitId> {
+    super::history::refuse_during_merge(repo)?;
     let id = repo.record(op, state, message, &env.context()?)?;
     let c = repo.commit(&id)?;
     if !env.json {

@@ -1,0 +1,217 @@
+//! `relic bisect`: finding the step that first made a result bad.
+
+use crate::cli::Env;
+use crate::cli::commands::history::refuse_during_merge;
+use crate::cli::error::{CliError, CliResult};
+use clap::{Args, Subcommand};
+use relic::history::bisect::{self, Bisect, Next};
+use relic::history::refs::HEAD;
+use relic::repo::{RefChange, Repo};
+use relic::store::{CommitId, RefTarget};
+use std::process::ExitCode;
+
+/// `relic bisect …`.
+#[derive(Debug, Subcommand)]
+pub enum BisectCommand {
+    /// Start between a bad and a good commit (the good one an ancestor of the bad)
+    Start {
+        /// A commit whose result is bad
+        bad: String,
+        /// An older commit whose result is good
+        good: String,
+    },
+    /// The commit being tested is good
+    Good,
+    /// The commit being tested is bad
+    Bad,
+    /// The commit being tested cannot be judged
+    Skip,
+    /// End the bisection and return HEAD to where it was
+    Reset,
+    /// What the bisection did so far
+    Log,
+    /// Test automatically: a built-in check, or a command ({mesh} is the result's file)
+    Run(RunArgs),
+}
+
+/// Arguments of `relic bisect run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// tension>X, hausdorff(FILE)>MM, volume-change>PCT, self-intersections>0, boundary-edges>N
+    #[arg(long, conflicts_with = "command")]
+    pub check: Option<String>,
+    /// A command: exit 0 good, 1–124 bad, 125 skip ({mesh} is replaced by a PLY of the result)
+    #[arg(last = true)]
+    pub command: Vec<String>,
+}
+
+fn state_path(repo: &Repo) -> std::path::PathBuf {
+    repo.dot_dir().join("BISECT")
+}
+
+fn load(repo: &Repo) -> CliResult<Bisect> {
+    let t = std::fs::read_to_string(state_path(repo))
+        .map_err(|_| CliError::usage("no bisection in progress; `relic bisect start BAD GOOD` first"))?;
+    serde_json::from_str(&t)
+        .map_err(|e| CliError::internal(anyhow::anyhow!("unreadable bisection state: {e}")))
+}
+
+fn save(repo: &Repo, b: &Bisect) -> CliResult<()> {
+    let text = serde_json::to_vec_pretty(b).map_err(|e| CliError::internal(e.into()))?;
+    relic::io::atomic_write(&state_path(repo), |w| w.write_all(&text))?;
+    Ok(())
+}
+
+fn checkout(env: &Env, repo: &Repo, id: CommitId) -> CliResult<()> {
+    let old = repo.read_ref(HEAD)?;
+    repo.transact(
+        &[RefChange { name: HEAD.into(), expected: old, new: Some(RefTarget::Commit(id)) }],
+        &env.context()?,
+    )?;
+    Ok(())
+}
+
+/// Moves to the next commit to test, or reports the first bad one.
+fn advance(env: &Env, repo: &Repo, b: &Bisect) -> CliResult<Option<CommitId>> {
+    match b.next() {
+        Next::Test(id) => {
+            checkout(env, repo, id)?;
+            let c = repo.commit(&id)?;
+            out!(
+                "testing {} {} ({} steps between good and bad)",
+                id.0.short(12),
+                c.message.lines().next().unwrap_or(""),
+                b.steps()
+            );
+            Ok(Some(id))
+        }
+        Next::FirstBad(id) => {
+            let c = repo.commit(&id)?;
+            out!("{}: {}", id.0.short(12), c.op.summary());
+            out!("{id} is the first bad commit");
+            Ok(None)
+        }
+        Next::OnlySkipped(ids) => {
+            out!("only skipped commits are left; the first bad commit is one of:");
+            for id in ids {
+                out!("  {id}");
+            }
+            Ok(None)
+        }
+    }
+}
+
+/// Runs `relic bisect …`.
+pub fn run(env: &Env, cmd: BisectCommand) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    match cmd {
+        BisectCommand::Start { bad, good } => {
+            refuse_during_merge(&repo)?;
+            if state_path(&repo).exists() {
+                return Err(CliError::usage("a bisection is in progress; `relic bisect reset` first"));
+            }
+            let (bad, good) = (repo.resolve(&bad)?, repo.resolve(&good)?);
+            let original = repo.read_ref(HEAD)?.ok_or_else(|| CliError::usage("HEAD is missing"))?;
+            let b = Bisect::start(repo.store(), bad, good, original)?.map_err(CliError::usage)?;
+            save(&repo, &b)?;
+            advance(env, &repo, &b)?;
+        }
+        BisectCommand::Good | BisectCommand::Bad | BisectCommand::Skip => {
+            let mut b = load(&repo)?;
+            let verdict = match cmd {
+                BisectCommand::Good => Some(false),
+                BisectCommand::Bad => Some(true),
+                _ => None,
+            };
+            let head = repo.head()?.commit();
+            b.mark(head, verdict).map_err(CliError::usage)?;
+            save(&repo, &b)?;
+            advance(env, &repo, &b)?;
+        }
+        BisectCommand::Reset => {
+            let b = load(&repo)?;
+            let old = repo.read_ref(HEAD)?;
+            repo.transact(
+                &[RefChange { name: HEAD.into(), expected: old, new: Some(b.original.clone()) }],
+                &env.context()?,
+            )?;
+            std::fs::remove_file(state_path(&repo))?;
+            env.note("bisection ended; HEAD is back where it was");
+        }
+        BisectCommand::Log => {
+            for line in load(&repo)?.log {
+                out!("{line}");
+            }
+        }
+        BisectCommand::Run(args) => return run_auto(env, &repo, args),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn run_auto(env: &Env, repo: &Repo, args: RunArgs) -> CliResult<ExitCode> {
+    let mut b = load(repo)?;
+    let check = match (&args.check, args.command.is_empty()) {
+        (Some(c), _) => Some(bisect::parse_check(c).map_err(CliError::usage)?),
+        (None, false) => None,
+        (None, true) => return Err(CliError::usage("bisect run needs --check EXPR or -- CMD ARGS…")),
+    };
+    let reference = match &check {
+        Some(bisect::Check::Hausdorff(f, _)) => {
+            let p = if f.is_absolute() { f.clone() } else { env.cwd.join(f) };
+            Some(super::read_mesh_arg(&p)?.0)
+        }
+        _ => None,
+    };
+    let mut evaluations = 0;
+    let bound = (b.steps() as f64).log2().ceil() as usize + 1;
+    while let Next::Test(id) = b.next() {
+        checkout(env, repo, id)?;
+        evaluations += 1;
+        let c = repo.commit(&id)?;
+        let state = relic::store::read_state(repo.store(), &c.state)?;
+        let (mesh, _, base) = relic::ops::evaluate_with_provenance(repo.store(), &state)?;
+        let verdict = match &check {
+            Some(ch) => Some(bisect::is_bad(ch, &base, &mesh, reference.as_ref())),
+            None => {
+                let file = repo.dot_dir().join("bisect-result.ply");
+                relic::io::atomic_write(&file, |w| {
+                    relic::io::write_mesh(w, &mesh, relic::io::Format::Ply, None)
+                })?;
+                let argv: Vec<String> =
+                    args.command.iter().map(|a| a.replace("{mesh}", &file.display().to_string())).collect();
+                let status = std::process::Command::new(&argv[0])
+                    .args(&argv[1..])
+                    .current_dir(&env.cwd)
+                    .stdin(std::process::Stdio::null())
+                    .status()
+                    .map_err(|e| CliError::usage(format!("cannot run {:?}: {e}", argv[0])))?;
+                match status.code() {
+                    Some(0) => Some(false),
+                    Some(125) => None,
+                    Some(c) if (1..=124).contains(&c) => Some(true),
+                    other => {
+                        return Err(CliError::check(format!(
+                            "{:?} exited with {other:?}; bisection stopped",
+                            argv[0]
+                        )));
+                    }
+                }
+            }
+        };
+        out!(
+            "{} {} {}",
+            id.0.short(12),
+            match verdict {
+                Some(true) => "bad ",
+                Some(false) => "good",
+                None => "skip",
+            },
+            c.message.lines().next().unwrap_or("")
+        );
+        b.mark(id, verdict).map_err(CliError::usage)?;
+        save(repo, &b)?;
+    }
+    env.note(format!("{evaluations} evaluation(s) for {} steps (at most {bound} needed)", b.steps()));
+    advance(env, repo, &b)?;
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,346 @@
+//! `relic diff`, `reset`, `revert`, `undo`, `blame`: comparing and going back.
+
+use crate::cli::Env;
+use crate::cli::commands::retro::{head_state, record, step_err};
+use crate::cli::error::{CliError, CliResult};
+use clap::Args;
+use relic::history::diff::{self, Diff};
+use relic::history::refs::{HEAD, HEADS};
+use relic::ops::Operation;
+use relic::repo::{Head, RefChange, Repo};
+use relic::store::{self, CommitId, RefTarget, State};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Arguments of `relic diff`.
+#[derive(Debug, Args)]
+pub struct DiffArgs {
+    /// The first restoration
+    pub a: String,
+    /// The second restoration
+    pub b: String,
+    /// Write B coloured by its distance to A (PLY)
+    #[arg(long, value_name = "FILE.ply")]
+    pub heatmap: Option<PathBuf>,
+    /// Exit 1 when the Hausdorff distance exceeds MM
+    #[arg(long, value_name = "MM")]
+    pub fail_over: Option<f64>,
+    /// Vertices displaced by more than this count as changed (mm)
+    #[arg(long, default_value_t = 0.1)]
+    pub threshold: f64,
+}
+
+fn state_of(repo: &Repo, id: &CommitId) -> CliResult<State> {
+    Ok(store::read_state(repo.store(), &repo.commit(id)?.state)?)
+}
+
+/// A distance as a colour: blue at 0, red at `scale` and beyond.
+fn heat(d: f64, scale: f64) -> relic::io::Rgb {
+    let t = if scale > 0.0 { (d / scale).clamp(0.0, 1.0) } else { 0.0 };
+    let r = (255.0 * t).round() as u8;
+    [r, 0, 255 - r]
+}
+
+/// Runs `relic diff`.
+pub fn diff(env: &Env, args: DiffArgs) -> CliResult<ExitCode> {
+    if let Some(f) = args.fail_over {
+        if !(f.is_finite() && f >= 0.0) {
+            return Err(CliError::usage(format!("--fail-over {f} must be a distance of 0 mm or more")));
+        }
+    }
+    let repo = env.repo()?;
+    let a = repo.resolve(&args.a)?;
+    let b = repo.resolve(&args.b)?;
+    let (sa, sb) = (state_of(&repo, &a)?, state_of(&repo, &b)?);
+    let ops = diff::ops_diff(repo.store(), a, b)?;
+    let arm_a = relic::ops::retro::armature(repo.store(), &sa).map_err(step_err)?;
+    let arm_b = relic::ops::retro::armature(repo.store(), &sb).map_err(step_err)?;
+    let (segments, only_a, only_b) = match (&arm_a, &arm_b) {
+        (Some(x), Some(y)) => diff::segment_diffs(x, y),
+        (Some(x), None) => (vec![], x.rig.segments.iter().map(|s| s.name.clone()).collect(), vec![]),
+        (None, Some(y)) => (vec![], vec![], y.rig.segments.iter().map(|s| s.name.clone()).collect()),
+        (None, None) => (vec![], vec![], vec![]),
+    };
+    let ma = relic::ops::evaluate(repo.store(), &sa)?;
+    let mb = relic::ops::evaluate(repo.store(), &sb)?;
+    let vertices = if sa.base == sb.base { diff::vertex_diff(&ma, &mb, args.threshold) } else { None };
+    let (hausdorff_mm, mean_distance_mm, b_to_a) = diff::surface_distances(&ma, &mb);
+    let d = Diff {
+        a,
+        b,
+        ops,
+        segments,
+        segments_only_a: only_a,
+        segments_only_b: only_b,
+        same_rig: sa.rig == sb.rig,
+        same_weights: sa.weights == sb.weights,
+        vertices,
+        hausdorff_mm,
+        mean_distance_mm,
+    };
+    if let Some(path) = &args.heatmap {
+        let path = if path.is_absolute() { path.clone() } else { env.cwd.join(path) };
+        if relic::io::Format::from_path(&path) != Some(relic::io::Format::Ply) {
+            return Err(CliError::usage(format!("--heatmap {}: the heatmap is a .ply file", path.display())));
+        }
+        let scale = hausdorff_mm.max(1e-9);
+        let colors: Vec<_> = b_to_a.iter().map(|&x| heat(x, scale)).collect();
+        relic::io::atomic_write(&path, |w| {
+            relic::io::write_mesh(w, &mb, relic::io::Format::Ply, Some(&colors))
+        })?;
+        env.note(format!(
+            "wrote {} (B coloured by distance to A: blue 0 → red {scale:.4} mm)",
+            path.display()
+        ));
+    }
+    if env.json {
+        env.print_json(&d)?;
+    } else {
+        out!("diff {} {}", a.0.short(12), b.0.short(12));
+        let step = |s: &diff::StepName| format!("{} {} ({})", s.id.0.short(12), s.message, s.summary);
+        for s in &d.ops.only_a {
+            out!("  only in A: {}", step(s));
+        }
+        for s in &d.ops.only_b {
+            out!("  only in B: {}", step(s));
+        }
+        for c in &d.ops.changed {
+            out!("  changed:   {}\n          vs {}", step(&c.a), step(&c.b));
+        }
+        if d.ops.only_a.is_empty() && d.ops.only_b.is_empty() && d.ops.changed.is_empty() {
+            out!("  the same steps");
+        }
+        if !d.segments.is_empty() {
+            out!("segments (B against A):");
+            for s in &d.segments {
+                out!(
+                    "  {:<16} {:>8.3}°  {:>8.4} mm  scale x{:.5}",
+                    s.segment,
+                    s.angle_deg,
+                    s.distance_mm,
+                    s.scale_ratio
+                );
+            }
+        }
+        for s in &d.segments_only_a {
+            out!("  segment only in A: {s}");
+        }
+        for s in &d.segments_only_b {
+            out!("  segment only in B: {s}");
+        }
+        out!(
+            "rig {}, weights {}",
+            if d.same_rig { "the same" } else { "differ" },
+            if d.same_weights { "the same" } else { "differ" }
+        );
+        if let Some(v) = &d.vertices {
+            out!(
+                "vertices: max {:.4} mm, mean {:.4} mm, RMS {:.4} mm; {} over {} mm",
+                v.max_mm,
+                v.mean_mm,
+                v.rms_mm,
+                v.over_threshold,
+                v.threshold_mm
+            );
+        }
+        out!("surfaces: Hausdorff {:.4} mm, mean distance {:.4} mm", d.hausdorff_mm, d.mean_distance_mm);
+    }
+    if let Some(limit) = args.fail_over {
+        if hausdorff_mm > limit {
+            return Err(CliError::check(format!(
+                "the Hausdorff distance {hausdorff_mm:.4} mm exceeds {limit} mm"
+            )));
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Arguments of `relic reset`.
+#[derive(Debug, Args)]
+pub struct ResetArgs {
+    /// Move the current branch (or detached HEAD) to REV
+    #[arg(long, required = true)]
+    pub hard: bool,
+    /// Where to
+    pub rev: String,
+}
+
+/// Runs `relic reset --hard REV`.
+pub fn reset(env: &Env, args: ResetArgs) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    refuse_during_merge(&repo)?;
+    let target = repo.resolve(&args.rev)?;
+    let head = repo.head()?;
+    let name = match &head {
+        Head::Branch(b, _) => format!("{HEADS}{b}"),
+        Head::Detached(_) => HEAD.to_string(),
+    };
+    repo.transact(
+        &[RefChange {
+            name,
+            expected: Some(RefTarget::Commit(head.commit())),
+            new: Some(RefTarget::Commit(target)),
+        }],
+        &env.context()?,
+    )?;
+    env.note(format!(
+        "HEAD is now at {} {} (was {}; `relic undo` takes this back)",
+        target.0.short(12),
+        repo.commit(&target)?.message.lines().next().unwrap_or(""),
+        head.commit().0.short(12)
+    ));
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Refuses to move refs while a merge waits for its conflicts to be resolved.
+pub fn refuse_during_merge(repo: &Repo) -> CliResult<()> {
+    if repo.dot_dir().join("MERGE").exists() {
+        return Err(CliError::usage(
+            "a merge is in progress: resolve its conflicts (`relic status`, `relic resolve`) or `relic merge --abort`",
+        ));
+    }
+    Ok(())
+}
+
+/// Arguments of `relic revert`.
+#[derive(Debug, Args)]
+pub struct RevertArgs {
+    /// The step to undo the effect of
+    pub rev: String,
+    /// Commit message
+    #[arg(short, long)]
+    pub message: Option<String>,
+}
+
+/// Runs `relic revert REV`: a new commit without that step's effect; later steps stay.
+pub fn revert(env: &Env, args: RevertArgs) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    refuse_during_merge(&repo)?;
+    let id = repo.resolve(&args.rev)?;
+    let c = repo.commit(&id)?;
+    let Some(parent) = c.parents.first().copied() else {
+        return Err(CliError::usage("the delineation cannot be reverted: it is the base of every step"));
+    };
+    if c.parents.len() > 1 {
+        return Err(CliError::usage(format!(
+            "{} is a merge; revert the steps it brought in one by one",
+            id.0.short(12)
+        )));
+    }
+    let before = state_of(&repo, &parent)?;
+    let after = state_of(&repo, &id)?;
+    let (_, current) = head_state(&repo)?;
+    let next = relic::history::revert::revert(repo.store(), &before, &after, &current)
+        .map_err(|e| CliError::usage(format!("cannot revert {}: {e}", id.0.short(12))))?;
+    let op = Operation::Revert(relic::ops::retro::RevertOp { reverted: id, message: c.message.clone() });
+    let msg =
+        args.message.unwrap_or_else(|| format!("revert \"{}\"", c.message.lines().next().unwrap_or("")));
+    record(env, &repo, op, &next, &msg)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `relic undo`: takes back the newest command that moved refs and is not taken back yet.
+pub fn undo(env: &Env) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    let (entry_id, entry) = relic::history::undo::last_undoable(&repo)?
+        .ok_or_else(|| CliError::usage("nothing to undo: the operation log holds no command to take back"))?;
+    if entry.updates.iter().any(|u| u.old.is_none() && u.name == HEAD) {
+        return Err(CliError::usage(
+            "the first command (relic init) cannot be undone; delete .relic to start over",
+        ));
+    }
+    let changes: Vec<RefChange> = entry
+        .updates
+        .iter()
+        .map(|u| RefChange { name: u.name.clone(), expected: u.new.clone(), new: u.old.clone() })
+        .collect();
+    let mut ctx = env.context()?;
+    ctx.command = format!("{} (undo of: {})", ctx.command, entry.command);
+    repo.transact_undo(&changes, &ctx, entry_id)?;
+    env.note(format!("undid: {}", entry.command));
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Arguments of `relic blame`.
+#[derive(Debug, Args)]
+pub struct BlameArgs {
+    /// The commit (default HEAD)
+    pub rev: Option<String>,
+    /// The PLY to write
+    #[arg(short, long, value_name = "FILE.ply")]
+    pub output: PathBuf,
+}
+
+/// A colour per step: a fixed, well-separated palette, repeated.
+fn palette(k: usize) -> relic::io::Rgb {
+    const P: [[u8; 3]; 12] = [
+        [230, 25, 75],
+        [60, 180, 75],
+        [255, 225, 25],
+        [0, 130, 200],
+        [245, 130, 48],
+        [145, 30, 180],
+        [70, 240, 240],
+        [240, 50, 230],
+        [210, 245, 60],
+        [250, 190, 212],
+        [0, 128, 128],
+        [170, 110, 40],
+    ];
+    P[k % P.len()]
+}
+
+/// Runs `relic blame`: every vertex coloured by the step (first-parent chain) that last moved it.
+pub fn blame(env: &Env, args: BlameArgs) -> CliResult<ExitCode> {
+    let out_path = if args.output.is_absolute() { args.output.clone() } else { env.cwd.join(&args.output) };
+    if relic::io::Format::from_path(&out_path) != Some(relic::io::Format::Ply) {
+        return Err(CliError::usage(format!("{}: blame writes a .ply file", out_path.display())));
+    }
+    let repo = env.repo()?;
+    let tip = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
+    let mut chain = relic::history::walk::first_parents(repo.store(), tip)?;
+    chain.reverse();
+    let mut ev = relic::ops::Evaluator::new(repo.store());
+    let mut last: Vec<usize> = Vec::new();
+    let mut prev: Option<relic::mesh::Mesh> = None;
+    for (k, (_, c)) in chain.iter().enumerate() {
+        let st = store::read_state(repo.store(), &c.state)?;
+        let mesh = ev.evaluate(&st)?;
+        match &prev {
+            None => last = vec![0; mesh.vertex_count()],
+            Some(p) => {
+                let mut next = vec![k; mesh.vertex_count()];
+                for (v, slot) in next.iter_mut().enumerate() {
+                    if v < p.vertex_count() && p.positions()[v] == mesh.positions()[v] {
+                        *slot = last[v];
+                    }
+                }
+                last = next;
+            }
+        }
+        prev = Some(mesh);
+    }
+    let mesh = prev.ok_or_else(|| CliError::internal(anyhow::anyhow!("an empty history")))?;
+    let colors: Vec<_> = last.iter().map(|&k| palette(k)).collect();
+    relic::io::atomic_write(&out_path, |w| {
+        relic::io::write_mesh(w, &mesh, relic::io::Format::Ply, Some(&colors))
+    })?;
+    let mut counts = vec![0u64; chain.len()];
+    for &k in &last {
+        counts[k] += 1;
+    }
+    out!("legend (colour, vertices, step):");
+    for (k, (id, c)) in chain.iter().enumerate() {
+        if counts[k] > 0 {
+            let [r, g, b] = palette(k);
+            out!(
+                "  #{r:02x}{g:02x}{b:02x} {:>9}  {} {}",
+                counts[k],
+                id.0.short(12),
+                c.message.lines().next().unwrap_or("")
+            );
+        }
+    }
+    env.note(format!("wrote {}", out_path.display()));
+    Ok(ExitCode::SUCCESS)
+}

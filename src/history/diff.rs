@@ -1,0 +1,201 @@
+//! Comparing two restorations: their steps, their poses segment by segment, and their result
+//! surfaces (per-vertex displacement when they share vertices; always the symmetric Hausdorff
+//! and mean surface distances, point-to-triangle).
+
+use crate::mesh::Mesh;
+use crate::ops::retro::Armature;
+use crate::rig::measure::{inv_affine, mul, rotation_of, rows};
+use crate::store::{Commit, CommitId, ObjectStore, StoreResult};
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeSet;
+
+/// A step as `relic log` names it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct StepName {
+    /// The commit.
+    pub id: CommitId,
+    /// Its message.
+    pub message: String,
+    /// Its op's kind.
+    pub kind: String,
+    /// Its op in words.
+    pub summary: String,
+}
+
+/// A step both sides took with different parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct ChangedStep {
+    /// A's version.
+    pub a: StepName,
+    /// B's version.
+    pub b: StepName,
+}
+
+/// The op-level difference.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct OpsDiff {
+    /// Steps only A's history has.
+    pub only_a: Vec<StepName>,
+    /// Steps only B's history has.
+    pub only_b: Vec<StepName>,
+    /// Steps both took, differently.
+    pub changed: Vec<ChangedStep>,
+}
+
+/// How one segment's pose differs between A and B.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct SegmentDiff {
+    /// The segment.
+    pub segment: String,
+    /// Angle of the rigid motion from A's pose to B's (degrees).
+    pub angle_deg: f64,
+    /// Its axis (armature space).
+    pub axis: [f64; 3],
+    /// Distance between the two posed heads (mm).
+    pub distance_mm: f64,
+    /// B's channel scale over A's (geometric mean of the three axes).
+    pub scale_ratio: f64,
+}
+
+/// Per-vertex displacement statistics between two results with the same vertices.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct VertexDiff {
+    /// Largest displacement (mm).
+    pub max_mm: f64,
+    /// Mean displacement (mm).
+    pub mean_mm: f64,
+    /// Root mean square displacement (mm).
+    pub rms_mm: f64,
+    /// Vertices displaced by more than `threshold_mm`.
+    pub over_threshold: u64,
+    /// The threshold (mm).
+    pub threshold_mm: f64,
+}
+
+/// Everything `relic diff` reports.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Diff {
+    /// A, resolved.
+    pub a: CommitId,
+    /// B, resolved.
+    pub b: CommitId,
+    /// The steps.
+    pub ops: OpsDiff,
+    /// Every segment both poses have.
+    pub segments: Vec<SegmentDiff>,
+    /// Segments only A's armature has.
+    pub segments_only_a: Vec<String>,
+    /// Segments only B's armature has.
+    pub segments_only_b: Vec<String>,
+    /// Whether the two armatures (rest) are the same object.
+    pub same_rig: bool,
+    /// Whether the two weight sets are the same object.
+    pub same_weights: bool,
+    /// Per-vertex statistics, when the results share their vertices.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vertices: Option<VertexDiff>,
+    /// Symmetric Hausdorff distance between the result surfaces (mm).
+    pub hausdorff_mm: f64,
+    /// Mean surface distance, both ways averaged (mm).
+    pub mean_distance_mm: f64,
+}
+
+fn name(id: CommitId, c: &Commit) -> StepName {
+    StepName { id, message: c.message.clone(), kind: c.op.kind().into(), summary: c.op.summary() }
+}
+
+/// The op-level difference of two histories: commits each reaches that the other does not,
+/// pairing those of the same kind and message (or the same kind in the same position) as
+/// changed when their parameters differ.
+pub fn ops_diff(store: &dyn ObjectStore, a: CommitId, b: CommitId) -> StoreResult<OpsDiff> {
+    let ha = crate::history::walk::ancestors(store, &[a])?;
+    let hb = crate::history::walk::ancestors(store, &[b])?;
+    let ia: BTreeSet<CommitId> = ha.iter().map(|(i, _)| *i).collect();
+    let ib: BTreeSet<CommitId> = hb.iter().map(|(i, _)| *i).collect();
+    // Oldest first, so positions pair up.
+    let mut only_a: Vec<(CommitId, Commit)> = ha.into_iter().filter(|(i, _)| !ib.contains(i)).collect();
+    let mut only_b: Vec<(CommitId, Commit)> = hb.into_iter().filter(|(i, _)| !ia.contains(i)).collect();
+    only_a.reverse();
+    only_b.reverse();
+    let mut changed = Vec::new();
+    let mut used_b = vec![false; only_b.len()];
+    let mut keep_a = Vec::new();
+    for (k, (ida, ca)) in only_a.iter().enumerate() {
+        let same_msg = only_b
+            .iter()
+            .enumerate()
+            .position(|(j, (_, cb))| !used_b[j] && cb.op.kind() == ca.op.kind() && cb.message == ca.message);
+        let same_pos = only_b.get(k).filter(|(_, cb)| !used_b[k] && cb.op.kind() == ca.op.kind()).map(|_| k);
+        match same_msg.or(same_pos) {
+            Some(j) => {
+                used_b[j] = true;
+                let (idb, cb) = &only_b[j];
+                if cb.op != ca.op {
+                    changed.push(ChangedStep { a: name(*ida, ca), b: name(*idb, cb) });
+                }
+            }
+            None => keep_a.push(name(*ida, ca)),
+        }
+    }
+    let keep_b = only_b.iter().zip(&used_b).filter(|(_, u)| !**u).map(|((i, c), _)| name(*i, c)).collect();
+    Ok(OpsDiff { only_a: keep_a, only_b: keep_b, changed })
+}
+
+/// Per-segment pose differences of two armatures (segments matched by name).
+pub fn segment_diffs(a: &Armature, b: &Armature) -> (Vec<SegmentDiff>, Vec<String>, Vec<String>) {
+    let mut out = Vec::new();
+    let mut only_a = Vec::new();
+    for (i, s) in a.rig.segments.iter().enumerate() {
+        let Some(j) = b.rig.index_of(&s.name) else {
+            only_a.push(s.name.clone());
+            continue;
+        };
+        let (da, db) = (rows(&a.pose.deform[i]), rows(&b.pose.deform[j]));
+        let motion = mul(&db, &inv_affine(&da));
+        let (angle_deg, axis) = rotation_of(&motion);
+        let (pa, pb) = (rows(&a.pose.pose[i]), rows(&b.pose.pose[j]));
+        let distance_mm = (0..3).map(|k| (pb[k][3] - pa[k][3]).powi(2)).sum::<f64>().sqrt();
+        let (sa, sb) = (a.pose.channels[i].scale, b.pose.channels[j].scale);
+        let ratio = (0..3).map(|k| f64::from(sb[k]) / f64::from(sa[k])).product::<f64>().cbrt();
+        out.push(SegmentDiff { segment: s.name.clone(), angle_deg, axis, distance_mm, scale_ratio: ratio });
+    }
+    let only_b =
+        b.rig.segments.iter().filter(|s| a.rig.index_of(&s.name).is_none()).map(|s| s.name.clone()).collect();
+    (out, only_a, only_b)
+}
+
+/// Per-vertex statistics of two meshes with the same vertex count.
+pub fn vertex_diff(a: &Mesh, b: &Mesh, threshold_mm: f64) -> Option<VertexDiff> {
+    if a.vertex_count() != b.vertex_count() || a.vertex_count() == 0 {
+        return None;
+    }
+    let d: Vec<f64> = a
+        .positions()
+        .iter()
+        .zip(b.positions())
+        .map(|(p, q)| (0..3).map(|k| (f64::from(p[k]) - f64::from(q[k])).powi(2)).sum::<f64>().sqrt())
+        .collect();
+    let n = d.len() as f64;
+    Some(VertexDiff {
+        max_mm: d.iter().copied().fold(0.0, f64::max),
+        mean_mm: d.iter().sum::<f64>() / n,
+        rms_mm: (d.iter().map(|x| x * x).sum::<f64>() / n).sqrt(),
+        over_threshold: d.iter().filter(|&&x| x > threshold_mm).count() as u64,
+        threshold_mm,
+    })
+}
+
+/// Symmetric Hausdorff and mean surface distance: each mesh's vertices against the other's
+/// triangles (point-to-triangle). Also returns B's per-vertex distances to A, for a heatmap.
+pub fn surface_distances(a: &Mesh, b: &Mesh) -> (f64, f64, Vec<f64>) {
+    let sa = crate::mesh::distance::Surface::new(a);
+    let sb = crate::mesh::distance::Surface::new(b);
+    let b_to_a = sa.distances(b.positions());
+    let a_to_b = sb.distances(a.positions());
+    let max = |d: &[f64]| d.iter().copied().fold(0.0, f64::max);
+    let mean = |d: &[f64]| d.iter().sum::<f64>() / d.len().max(1) as f64;
+    let h = max(&b_to_a).max(max(&a_to_b));
+    let m = (mean(&b_to_a) + mean(&a_to_b)) / 2.0;
+    (h, m, b_to_a)
+}

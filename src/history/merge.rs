@@ -1,0 +1,406 @@
+//! Three-way merge of two restorations from their merge base: per segment and per channel
+//! (location, rotation, scale), the rig, the weights, the axes and the reconstruction stack.
+//! Changes to different parts combine; the same part changed differently on both sides is a
+//! conflict, kept as data (base, ours, theirs) until resolved.
+
+use crate::ops::recon::{ReconData, ReconStep};
+use crate::ops::retro;
+use crate::rig::{Channel, RotationMode};
+use crate::store::{self, Axes, ChunkKind, CommitId, ObjectStore, RigId, State, StoreResult, WeightsId};
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeSet;
+
+/// The parameters of a merge commit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct MergeOp {
+    /// The commit merged into.
+    pub ours: CommitId,
+    /// The commit merged in.
+    pub theirs: CommitId,
+    /// Their merge base.
+    pub base: CommitId,
+    /// Conflicts and how each was resolved (`seg4.rotation: theirs`).
+    pub resolved: Vec<String>,
+}
+
+/// One pose channel part.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum Part {
+    /// `location`.
+    Location,
+    /// `rotation` (mode and value).
+    Rotation,
+    /// `scale`.
+    Scale,
+}
+
+impl Part {
+    /// Every part.
+    pub const ALL: [Part; 3] = [Part::Location, Part::Rotation, Part::Scale];
+
+    /// Its name in paths (`seg4.rotation`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Part::Location => "location",
+            Part::Rotation => "rotation",
+            Part::Scale => "scale",
+        }
+    }
+
+    fn same(self, a: &Channel, b: &Channel) -> bool {
+        match self {
+            Part::Location => a.location == b.location,
+            Part::Scale => a.scale == b.scale,
+            Part::Rotation => {
+                a.rotation_mode == b.rotation_mode
+                    && match a.rotation_mode {
+                        RotationMode::Quaternion => a.quaternion == b.quaternion,
+                        RotationMode::AxisAngle => a.axis_angle == b.axis_angle,
+                        _ => a.euler == b.euler,
+                    }
+            }
+        }
+    }
+
+    /// Copies this part from `from` into `to`.
+    pub fn copy(self, from: &Channel, to: &mut Channel) {
+        match self {
+            Part::Location => to.location = from.location,
+            Part::Scale => to.scale = from.scale,
+            Part::Rotation => {
+                to.rotation_mode = from.rotation_mode;
+                to.quaternion = from.quaternion;
+                to.euler = from.euler;
+                to.axis_angle = from.axis_angle;
+            }
+        }
+    }
+}
+
+/// A conflict: what the base, ours and theirs hold.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Conflict {
+    /// `SEGMENT.PART`, or `rig`, `weights`, `axes`, `recon`.
+    pub path: String,
+    /// The base's channel (for a channel conflict).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base: Option<Channel>,
+    /// Ours.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ours: Option<Channel>,
+    /// Theirs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub theirs: Option<Channel>,
+    /// In words.
+    pub description: String,
+}
+
+/// A merge in progress (`.relic/MERGE`): the merged parts so far and what is left to resolve.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Pending {
+    /// Ours, theirs and the base.
+    pub ours: CommitId,
+    /// Theirs.
+    pub theirs: CommitId,
+    /// The merge base.
+    pub base: CommitId,
+    /// The merge commit's message.
+    pub message: String,
+    /// The merged state without its pose.
+    pub state: State,
+    /// The three sides' states, for structural resolutions.
+    pub sides: [State; 3],
+    /// Merged channels (rig order of the merged rig); a conflict holds ours until resolved.
+    pub channels: Vec<Channel>,
+    /// Open conflicts.
+    pub conflicts: Vec<Conflict>,
+    /// Resolutions so far.
+    pub resolved: Vec<String>,
+}
+
+fn pick<T: PartialEq + Clone>(base: &T, ours: &T, theirs: &T) -> Option<T> {
+    if ours == theirs || theirs == base {
+        Some(ours.clone())
+    } else if ours == base {
+        Some(theirs.clone())
+    } else {
+        None
+    }
+}
+
+/// Vertices a displacement or added-triangles step touches; `None` for steps that renumber.
+fn touched(store: &dyn ObjectStore, step: &ReconStep) -> StoreResult<Option<BTreeSet<u32>>> {
+    Ok(match &step.data {
+        ReconData::Displace { count, offsets, pinned_count, pinned } => {
+            let v = |e: &[u8]| u32::from_le_bytes([e[0], e[1], e[2], e[3]]);
+            let mut s: BTreeSet<u32> =
+                store::read_elements(store, offsets, ChunkKind::Offsets, *count, v)?.into_iter().collect();
+            s.extend(store::read_elements(store, pinned, ChunkKind::Pins, *pinned_count, v)?);
+            Some(s)
+        }
+        ReconData::AddTriangles { count, triangles } => {
+            let t = store::read_elements(store, triangles, ChunkKind::Triangles, *count, |e| {
+                [0, 4, 8].map(|k| u32::from_le_bytes([e[k], e[k + 1], e[k + 2], e[k + 3]]))
+            })?;
+            Some(t.into_iter().flatten().collect())
+        }
+        _ => None,
+    })
+}
+
+fn channel_of(arm: &Option<retro::Armature>, name: &str) -> Channel {
+    arm.as_ref()
+        .and_then(|a| a.pose.channels.iter().find(|c| c.segment == name).cloned())
+        .unwrap_or_else(|| Channel::rest(name))
+}
+
+/// Merges three states; returns the pending merge (with no conflicts when it merged cleanly).
+pub fn merge(
+    store: &dyn ObjectStore,
+    [base, ours, theirs]: [(&State, CommitId); 3],
+    message: &str,
+) -> Result<Pending, String> {
+    let err = |e: &dyn std::fmt::Display| e.to_string();
+    let (b, o, t) = (base.0, ours.0, theirs.0);
+    if b.base != o.base || b.base != t.base {
+        return Err(
+            "the two restorations start from different delineated meshes; compare them with `relic diff`"
+                .into(),
+        );
+    }
+    let mut conflicts = Vec::new();
+    let mut state = o.clone();
+    state.pose = None;
+    let structural = |what: &str, ok: bool, conflicts: &mut Vec<Conflict>| {
+        if !ok {
+            conflicts.push(Conflict {
+                path: what.into(),
+                base: None,
+                ours: None,
+                theirs: None,
+                description: format!("both sides changed the {what} differently"),
+            });
+        }
+    };
+    let rig: Option<Option<RigId>> = pick(&b.rig, &o.rig, &t.rig);
+    structural("rig", rig.is_some(), &mut conflicts);
+    state.rig = rig.unwrap_or(o.rig);
+    let weights: Option<Option<WeightsId>> = pick(&b.weights, &o.weights, &t.weights);
+    structural("weights", weights.is_some(), &mut conflicts);
+    state.weights = weights.unwrap_or(o.weights);
+    let axes: Option<Option<Axes>> = pick(&b.axes, &o.axes, &t.axes);
+    structural("axes", axes.is_some(), &mut conflicts);
+    state.axes = axes.unwrap_or(o.axes);
+    // The reconstruction stack: both sides' new steps, ours first, when they touch different
+    // vertices and renumber none.
+    state.recon = match pick(&b.recon, &o.recon, &t.recon) {
+        Some(r) => r,
+        None => {
+            let nb = b.recon.len();
+            let prefix = o.recon.len() >= nb
+                && t.recon.len() >= nb
+                && o.recon[..nb] == b.recon[..]
+                && t.recon[..nb] == b.recon[..];
+            let mut merged = None;
+            if prefix {
+                let sets = |steps: &[ReconStep]| -> Result<Option<BTreeSet<u32>>, String> {
+                    let mut all = BTreeSet::new();
+                    for s in steps {
+                        match touched(store, s).map_err(|e| err(&e))? {
+                            Some(v) => all.extend(v),
+                            None => return Ok(None),
+                        }
+                    }
+                    Ok(Some(all))
+                };
+                if let (Some(so), Some(st)) = (sets(&o.recon[nb..])?, sets(&t.recon[nb..])?) {
+                    if so.is_disjoint(&st) {
+                        let mut r = o.recon.clone();
+                        r.extend(t.recon[nb..].iter().cloned());
+                        merged = Some(r);
+                    }
+                }
+            }
+            match merged {
+                Some(r) => r,
+                None => {
+                    conflicts.push(Conflict {
+                        path: "recon".into(),
+                        base: None,
+                        ours: None,
+                        theirs: None,
+                        description: "both sides added reconstruction steps on the same vertices (or steps that renumber them)".into(),
+                    });
+                    o.recon.clone()
+                }
+            }
+        }
+    };
+    // Pose channels, part by part, for the merged rig's segments.
+    let mut channels = Vec::new();
+    if let Some(rig_id) = state.rig {
+        let rig = store::read_rig(store, &rig_id).map_err(|e| err(&e))?.rig;
+        let arms = [b, o, t].map(|s| retro::armature(store, s));
+        let [ab, ao, at] = arms;
+        let (ab, ao, at) = (ab.map_err(|e| err(&e))?, ao.map_err(|e| err(&e))?, at.map_err(|e| err(&e))?);
+        for s in &rig.segments {
+            let (cb, co, ct) = (channel_of(&ab, &s.name), channel_of(&ao, &s.name), channel_of(&at, &s.name));
+            let mut m = co.clone();
+            for part in Part::ALL {
+                if part.same(&co, &ct) || part.same(&ct, &cb) {
+                    continue;
+                }
+                if part.same(&co, &cb) {
+                    part.copy(&ct, &mut m);
+                } else {
+                    conflicts.push(Conflict {
+                        path: format!("{}.{}", s.name, part.name()),
+                        base: Some(cb.clone()),
+                        ours: Some(co.clone()),
+                        theirs: Some(ct.clone()),
+                        description: format!(
+                            "both sides changed the {} of {} differently",
+                            part.name(),
+                            s.name
+                        ),
+                    });
+                }
+            }
+            channels.push(m);
+        }
+    }
+    Ok(Pending {
+        ours: ours.1,
+        theirs: theirs.1,
+        base: base.1,
+        message: message.into(),
+        state,
+        sides: [b.clone(), o.clone(), t.clone()],
+        channels,
+        conflicts,
+        resolved: vec![],
+    })
+}
+
+/// Which side a resolution takes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Choice {
+    /// Ours.
+    Ours,
+    /// Theirs.
+    Theirs,
+    /// The merge base's.
+    Base,
+    /// An explicit value: location `X,Y,Z`, rotation `W,X,Y,Z` (quaternion), scale `X,Y,Z`.
+    Value(Vec<f32>),
+}
+
+/// Resolves the conflicts under `path` (`seg4.rotation`, `seg4` for all its parts, `rig`, …).
+pub fn resolve(
+    store: &dyn ObjectStore,
+    p: &mut Pending,
+    path: &str,
+    choice: &Choice,
+) -> Result<usize, String> {
+    let hits: Vec<usize> = p
+        .conflicts
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| c.path == path || c.path.strip_prefix(path).is_some_and(|r| r.starts_with('.')))
+        .map(|(i, _)| i)
+        .collect();
+    if hits.is_empty() {
+        let open: Vec<&str> = p.conflicts.iter().map(|c| c.path.as_str()).collect();
+        return Err(format!(
+            "no open conflict at {path:?} (open: {})",
+            if open.is_empty() { "none".into() } else { open.join(", ") }
+        ));
+    }
+    let label = match choice {
+        Choice::Ours => "ours".to_string(),
+        Choice::Theirs => "theirs".to_string(),
+        Choice::Base => "base".to_string(),
+        Choice::Value(v) => format!("value {v:?}"),
+    };
+    for &i in hits.iter().rev() {
+        let c = p.conflicts.remove(i);
+        if let Some((seg, part)) = c.path.split_once('.') {
+            let part = Part::ALL.into_iter().find(|x| x.name() == part).ok_or("unknown part")?;
+            let k = p.channels.iter().position(|ch| ch.segment == seg).ok_or("unknown segment")?;
+            let side = match choice {
+                Choice::Ours => c.ours.clone(),
+                Choice::Theirs => c.theirs.clone(),
+                Choice::Base => c.base.clone(),
+                Choice::Value(_) => None,
+            };
+            match (side, choice) {
+                (Some(from), _) => part.copy(&from, &mut p.channels[k]),
+                (None, Choice::Value(v)) => {
+                    let ch = &mut p.channels[k];
+                    match (part, v.as_slice()) {
+                        (Part::Location, [x, y, z]) => ch.location = [*x, *y, *z],
+                        (Part::Scale, [x, y, z]) => ch.scale = [*x, *y, *z],
+                        (Part::Rotation, [w, x, y, z]) => {
+                            ch.rotation_mode = RotationMode::Quaternion;
+                            ch.quaternion = [*w, *x, *y, *z];
+                        }
+                        _ => {
+                            p.conflicts.insert(i, c);
+                            return Err(format!(
+                                "--value for {} needs {} numbers",
+                                part.name(),
+                                if part == Part::Rotation { 4 } else { 3 }
+                            ));
+                        }
+                    }
+                    p.channels[k].check().map_err(|e| e.to_string())?;
+                }
+                (None, _) => {}
+            }
+        } else {
+            let side = match choice {
+                Choice::Ours => &p.sides[1],
+                Choice::Theirs => &p.sides[2],
+                Choice::Base => &p.sides[0],
+                Choice::Value(_) => {
+                    p.conflicts.insert(i, c);
+                    return Err(format!("{path} takes --ours, --theirs or --base"));
+                }
+            };
+            match c.path.as_str() {
+                "rig" => p.state.rig = side.rig,
+                "weights" => p.state.weights = side.weights,
+                "axes" => p.state.axes = side.axes,
+                "recon" => p.state.recon = side.recon.clone(),
+                _ => {}
+            }
+            if c.path == "rig" {
+                // New rig: channels by name from the merged ones so far.
+                if let Some(r) = p.state.rig {
+                    let rig = store::read_rig(store, &r).map_err(|e| e.to_string())?.rig;
+                    p.channels = crate::rig::pose::carry_over(&rig, &p.channels);
+                }
+            }
+        }
+        p.resolved.push(format!("{}: {label}", c.path));
+    }
+    let _ = store;
+    Ok(hits.len())
+}
+
+/// The merged state, once no conflict is open: the pose resolved for the merged rig.
+pub fn finish(store: &dyn ObjectStore, p: &Pending) -> Result<State, String> {
+    if !p.conflicts.is_empty() {
+        return Err(format!("{} conflict(s) still open", p.conflicts.len()));
+    }
+    let mut state = p.state.clone();
+    if let Some(r) = state.rig {
+        let rig = store::read_rig(store, &r).map_err(|e| e.to_string())?.rig;
+        let channels = crate::rig::pose::carry_over(&rig, &p.channels);
+        let pose = retro::make_pose(&rig, channels).map_err(|e| e.to_string())?;
+        state.pose = Some(store::write_pose(store, &pose).map_err(|e| e.to_string())?);
+    }
+    Ok(state)
+}

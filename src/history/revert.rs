@@ -1,0 +1,107 @@
+//! Reverting a step: a new state without that step's effect, later steps kept.
+//!
+//! A pose step's segments return to their channels before it; a rig, weights or axes step
+//! gives back the previous ones (when no later step replaced them again); a reconstruction
+//! step leaves the stack (when no later step is built on the topology it made).
+
+use crate::ops::recon::ReconData;
+use crate::ops::retro;
+use crate::rig::pose;
+use crate::store::{self, ObjectStore, State};
+
+/// Builds the state `current` would be without the step that turned `before` into `after`.
+pub fn revert(
+    store: &dyn ObjectStore,
+    before: &State,
+    after: &State,
+    current: &State,
+) -> Result<State, String> {
+    let err = |e: &dyn std::fmt::Display| e.to_string();
+    let mut next = current.clone();
+    let mut touched = false;
+    for (what, b, a, c, slot) in [
+        ("rig", before.rig.map(|x| x.0), after.rig.map(|x| x.0), current.rig.map(|x| x.0), 0),
+        ("weights", before.weights.map(|x| x.0), after.weights.map(|x| x.0), current.weights.map(|x| x.0), 1),
+    ] {
+        if a == b {
+            continue;
+        }
+        if c != a {
+            return Err(format!("a later step changed the {what} again; revert that one first"));
+        }
+        match slot {
+            0 => next.rig = before.rig,
+            _ => next.weights = before.weights,
+        }
+        touched = true;
+    }
+    if after.axes != before.axes {
+        if current.axes != after.axes {
+            return Err("a later step set the anatomical axes again".into());
+        }
+        next.axes = before.axes;
+        touched = true;
+    }
+    // Pose channels the step changed go back; everything else stays as it is now.
+    let arm_before = retro::armature(store, before).map_err(|e| err(&e))?;
+    let arm_after = retro::armature(store, after).map_err(|e| err(&e))?;
+    let mut restore: Vec<crate::rig::Channel> = Vec::new();
+    if let Some(aa) = &arm_after {
+        for ch in &aa.pose.channels {
+            let old =
+                arm_before.as_ref().and_then(|b| b.pose.channels.iter().find(|c| c.segment == ch.segment));
+            match old {
+                Some(o) if !o.same_motion(ch) => restore.push(o.clone()),
+                None if !ch.same_motion(&crate::rig::Channel::rest(&ch.segment)) => {
+                    restore.push(crate::rig::Channel::rest(&ch.segment));
+                }
+                _ => {}
+            }
+        }
+    }
+    // The reconstruction step.
+    let (nb, na) = (before.recon.len(), after.recon.len());
+    if na == nb + 1 && after.recon[..nb] == before.recon[..] {
+        let step = &after.recon[nb];
+        if current.recon.get(nb) != Some(step) {
+            return Err(
+                "the reconstruction stack changed below this step since; revert the later steps first".into(),
+            );
+        }
+        let topology = matches!(step.data, ReconData::Remesh { .. } | ReconData::Reflect { .. });
+        if topology && current.recon.len() > nb + 1 {
+            return Err("later reconstruction steps are built on the topology this step made".into());
+        }
+        next.recon.remove(nb);
+        touched = true;
+    } else if nb == na + 1 && before.recon[..na] == after.recon[..] {
+        // The step cancelled a reflection: put it back on top.
+        if current.recon != after.recon {
+            return Err("later reconstruction steps are built on top of this one".into());
+        }
+        next.recon.push(before.recon[na].clone());
+        touched = true;
+    } else if na != nb || after.recon != before.recon {
+        return Err("this step rewrote the reconstruction stack; relic cannot take it out alone".into());
+    }
+    // Re-resolve the pose for the rig the new state has.
+    if let (Some(rig_id), Some(pose_id)) = (next.rig, next.pose) {
+        let rig = store::read_rig(store, &rig_id).map_err(|e| err(&e))?.rig;
+        let mut channels =
+            pose::carry_over(&rig, &store::read_pose(store, &pose_id).map_err(|e| err(&e))?.channels);
+        for r in &restore {
+            if let Some(i) = rig.index_of(&r.segment) {
+                channels[i] = r.clone();
+                touched = true;
+            }
+        }
+        let p = retro::make_pose(&rig, channels).map_err(|e| err(&e))?;
+        next.pose = Some(store::write_pose(store, &p).map_err(|e| err(&e))?);
+    } else if next.rig.is_none() {
+        next.pose = None;
+    }
+    if !touched {
+        return Err("the step changed nothing that is still in place".into());
+    }
+    Ok(next)
+}

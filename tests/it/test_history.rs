@@ -1,0 +1,321 @@
+//! History through the command line: diff, merge with conflicts, bisect, revert, reset, undo,
+//! the per-segment log and blame.
+
+use crate::common::{TestEnv, fixture};
+use serde_json::Value;
+
+fn json(out: &str) -> Value {
+    serde_json::from_str(out).expect("valid JSON")
+}
+
+/// The rib oracle case, rigged and weighted, at rest.
+fn rigged(env: &TestEnv) {
+    let dir = fixture("blender/rib");
+    let d = |f: &str| dir.join(f).display().to_string();
+    env.run(&["init", &d("base.obj")]).ok();
+    env.run(&["rig", "import", "--format", "blender", &d("rig.json")]).ok();
+    env.run(&["weights", "import", "--format", "blender", &d("weights.json")]).ok();
+}
+
+fn pose_of(env: &TestEnv, segment: &str) -> Value {
+    let show = json(env.run(&["show", "--json"]).ok());
+    let m = show["segments"]
+        .as_array()
+        .expect("segments")
+        .iter()
+        .find(|s| s["segment"] == segment)
+        .expect("segment")
+        .clone();
+    m["pose_matrix"].clone()
+}
+
+/// Whether two pose matrices have the same orientation (their 3×3 parts agree).
+fn same_rotation(a: &Value, b: &Value) -> bool {
+    (0..3).all(|r| (0..3).all(|c| (a[r][c].as_f64().expect("f") - b[r][c].as_f64().expect("f")).abs() < 1e-5))
+}
+
+#[test]
+fn diff_reports_the_difference_of_two_teams_rotations() {
+    let env = TestEnv::new();
+    rigged(&env);
+    env.run(&["branch", "team-b"]).ok();
+    env.run(&["pose", "seg4", "--rotate", "Z:10", "-m", "rotate fragment 4"]).ok();
+    env.run(&["switch", "team-b"]).ok();
+    env.run(&["pose", "seg4", "--rotate", "Z:12", "-m", "rotate fragment 4"]).ok();
+    let d = json(env.run(&["diff", "main", "team-b", "--json"]).ok());
+    assert_eq!(d["ops"]["changed"].as_array().expect("changed").len(), 1);
+    assert!(
+        d["ops"]["only_a"].as_array().expect("a").is_empty()
+            && d["ops"]["only_b"].as_array().expect("b").is_empty()
+    );
+    for s in d["segments"].as_array().expect("segments") {
+        let angle = s["angle_deg"].as_f64().expect("angle");
+        match s["segment"].as_str().expect("name") {
+            // seg5 and seg6 are seg4's children: they follow it, so their poses differ too.
+            "seg4" | "seg5" | "seg6" => assert!((angle - 2.0).abs() < 0.01, "{s}"),
+            _ => assert!(angle.abs() < 1e-9, "{s}"),
+        }
+    }
+    let seg4 =
+        d["segments"].as_array().expect("s").iter().find(|s| s["segment"] == "seg4").expect("seg4").clone();
+    assert!(seg4["distance_mm"].as_f64().expect("d") < 1e-4, "rotation about its own head");
+    assert!(d["vertices"]["max_mm"].as_f64().expect("max") > 0.1);
+    assert!(d["hausdorff_mm"].as_f64().expect("h") > 0.1);
+    env.run(&["diff", "main", "team-b", "--heatmap", "heat.ply"]).ok();
+    assert!(env.path().join("heat.ply").exists());
+    env.run(&["diff", "main", "team-b", "--fail-over", "0.01"]).fails(1, "exceeds 0.01 mm");
+    env.run(&["diff", "main", "team-b", "--fail-over", "100"]).ok();
+    let same = json(env.run(&["diff", "main", "main", "--json"]).ok());
+    assert_eq!(same["hausdorff_mm"], 0.0);
+    assert_eq!(same["vertices"]["max_mm"], 0.0);
+    env.run(&["diff", "main", "nosuch"]).fails(2, "unknown revision \"nosuch\"");
+}
+
+#[test]
+fn the_hausdorff_distance_to_a_copy_moved_by_one_millimetre_is_one_millimetre() {
+    let env = TestEnv::new();
+    env.run(&["init", fixture("real/vhf_left_tibia.stl").to_str().expect("path")]).ok();
+    env.run(&["export", "-o", "t.ply"]).ok();
+    let (mesh, _) = relic::io::read_mesh(&env.path().join("t.ply")).expect("mesh");
+    let moved = mesh.map_positions(|_, p| [p[0], p[1], p[2] + 1.0]).expect("moved");
+    relic::io::atomic_write(&env.path().join("moved.ply"), |w| {
+        relic::io::write_mesh(w, &moved, relic::io::Format::Ply, None)
+    })
+    .expect("write");
+    env.run(&["commit", "--mesh", "moved.ply", "-m", "moved by 1 mm"]).ok();
+    let d = json(env.run(&["diff", "HEAD~1", "HEAD", "--json"]).ok());
+    let h = d["hausdorff_mm"].as_f64().expect("h");
+    assert!((h - 1.0).abs() < 1e-4, "Hausdorff {h}");
+    assert!((d["vertices"]["max_mm"].as_f64().expect("v") - 1.0).abs() < 1e-4);
+}
+
+#[test]
+fn merging_edits_to_different_segments_combines_them() {
+    let env = TestEnv::new();
+    rigged(&env);
+    env.run(&["branch", "team-b"]).ok();
+    env.run(&["pose", "seg2", "--translate", "0,0.5,0"]).ok();
+    env.run(&["switch", "team-b"]).ok();
+    env.run(&["pose", "seg5", "--rotate", "X:3"]).ok();
+    env.run(&["switch", "main"]).ok();
+    let out = env.run(&["merge", "team-b"]);
+    out.ok();
+    let show = json(env.run(&["show", "--json"]).ok());
+    assert_eq!(show["parents"].as_array().expect("parents").len(), 2);
+    assert_eq!(show["op"]["kind"], "merge");
+    env.run(&["export", "-o", "merged.ply"]).ok();
+    // The same two edits applied one after the other give the same result.
+    env.run(&["checkout", "HEAD^1"]).ok();
+    env.run(&["pose", "seg5", "--rotate", "X:3"]).ok();
+    env.run(&["export", "-o", "both.ply"]).ok();
+    let a = relic::io::read_mesh(&env.path().join("merged.ply")).expect("a").0;
+    let b = relic::io::read_mesh(&env.path().join("both.ply")).expect("b").0;
+    assert_eq!(a, b);
+    env.run(&["switch", "main"]).ok();
+    env.run(&["verify", "--all"]).ok();
+    env.run(&["fsck"]).ok();
+}
+
+#[test]
+fn the_same_channel_changed_differently_is_a_conflict_resolved_as_asked() {
+    for (how, expect) in [("--ours", "ours"), ("--theirs", "theirs"), ("--base", "base")] {
+        let env = TestEnv::new();
+        rigged(&env);
+        let base = pose_of(&env, "seg4");
+        env.run(&["branch", "team-b"]).ok();
+        env.run(&["pose", "seg4", "--rotate", "Z:10"]).ok();
+        let ours = pose_of(&env, "seg4");
+        env.run(&["switch", "team-b"]).ok();
+        env.run(&["pose", "seg4", "--rotate", "Z:12"]).ok();
+        env.run(&["pose", "seg2", "--translate", "0.2,0,0"]).ok();
+        let theirs = pose_of(&env, "seg4");
+        env.run(&["switch", "main"]).ok();
+        let head = env.run(&["rev-parse", "HEAD"]).ok().trim().to_string();
+        env.run(&["merge", "team-b"]).fails(1, "conflict(s) to resolve");
+        let st = json(env.run(&["status", "--json"]).ok());
+        assert_eq!(st["conflicts"][0]["path"], "seg4.rotation");
+        assert_eq!(env.run(&["rev-parse", "HEAD"]).ok().trim(), head, "nothing committed yet");
+        // While the merge waits, nothing else records.
+        env.run(&["pose", "seg1", "--translate", "1,0,0"]).fails(2, "a merge is in progress");
+        env.run(&["merge", "team-b"]).fails(2, "a merge is in progress");
+        env.run(&["resolve", "seg4.rotation", how]).ok();
+        let got = pose_of(&env, "seg4");
+        let want = match expect {
+            "ours" => &ours,
+            "theirs" => &theirs,
+            _ => &base,
+        };
+        // Their seg2 move is merged in too and carries seg4 along: compare orientations.
+        assert!(same_rotation(&got, want), "{how}: {got} vs {want}");
+        let show = json(env.run(&["show", "--json"]).ok());
+        assert_eq!(show["parents"].as_array().expect("parents").len(), 2);
+        assert_eq!(json(env.run(&["status", "--json"]).ok())["conflicts"], serde_json::json!([]));
+        env.run(&["verify", "--all"]).ok();
+    }
+    // An explicit value, and --abort.
+    let env = TestEnv::new();
+    rigged(&env);
+    env.run(&["branch", "team-b"]).ok();
+    env.run(&["pose", "seg4", "--scale", "1.01"]).ok();
+    env.run(&["switch", "team-b"]).ok();
+    env.run(&["pose", "seg4", "--scale", "0.99"]).ok();
+    env.run(&["switch", "main"]).ok();
+    let head = env.run(&["rev-parse", "HEAD"]).ok().trim().to_string();
+    env.run(&["merge", "team-b"]).fails(1, "conflict");
+    env.run(&["merge", "--abort"]).ok();
+    assert_eq!(env.run(&["rev-parse", "HEAD"]).ok().trim(), head);
+    assert_eq!(json(env.run(&["status", "--json"]).ok())["conflicts"], serde_json::json!([]));
+    env.run(&["merge", "team-b"]).fails(1, "conflict");
+    env.run(&["resolve", "seg4.scale", "--value", "1,1,1.5"]).ok();
+    let show = json(env.run(&["show", "--json"]).ok());
+    assert_eq!(show["op"]["kind"], "merge");
+    env.run(&["resolve", "seg4.scale", "--ours"]).fails(2, "no merge in progress");
+}
+
+/// Twenty steps; step 13 stretches a fragment beyond the tension bound.
+#[test]
+fn bisect_finds_the_step_that_pushed_tension_over_the_bound() {
+    let env = TestEnv::new();
+    rigged(&env);
+    let good = env.run(&["rev-parse", "HEAD"]).ok().trim().to_string();
+    let mut ids = Vec::new();
+    for k in 1..=20 {
+        let args: Vec<String> = if k == 13 {
+            vec![
+                "pose".into(),
+                "seg3".into(),
+                "--scale".into(),
+                "1,1.5,1".into(),
+                "-m".into(),
+                format!("step {k}"),
+            ]
+        } else {
+            vec![
+                "pose".into(),
+                "seg5".into(),
+                "--rotate".into(),
+                "Z:0.5".into(),
+                "-m".into(),
+                format!("step {k}"),
+            ]
+        };
+        env.run(&args.iter().map(String::as_str).collect::<Vec<_>>()).ok();
+        ids.push(env.run(&["rev-parse", "HEAD"]).ok().trim().to_string());
+    }
+    let out = env.run(&["bisect", "start", "HEAD", &good]);
+    out.ok();
+    let run = env.run(&["bisect", "run", "--check", "tension>1.2"]);
+    run.ok();
+    let last = run.stdout.lines().last().expect("line");
+    assert_eq!(last, format!("{} is the first bad commit", ids[12]));
+    let evaluations = run.stdout.lines().filter(|l| l.contains(" good ") || l.contains(" bad ")).count();
+    assert!(evaluations <= (20f64).log2().ceil() as usize + 1, "{evaluations} evaluations:\n{}", run.stdout);
+    env.run(&["bisect", "log"]).ok();
+    env.run(&["bisect", "reset"]).ok();
+    assert_eq!(json(env.run(&["status", "--json"]).ok())["branch"], "main");
+
+    // The same with a shell script judging the exported result file ({mesh}): it is bad when
+    // its canonical hash is one of the results from step 13 on.
+    let bad: Vec<String> = ids[12..]
+        .iter()
+        .map(|id| json(env.run(&["show", id, "--json"]).ok())["result"].as_str().expect("r").to_string())
+        .collect();
+    std::fs::write(env.path().join("bad.txt"), bad.join("\n") + "\n").expect("bad list");
+    let script = env.path().join("check.sh");
+    std::fs::write(
+        &script,
+        format!(
+            "#!/bin/sh\ntest -s \"$1\" || exit 125\nh=$(\"{}\" hash \"$1\" | cut -c1-64)\nif grep -q \"$h\" bad.txt; then exit 1; fi\nexit 0\n",
+            env!("CARGO_BIN_EXE_relic")
+        ),
+    )
+    .expect("script");
+    env.run(&["bisect", "start", "HEAD", &good]).ok();
+    let run = env.run(&["bisect", "run", "--", "sh", script.to_str().expect("p"), "{mesh}"]);
+    run.ok();
+    assert_eq!(run.stdout.lines().last().expect("line"), format!("{} is the first bad commit", ids[12]));
+    env.run(&["bisect", "reset"]).ok();
+}
+
+#[test]
+fn revert_reset_and_undo_go_back() {
+    let env = TestEnv::new();
+    rigged(&env);
+    env.run(&["pose", "seg2", "--translate", "0,1,0", "-m", "A"]).ok();
+    env.run(&["export", "-o", "a.ply"]).ok();
+    env.run(&["pose", "seg4", "--rotate", "Z:5", "-m", "B"]).ok();
+    env.run(&["pose", "seg6", "--translate", "0.5,0,0", "-m", "C"]).ok();
+    // Revert the middle step: seg4 returns to its pose before B; A and C stay.
+    env.run(&["revert", "HEAD~1"]).ok();
+    let st = json(env.run(&["status", "--json"]).ok());
+    let posed: Vec<&str> =
+        st["posed_segments"].as_array().expect("p").iter().map(|s| s.as_str().expect("s")).collect();
+    assert_eq!(posed, ["seg2", "seg6"]);
+    env.run(&["verify", "--all"]).ok();
+    // A reconstruction step leaves the stack.
+    env.run(&["smooth", "--iterations", "1", "-m", "S"]).ok();
+    env.run(&["pose", "seg3", "--translate", "0.1,0,0", "-m", "D"]).ok();
+    env.run(&["revert", "HEAD~1"]).ok();
+    let show = json(env.run(&["show", "--json"]).ok());
+    assert_eq!(show["provenance"]["reconstructed"], 0);
+    // Reset, then undo the reset, then undo the revert.
+    let head = env.run(&["rev-parse", "HEAD"]).ok().trim().to_string();
+    env.run(&["reset", "--hard", "HEAD~6"]).ok();
+    env.run(&["export", "-o", "back.ply"]).ok();
+    let same = relic::io::read_mesh(&env.path().join("back.ply")).expect("m").0
+        == relic::io::read_mesh(&env.path().join("a.ply")).expect("m").0;
+    assert!(same, "reset --hard HEAD~6 is step A again");
+    env.run(&["undo"]).ok();
+    assert_eq!(env.run(&["rev-parse", "HEAD"]).ok().trim(), head);
+    env.run(&["undo"]).ok();
+    assert_ne!(env.run(&["rev-parse", "HEAD"]).ok().trim(), head, "the second undo takes back the revert");
+    // Undo after branch, tag, switch and checkout.
+    env.run(&["branch", "x"]).ok();
+    env.run(&["undo"]).ok();
+    env.run(&["rev-parse", "x"]).fails(2, "unknown revision");
+    env.run(&["tag", "v1"]).ok();
+    env.run(&["undo"]).ok();
+    env.run(&["rev-parse", "v1"]).fails(2, "unknown revision");
+    env.run(&["checkout", "HEAD~1"]).ok();
+    env.run(&["undo"]).ok();
+    assert_eq!(json(env.run(&["status", "--json"]).ok())["branch"], "main");
+    assert!(env.run(&["oplog"]).ok().contains("undo of: relic checkout HEAD~1"));
+    env.run(&["verify", "--all"]).ok();
+    env.run(&["fsck"]).ok();
+}
+
+#[test]
+fn log_per_segment_and_blame() {
+    let env = TestEnv::new();
+    rigged(&env);
+    env.run(&["pose", "seg2", "--translate", "0,1,0", "-m", "move 2"]).ok();
+    env.run(&["pose", "seg4", "--rotate", "Z:5", "-m", "turn 4"]).ok();
+    env.run(&["pose", "seg2", "--translate", "0,0.5,0", "-m", "move 2 again"]).ok();
+    let log = env.run(&["log", "--segment", "seg2", "--oneline"]).ok().to_string();
+    assert_eq!(log.lines().count(), 2, "{log}");
+    assert!(log.contains("move 2 again") && log.contains("move 2") && !log.contains("turn 4"));
+    let blame = env.run(&["blame", "-o", "blame.ply"]).ok().to_string();
+    // seg2's second move carries seg3 … seg6 with it; seg1's vertices last changed when the
+    // rest pose was first evaluated (float32 rounding of the weights import).
+    assert!(
+        blame.contains("legend") && blame.contains("move 2 again") && blame.contains("weights import"),
+        "{blame}"
+    );
+    assert!(!blame.contains("turn 4"), "{blame}");
+    assert!(env.path().join("blame.ply").exists());
+}
+
+#[test]
+fn bad_history_input_is_refused() {
+    let env = TestEnv::new();
+    rigged(&env);
+    env.run(&["bisect", "good"]).fails(2, "no bisection in progress");
+    env.run(&["bisect", "run", "--check", "tension>2"]).fails(2, "no bisection in progress");
+    env.run(&["bisect", "start", "HEAD~1", "HEAD"]).fails(2, "not a first-parent ancestor");
+    env.run(&["merge", "nosuch"]).fails(2, "unknown revision");
+    env.run(&["merge", "--abort"]).fails(2, "no merge in progress");
+    env.run(&["revert", "HEAD~2"]).fails(2, "delineation cannot be reverted");
+    env.run(&["reset", "--hard", "nosuch"]).fails(2, "unknown revision");
+    env.run(&["bisect", "start", "HEAD", "HEAD~1"]).ok();
+    env.run(&["bisect", "run", "--check", "wobble>1"]).fails(2, "--check");
+}
