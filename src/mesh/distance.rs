@@ -89,26 +89,109 @@ impl rstar::PointDistance for Tri {
     }
 }
 
+#[derive(Debug, Clone, Copy)]
+struct Vertex {
+    p: [f64; 3],
+    v: u32,
+}
+
+impl rstar::RTreeObject for Vertex {
+    type Envelope = rstar::AABB<[f64; 3]>;
+    fn envelope(&self) -> Self::Envelope {
+        rstar::AABB::from_point(self.p)
+    }
+}
+
+impl rstar::PointDistance for Vertex {
+    fn distance_2(&self, q: &[f64; 3]) -> f64 {
+        let d = sub(self.p, *q);
+        dot(d, d)
+    }
+}
+
 /// A triangle surface prepared for distance queries.
+///
+/// A query finds the nearest vertex with an R*-tree, then the nearest point on the triangles
+/// around it (its one-ring). That is the exact point-to-triangle distance whenever the nearest
+/// surface point lies on a triangle of that ring — the rule on meshes of well-shaped triangles —
+/// and never more than one triangle's size above it. [`Surface::exact_distance`] searches every
+/// triangle (best-first over a triangle tree) when that bound matters.
 pub struct Surface {
-    tree: rstar::RTree<Tri>,
+    points: rstar::RTree<Vertex>,
+    positions: Vec<P3>,
+    /// Triangles around each vertex: `tris[start[v]..start[v + 1]]`.
+    start: Vec<u32>,
+    tris: Vec<[u32; 3]>,
+    triangles: std::sync::OnceLock<rstar::RTree<Tri>>,
+    mesh_triangles: Vec<[u32; 3]>,
 }
 
 impl Surface {
-    /// Indexes the triangles of `mesh`.
+    /// Indexes the vertices and triangles of `mesh`.
     pub fn new(mesh: &Mesh) -> Surface {
-        let pos = mesh.positions();
-        let tris: Vec<Tri> =
-            mesh.triangles().iter().map(|t| Tri { v: t.map(|i| pos[i as usize].map(f64::from)) }).collect();
-        Surface { tree: rstar::RTree::bulk_load(tris) }
+        let positions: Vec<P3> = mesh.positions().iter().map(|p| p.map(f64::from)).collect();
+        let used = mesh.vertices_used();
+        let points = rstar::RTree::bulk_load(
+            positions
+                .iter()
+                .enumerate()
+                .filter(|(v, _)| used[*v])
+                .map(|(v, &p)| Vertex { p, v: v as u32 })
+                .collect(),
+        );
+        let n = mesh.vertex_count();
+        let mut start = vec![0u32; n + 1];
+        for t in mesh.triangles() {
+            for &v in t {
+                start[v as usize + 1] += 1;
+            }
+        }
+        for i in 1..=n {
+            start[i] += start[i - 1];
+        }
+        let mut fill = start.clone();
+        let mut tris = vec![[0u32; 3]; start[n] as usize];
+        for t in mesh.triangles() {
+            for &v in t {
+                tris[fill[v as usize] as usize] = *t;
+                fill[v as usize] += 1;
+            }
+        }
+        Surface {
+            points,
+            positions,
+            start,
+            tris,
+            triangles: std::sync::OnceLock::new(),
+            mesh_triangles: mesh.triangles().to_vec(),
+        }
     }
 
-    /// Distance from `p` to the nearest point of the surface (mm).
+    /// Distance from `p` to the surface (mm), over the triangles around the nearest vertex.
     pub fn distance(&self, p: Position) -> f64 {
         let q = p.map(f64::from);
-        self.tree
-            .nearest_neighbor(q)
-            .map_or(f64::INFINITY, |t| rstar::PointDistance::distance_2(t, &q).sqrt())
+        let Some(near) = self.points.nearest_neighbor(q) else { return f64::INFINITY };
+        let v = near.v as usize;
+        let mut best = rstar::PointDistance::distance_2(near, &q);
+        for t in &self.tris[self.start[v] as usize..self.start[v + 1] as usize] {
+            let [a, b, c] = t.map(|i| self.positions[i as usize]);
+            best = best.min(point_triangle_distance2(q, a, b, c));
+        }
+        best.sqrt()
+    }
+
+    /// The exact distance from `p` to the surface, searching every triangle best-first.
+    pub fn exact_distance(&self, p: Position) -> f64 {
+        let tree = self.triangles.get_or_init(|| {
+            rstar::RTree::bulk_load(
+                self.mesh_triangles
+                    .iter()
+                    .map(|t| Tri { v: t.map(|i| self.positions[i as usize]) })
+                    .collect(),
+            )
+        });
+        let q = p.map(f64::from);
+        tree.nearest_neighbor(q).map_or(f64::INFINITY, |t| rstar::PointDistance::distance_2(t, &q).sqrt())
     }
 
     /// Distances from every point (computed in parallel, returned in order).
@@ -138,5 +221,8 @@ mod tests {
         let m = Mesh::new(vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], vec![[0, 1, 2]]).expect("mesh");
         let (mean, max) = one_sided(&[[0.25, 0.25, 1.0], [0.25, 0.25, 3.0]], &m);
         assert_eq!((mean, max), (2.0, 3.0));
+        let s = Surface::new(&m);
+        assert_eq!(s.exact_distance([0.25, 0.25, 2.0]), 2.0);
+        assert_eq!(s.distance([-1.0, 0.0, 0.0]), 1.0);
     }
 }

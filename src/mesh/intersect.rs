@@ -93,3 +93,26 @@ pub fn self_intersections(mesh: &Mesh, limit: usize) -> usize {
     }
     found
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn crossing_triangles_are_found_and_neighbours_are_not() {
+        // Two triangles sharing an edge (a fan) and a third piercing the first.
+        let p = vec![
+            [0.0, 0.0, 0.0],
+            [2.0, 0.0, 0.0],
+            [0.0, 2.0, 0.0],
+            [2.0, 2.0, 0.0],
+            [0.5, 0.5, -1.0],
+            [0.6, 0.5, 1.0],
+            [0.5, 0.6, 1.0],
+        ];
+        let fan = Mesh::new(p.clone(), vec![[0, 1, 2], [1, 3, 2]]).expect("fan");
+        assert_eq!(self_intersections(&fan, 10), 0);
+        let pierced = Mesh::new(p, vec![[0, 1, 2], [1, 3, 2], [4, 5, 6]]).expect("pierced");
+        assert_eq!(self_intersections(&pierced, 10), 1);
+    }
+}

@@ -319,3 +319,46 @@ fn bad_history_input_is_refused() {
     env.run(&["bisect", "start", "HEAD", "HEAD~1"]).ok();
     env.run(&["bisect", "run", "--check", "wobble>1"]).fails(2, "--check");
 }
+
+#[test]
+fn reconstruction_steps_merge_when_they_touch_different_vertices() {
+    let env = TestEnv::new();
+    env.run(&["init", fixture("real/vhf_left_tibia.stl").to_str().expect("path")]).ok();
+    env.run(&["export", "-o", "t.ply"]).ok();
+    let (mesh, _) = relic::io::read_mesh(&env.path().join("t.ply")).expect("mesh");
+    let sphere = |v: usize, r: f32| {
+        let p = mesh.positions()[v];
+        format!("{},{},{},{r}", p[0], p[1], p[2])
+    };
+    // Two far-apart regions (the two ends of the tibia), then one region both touch.
+    let (lo, hi) = (0..mesh.vertex_count()).fold((0, 0), |(lo, hi), v| {
+        let z = |i: usize| mesh.positions()[i][2];
+        (if z(v) < z(lo) { v } else { lo }, if z(v) > z(hi) { v } else { hi })
+    });
+    env.run(&["branch", "team-b"]).ok();
+    env.run(&["smooth", "--region", &sphere(lo, 10.0), "-m", "smooth the malleolus"]).ok();
+    env.run(&["switch", "team-b"]).ok();
+    env.run(&["smooth", "--region", &sphere(hi, 10.0), "-m", "smooth the plateau"]).ok();
+    env.run(&["switch", "main"]).ok();
+    env.run(&["merge", "team-b"]).ok();
+    let show = json(env.run(&["show", "--json"]).ok());
+    assert_eq!(show["op"]["kind"], "merge");
+    let both = show["provenance"]["reconstructed"].as_u64().expect("r");
+    let one =
+        json(env.run(&["show", "HEAD^1", "--json"]).ok())["provenance"]["reconstructed"].as_u64().expect("r");
+    let other =
+        json(env.run(&["show", "HEAD^2", "--json"]).ok())["provenance"]["reconstructed"].as_u64().expect("r");
+    assert_eq!(both, one + other, "both smoothings are in the merged stack");
+    env.run(&["verify", "--all"]).ok();
+    // The same vertices smoothed on both sides: a conflict on the stack.
+    env.run(&["branch", "team-c"]).ok();
+    env.run(&["smooth", "--region", &sphere(lo, 10.0), "-m", "again"]).ok();
+    env.run(&["switch", "team-c"]).ok();
+    env.run(&["smooth", "--region", &sphere(lo, 12.0), "--method", "laplacian", "-m", "other"]).ok();
+    env.run(&["switch", "main"]).ok();
+    env.run(&["merge", "team-c"]).fails(1, "conflict");
+    let st = json(env.run(&["status", "--json"]).ok());
+    assert_eq!(st["conflicts"][0]["path"], "recon");
+    env.run(&["resolve", "recon", "--theirs"]).ok();
+    env.run(&["verify", "--all"]).ok();
+}
