@@ -5,56 +5,18 @@
 //! Run: `cargo bench --bench foundation` (add `-- --vertices N` for another size).
 //! Compare with trimesh: `python3 benches/trimesh_import.py target/bench/rib.stl`.
 
+#[path = "common.rs"]
+mod common;
+use common::*;
+
 use relic::demo::{RibParams, rib};
 use relic::io::{Format, atomic_write, read_mesh, write_mesh};
 use relic::mesh::result_hash;
 use relic::repo::{CommandContext, Repo};
 use relic::store::{Signature, Timestamp};
-use std::time::Instant;
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
-
-fn time<T>(runs: usize, mut f: impl FnMut() -> T) -> (f64, T) {
-    let mut times = Vec::new();
-    let mut last = None;
-    for _ in 0..runs {
-        let t = Instant::now();
-        last = Some(f());
-        times.push(t.elapsed().as_secs_f64());
-    }
-    (median(times), last.expect("at least one run"))
-}
-
-fn peak_rss_mb() -> f64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).map(|l| l.to_string()))
-        .and_then(|l| l.split_whitespace().nth(1).and_then(|k| k.parse::<f64>().ok()))
-        .map_or(f64::NAN, |kb| kb / 1024.0)
-}
-
-fn dir_size(p: &std::path::Path) -> u64 {
-    let mut total = 0;
-    if let Ok(entries) = std::fs::read_dir(p) {
-        for e in entries.flatten() {
-            let path = e.path();
-            total += if path.is_dir() { dir_size(&path) } else { e.metadata().map_or(0, |m| m.len()) };
-        }
-    }
-    total
-}
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let vertices = args
-        .iter()
-        .position(|a| a == "--vertices")
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(1_000_000);
+    let vertices = common::vertices_arg();
     let out = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench");
     std::fs::create_dir_all(&out).expect("bench dir");
     let stl = out.join("rib.stl");

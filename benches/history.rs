@@ -4,18 +4,15 @@
 //!
 //! Run: `cargo bench --bench history` (add `-- --vertices N` for another size).
 
+#[path = "common.rs"]
+mod common;
+use common::*;
+
 use relic::demo::{RibParams, rib};
 use relic::history::diff;
-use std::time::Instant;
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let vertices = args
-        .iter()
-        .position(|a| a == "--vertices")
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(1_000_000);
+    let vertices = common::vertices_arg();
     let r = rib(RibParams { seed: 1, vertices }).expect("rib");
     // Two teams' restorations: the same but for fragments 4 to 6, turned 2° further about the
     // fracture between fragments 3 and 4 (the diff test's 10° against 12°).

@@ -4,30 +4,17 @@
 //!
 //! Run: `cargo bench --bench recon` (add `-- --vertices N` for another size).
 
+#[path = "common.rs"]
+mod common;
+use common::*;
+
 use relic::demo::{RibParams, rib};
 use relic::mesh::smooth::{Method, SmoothParams};
 use relic::ops::recon::{self, ReconKind, ReconStep};
 use relic::store::{FsStore, State};
-use std::time::Instant;
-
-fn dir_size(p: &std::path::Path) -> u64 {
-    std::fs::read_dir(p).map_or(0, |es| {
-        es.flatten()
-            .map(
-                |e| if e.path().is_dir() { dir_size(&e.path()) } else { e.metadata().map_or(0, |m| m.len()) },
-            )
-            .sum()
-    })
-}
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let vertices = args
-        .iter()
-        .position(|a| a == "--vertices")
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(1_000_000);
+    let vertices = common::vertices_arg();
     let r = rib(RibParams { seed: 1, vertices }).expect("rib");
     let mesh = r.fragmented;
     println!("synthetic rib: {} vertices, {} triangles", mesh.vertex_count(), mesh.triangle_count());

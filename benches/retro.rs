@@ -5,46 +5,19 @@
 //! Run: `cargo bench --bench retro` (add `-- --vertices N` for another size).
 //! Compare with NumPy: `python3 benches/numpy_lbs.py` (same sizes and weights layout).
 
+#[path = "common.rs"]
+mod common;
+use common::*;
+
 use relic::demo::{RibParams, rib, rib_segments, rib_steps};
 use relic::ops::retro::{self, PoseRequest, Space};
 use relic::rig::formats::{RigFile, read_rig};
 use relic::rig::weights::VertexWeights;
 use relic::rig::{Group, Weights, auto, skin};
 use relic::store::{MemStore, State};
-use std::time::Instant;
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
-
-fn time<T>(runs: usize, mut f: impl FnMut() -> T) -> (f64, T) {
-    let mut times = Vec::new();
-    let mut last = None;
-    for _ in 0..runs {
-        let t = Instant::now();
-        last = Some(f());
-        times.push(t.elapsed().as_secs_f64());
-    }
-    (median(times), last.expect("a run"))
-}
-
-fn peak_rss_mb() -> f64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).map(str::to_string))
-        .and_then(|l| l.split_whitespace().nth(1).and_then(|k| k.parse::<f64>().ok()))
-        .map_or(f64::NAN, |kb| kb / 1024.0)
-}
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let vertices = args
-        .iter()
-        .position(|a| a == "--vertices")
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(1_000_000);
+    let vertices = common::vertices_arg();
     let r = rib(RibParams { seed: 1, vertices }).expect("rib");
     let mesh = &r.fragmented;
     let rig_file = RigFile {
