@@ -189,8 +189,8 @@ pub fn vertex_diff(a: &Mesh, b: &Mesh, threshold_mm: f64) -> Option<VertexDiff> 
 /// Symmetric Hausdorff and mean surface distance: each mesh's vertices against the other's
 /// triangles (point-to-triangle). Also returns B's per-vertex distances to A, for a heatmap.
 pub fn surface_distances(a: &Mesh, b: &Mesh) -> (f64, f64, Vec<f64>) {
-    let sa = crate::mesh::distance::Surface::new(a);
-    let sb = crate::mesh::distance::Surface::new(b);
+    let (sa, sb) =
+        rayon::join(|| crate::mesh::distance::Surface::new(a), || crate::mesh::distance::Surface::new(b));
     let b_to_a = sa.distances(b.positions());
     let a_to_b = sb.distances(a.positions());
     let max = |d: &[f64]| d.iter().copied().fold(0.0, f64::max);
