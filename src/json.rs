@@ -227,5 +227,6 @@ pub fn schemas() -> Vec<(&'static str, schemars::Schema)> {
         ("weights.schema.json", schemars::schema_for!(crate::rig::formats::WeightsFile)),
         ("pose.schema.json", schemars::schema_for!(crate::rig::formats::PoseFile)),
         ("diff.schema.json", schemars::schema_for!(crate::history::diff::Diff)),
+        ("relic-commit.schema.json", schemars::schema_for!(crate::remote::git::RelicJson)),
     ]
 }

@@ -18,6 +18,7 @@ pub mod json;
 pub mod mesh;
 pub mod ops;
 pub mod progress;
+pub mod remote;
 pub mod repo;
 pub mod rig;
 pub mod store;

@@ -246,6 +246,22 @@ impl Repo {
         }
     }
 
+    /// Creates an empty repository (no commit; `HEAD` names `refs/heads/main`) in `dir`, for a
+    /// clone to fill.
+    pub fn init_empty(dir: &Path) -> RepoResult<Repo> {
+        let dot = dir.join(DOT_DIR);
+        if dot.exists() {
+            return Err(RepoError::AlreadyExists(dir.to_path_buf()));
+        }
+        for sub in ["refs/heads", "refs/tags", "objects"] {
+            std::fs::create_dir_all(dot.join(sub)).map_err(io_err("create", &dot))?;
+        }
+        let head = dot.join(HEAD);
+        crate::io::atomic_write(&head, |w| w.write_all(b"ref: refs/heads/main\n"))
+            .map_err(io_err("write", &head))?;
+        Repo::at(dir.to_path_buf(), dot)
+    }
+
     /// Returns the folder that holds `.relic`.
     pub fn root(&self) -> &Path {
         &self.root

@@ -107,6 +107,16 @@ enum Command {
     Undo,
     /// Colour each vertex by the step that last changed it
     Blame(commands::history::BlameArgs),
+    /// List, add or remove git remotes
+    Remote(commands::remote::RemoteArgs),
+    /// Send a branch to a git remote (one git commit per relic commit)
+    Push(commands::remote::PushArgs),
+    /// Bring a remote's branches in, verified on arrival
+    Fetch(commands::remote::FetchArgs),
+    /// Fetch, then fast-forward or merge
+    Pull(commands::remote::PullArgs),
+    /// Copy a restoration from a git repository, verified on arrival
+    Clone(commands::remote::CloneArgs),
     /// Build a synthetic fragmented rib and record the restoration workflow on it
     Demo(commands::demo::DemoArgs),
 }
@@ -277,6 +287,11 @@ fn run(env: &Env, command: Command) -> CliResult<ExitCode> {
         Command::Reset(a) => commands::history::reset(env, a),
         Command::Undo => commands::history::undo(env),
         Command::Blame(a) => commands::history::blame(env, a),
+        Command::Remote(a) => commands::remote::remote(env, a),
+        Command::Push(a) => commands::remote::push(env, a),
+        Command::Fetch(a) => commands::remote::fetch(env, a),
+        Command::Pull(a) => commands::remote::pull(env, a),
+        Command::Clone(a) => commands::remote::clone(env, a),
         Command::Demo(a) => commands::demo::run(env, a),
     }
 }

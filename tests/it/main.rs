@@ -6,6 +6,7 @@ mod test_cli;
 mod test_history;
 mod test_io;
 mod test_recon;
+mod test_remote;
 mod test_repo;
 mod test_retro;
 mod test_schema;

@@ -10,6 +10,7 @@ pub mod inspect;
 pub mod merge;
 pub mod recon;
 pub mod refs;
+pub mod remote;
 pub mod retro;
 
 use super::error::{CliError, CliResult};

@@ -1,0 +1,311 @@
+//! `relic remote`, `push`, `fetch`, `pull`, `clone`: sharing restorations through any git host.
+
+use crate::cli::Env;
+use crate::cli::error::{CliError, CliResult};
+use clap::{Args, Subcommand};
+use relic::remote::git::{self, RemoteError};
+use relic::repo::{Head, RefChange, Repo};
+use relic::store::RefTarget;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// `relic remote …`.
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct RemoteArgs {
+    #[command(subcommand)]
+    pub command: Option<RemoteCommand>,
+    /// List remotes with their URLs
+    #[arg(short, long)]
+    pub verbose: bool,
+}
+
+/// `relic remote add|remove`.
+#[derive(Debug, Subcommand)]
+pub enum RemoteCommand {
+    /// Name a remote: a path, file://, git://, ssh:// or https:// URL of a git repository
+    Add {
+        /// The name (e.g. origin)
+        name: String,
+        /// The URL
+        url: String,
+    },
+    /// Forget a remote
+    Remove {
+        /// The name
+        name: String,
+    },
+}
+
+/// Arguments of `relic push`.
+#[derive(Debug, Args)]
+pub struct PushArgs {
+    /// The remote (default origin)
+    pub remote: Option<String>,
+    /// The branch (default the current one)
+    pub branch: Option<String>,
+    /// Allow a push that drops the remote's commits
+    #[arg(long)]
+    pub force: bool,
+    /// Push every tag too
+    #[arg(long)]
+    pub tags: bool,
+}
+
+/// Arguments of `relic fetch`.
+#[derive(Debug, Args)]
+pub struct FetchArgs {
+    /// The remote (default origin)
+    pub remote: Option<String>,
+    /// Check object hashes only, without re-evaluating every commit
+    #[arg(long)]
+    pub no_verify: bool,
+}
+
+/// Arguments of `relic pull`.
+#[derive(Debug, Args)]
+pub struct PullArgs {
+    /// The remote (default origin)
+    pub remote: Option<String>,
+    /// The remote branch (default the current branch's name)
+    pub branch: Option<String>,
+    /// Check object hashes only, without re-evaluating every commit
+    #[arg(long)]
+    pub no_verify: bool,
+}
+
+/// Arguments of `relic clone`.
+#[derive(Debug, Args)]
+pub struct CloneArgs {
+    /// The git repository
+    pub url: String,
+    /// Where (default: the URL's last component without .git)
+    pub dir: Option<PathBuf>,
+    /// Check object hashes only, without re-evaluating every commit
+    #[arg(long)]
+    pub no_verify: bool,
+}
+
+fn remote_err(e: RemoteError) -> CliError {
+    match e {
+        RemoteError::Refused(_) | RemoteError::Rejected(_) => CliError::check(e.to_string()),
+        RemoteError::Repo(r) => CliError::from(r),
+        other => CliError::internal(other.into()),
+    }
+}
+
+fn remotes_path(repo: &Repo) -> PathBuf {
+    repo.dot_dir().join("remotes.json")
+}
+
+fn read_remotes(repo: &Repo) -> BTreeMap<String, String> {
+    std::fs::read_to_string(remotes_path(repo))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or_default()
+}
+
+fn write_remotes(repo: &Repo, r: &BTreeMap<String, String>) -> CliResult<()> {
+    let text = serde_json::to_vec_pretty(r).map_err(|e| CliError::internal(e.into()))?;
+    relic::io::atomic_write(&remotes_path(repo), |w| w.write_all(&text))?;
+    Ok(())
+}
+
+fn url_of(repo: &Repo, name: &str) -> CliResult<String> {
+    read_remotes(repo).get(name).cloned().ok_or_else(|| {
+        CliError::usage(format!("no remote named {name:?}; `relic remote add {name} URL` first"))
+    })
+}
+
+/// Runs `relic remote`.
+pub fn remote(env: &Env, args: RemoteArgs) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    let mut r = read_remotes(&repo);
+    match args.command {
+        Some(RemoteCommand::Add { name, url }) => {
+            relic::history::refs::check_name(&name).map_err(CliError::usage)?;
+            if r.contains_key(&name) {
+                return Err(CliError::usage(format!("a remote named {name:?} exists")));
+            }
+            r.insert(name, url);
+            write_remotes(&repo, &r)?;
+        }
+        Some(RemoteCommand::Remove { name }) => {
+            if r.remove(&name).is_none() {
+                return Err(CliError::usage(format!("no remote named {name:?}")));
+            }
+            write_remotes(&repo, &r)?;
+        }
+        None => {
+            for (name, url) in &r {
+                if args.verbose {
+                    out!("{name}\t{url}");
+                } else {
+                    out!("{name}");
+                }
+            }
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `relic push`.
+pub fn push(env: &Env, args: PushArgs) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    let name = args.remote.unwrap_or_else(|| "origin".into());
+    let url = url_of(&repo, &name)?;
+    let branch = match args.branch {
+        Some(b) => b,
+        None => match repo.head()? {
+            Head::Branch(b, _) => b,
+            Head::Detached(_) => return Err(CliError::usage("HEAD is detached; name the branch to push")),
+        },
+    };
+    let mut refs = vec![format!("refs/heads/{branch}")];
+    if args.tags {
+        refs.extend(repo.list_refs("refs/tags/")?.into_iter().map(|(n, _)| n));
+    }
+    let bar = crate::cli::progress::Bar::new(env.quiet);
+    let pushed = git::push(&repo, &url, &refs, args.force, &bar).map_err(remote_err)?;
+    for (r, oid) in pushed.refs {
+        out!("{r} -> {name} ({})", &oid[..12]);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Fetches `name` and sets `refs/remotes/NAME/*` (and new tags); returns the remote heads.
+fn fetch_into(
+    env: &Env,
+    repo: &Repo,
+    name: &str,
+    url: &str,
+    no_verify: bool,
+) -> CliResult<Vec<(String, relic::store::CommitId)>> {
+    let bar = crate::cli::progress::Bar::new(env.quiet);
+    let f = git::fetch(repo, url, no_verify, &bar).map_err(remote_err)?;
+    let mut changes = Vec::new();
+    let mut heads = Vec::new();
+    for (r, id) in &f.refs {
+        let full = if let Some(b) = r.strip_prefix("heads/") {
+            heads.push((b.to_string(), *id));
+            format!("refs/remotes/{name}/{b}")
+        } else if let Some(t) = r.strip_prefix("tags/") {
+            let local = format!("refs/tags/{t}");
+            if repo.read_ref(&local)?.is_some() {
+                continue;
+            }
+            local
+        } else {
+            continue;
+        };
+        let old = repo.read_ref(&full)?;
+        if old != Some(RefTarget::Commit(*id)) {
+            changes.push(RefChange { name: full, expected: old, new: Some(RefTarget::Commit(*id)) });
+        }
+    }
+    if !changes.is_empty() {
+        repo.transact(&changes, &env.context()?)?;
+    }
+    env.note(format!(
+        "fetched {}: {} commit(s), {} object(s){}",
+        name,
+        f.commits,
+        f.objects,
+        if no_verify { " (not re-evaluated)" } else { ", every commit re-evaluated" }
+    ));
+    Ok(heads)
+}
+
+/// Runs `relic fetch`.
+pub fn fetch(env: &Env, args: FetchArgs) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    let name = args.remote.unwrap_or_else(|| "origin".into());
+    let url = url_of(&repo, &name)?;
+    for (b, id) in fetch_into(env, &repo, &name, &url, args.no_verify)? {
+        out!("{name}/{b} {}", id.0.short(12));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `relic pull`: fetch, then fast-forward or merge.
+pub fn pull(env: &Env, args: PullArgs) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    let name = args.remote.unwrap_or_else(|| "origin".into());
+    let url = url_of(&repo, &name)?;
+    let branch = match args.branch {
+        Some(b) => b,
+        None => match repo.head()? {
+            Head::Branch(b, _) => b,
+            Head::Detached(_) => return Err(CliError::usage("HEAD is detached; name the branch to pull")),
+        },
+    };
+    fetch_into(env, &repo, &name, &url, args.no_verify)?;
+    super::merge::run(
+        env,
+        super::merge::MergeArgs {
+            branch: Some(format!("{name}/{branch}")),
+            message: Some(format!("merge {name}/{branch}")),
+            abort: false,
+        },
+    )
+}
+
+/// Runs `relic clone`.
+pub fn clone(env: &Env, args: CloneArgs) -> CliResult<ExitCode> {
+    let dir = match &args.dir {
+        Some(d) => d.clone(),
+        None => {
+            let last = args.url.trim_end_matches('/').rsplit(['/', ':']).next().unwrap_or("relic");
+            PathBuf::from(last.trim_end_matches(".git"))
+        }
+    };
+    let dir = if dir.is_absolute() { dir } else { env.cwd.join(dir) };
+    let created = !dir.exists();
+    std::fs::create_dir_all(&dir)?;
+    let url = if std::path::Path::new(&args.url).exists() {
+        std::path::absolute(&args.url)?.display().to_string()
+    } else {
+        args.url.clone()
+    };
+    let cleanup = |dir: &std::path::Path| {
+        let _ = std::fs::remove_dir_all(dir.join(relic::repo::DOT_DIR));
+        if created {
+            let _ = std::fs::remove_dir(dir);
+        }
+    };
+    let result = (|| -> CliResult<()> {
+        let repo = Repo::init_empty(&dir)?;
+        let mut r = BTreeMap::new();
+        r.insert("origin".to_string(), url.clone());
+        write_remotes(&repo, &r)?;
+        let heads = fetch_into(env, &repo, "origin", &url, args.no_verify)?;
+        let (branch, id) = heads
+            .iter()
+            .find(|(b, _)| b == "main")
+            .or_else(|| heads.first())
+            .cloned()
+            .ok_or_else(|| CliError::usage(format!("{url} holds no relic branch")))?;
+        repo.transact(
+            &[
+                RefChange {
+                    name: format!("refs/heads/{branch}"),
+                    expected: None,
+                    new: Some(RefTarget::Commit(id)),
+                },
+                RefChange {
+                    name: "HEAD".into(),
+                    expected: Some(RefTarget::Symbolic("refs/heads/main".into())),
+                    new: Some(RefTarget::Symbolic(format!("refs/heads/{branch}"))),
+                },
+            ],
+            &env.context()?,
+        )?;
+        out!("cloned {url} into {} (branch {branch} at {})", dir.display(), id.0.short(12));
+        Ok(())
+    })();
+    if result.is_err() {
+        cleanup(&dir);
+    }
+    result.map(|_| ExitCode::SUCCESS)
+}

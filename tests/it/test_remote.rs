@@ -1,0 +1,235 @@
+//! Sharing through real git repositories (no mocks): a bare repository on disk and a `git
+//! daemon` on 127.0.0.1.
+
+use crate::common::{TestEnv, fixture};
+use serde_json::Value;
+use std::path::Path;
+use std::process::Command;
+
+fn json(out: &str) -> Value {
+    serde_json::from_str(out).expect("valid JSON")
+}
+
+fn git(args: &[&str]) -> String {
+    let out = Command::new("git").args(args).output().expect("git");
+    assert!(out.status.success(), "git {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// A rigged rib with two pose steps, in `dir`.
+fn history(env: &TestEnv, dir: &Path) {
+    std::fs::create_dir_all(dir).expect("dir");
+    let f = fixture("blender/rib");
+    let d = |n: &str| f.join(n).display().to_string();
+    env.run_in(dir, &["init", &d("base.obj")]).ok();
+    env.run_in(dir, &["rig", "import", "--format", "blender", &d("rig.json")]).ok();
+    env.run_in(dir, &["weights", "import", "--format", "blender", &d("weights.json")]).ok();
+    env.run_in(dir, &["pose", "seg2", "--translate", "0,1,0", "-m", "translate 2"]).ok();
+    env.run_in(dir, &["pose", "seg4", "--rotate", "Z:8", "-m", "rotate 4"]).ok();
+}
+
+fn log(env: &TestEnv, dir: &Path) -> Vec<Value> {
+    json(env.run_in(dir, &["log", "--json"]).ok()).as_array().expect("log").clone()
+}
+
+#[test]
+fn push_to_a_bare_repository_and_clone_it_back() {
+    let env = TestEnv::new();
+    let a = env.path().join("a");
+    history(&env, &a);
+    let bare = env.path().join("specimen.git");
+    git(&["init", "-q", "--bare", bare.to_str().expect("p")]);
+    env.run_in(&a, &["remote", "add", "origin", bare.to_str().expect("p")]).ok();
+    assert!(env.run_in(&a, &["remote", "-v"]).ok().contains("specimen.git"));
+    env.run_in(&a, &["push"]).ok();
+    // Plain git sees one commit per relic commit, with the messages and a readable relic.json.
+    let messages = git(&["--git-dir", bare.to_str().expect("p"), "log", "--format=%s", "main"]);
+    let ours: Vec<String> =
+        log(&env, &a).iter().map(|c| c["message"].as_str().expect("m").to_string()).collect();
+    assert_eq!(messages.lines().collect::<Vec<_>>(), ours);
+    let relic_json = git(&["--git-dir", bare.to_str().expect("p"), "show", "main:relic.json"]);
+    let rj = json(&relic_json);
+    assert_eq!(rj["message"], "rotate 4");
+    assert_eq!(rj["op"]["kind"], "pose");
+    assert_eq!(rj["id"], log(&env, &a)[0]["id"]);
+    // Pushing again changes nothing.
+    let tip = git(&["--git-dir", bare.to_str().expect("p"), "rev-parse", "main"]);
+    env.run_in(&a, &["push"]).ok();
+    assert_eq!(git(&["--git-dir", bare.to_str().expect("p"), "rev-parse", "main"]), tip);
+    // A clone has the same commits and results, and proves them.
+    env.run(&["clone", bare.to_str().expect("p"), "b"]).ok();
+    let b = env.path().join("b");
+    let (la, lb) = (log(&env, &a), log(&env, &b));
+    assert_eq!(
+        la.iter().map(|c| &c["id"]).collect::<Vec<_>>(),
+        lb.iter().map(|c| &c["id"]).collect::<Vec<_>>()
+    );
+    assert_eq!(
+        la.iter().map(|c| &c["result"]).collect::<Vec<_>>(),
+        lb.iter().map(|c| &c["result"]).collect::<Vec<_>>()
+    );
+    env.run_in(&b, &["verify", "--all"]).ok();
+    env.run_in(&b, &["fsck"]).ok();
+    // The same history recorded in another repository maps to the same git commits.
+    let c = env.path().join("c");
+    history(&env, &c);
+    let bare2 = env.path().join("other.git");
+    git(&["init", "-q", "--bare", bare2.to_str().expect("p")]);
+    env.run_in(&c, &["remote", "add", "origin", bare2.to_str().expect("p")]).ok();
+    env.run_in(&c, &["push"]).ok();
+    assert_eq!(git(&["--git-dir", bare2.to_str().expect("p"), "rev-parse", "main"]), tip);
+}
+
+/// A `git daemon` on a free port of 127.0.0.1, stopped when dropped.
+struct Daemon {
+    child: std::process::Child,
+    port: u16,
+}
+
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn daemon(base: &Path) -> Daemon {
+    let port = std::net::TcpListener::bind("127.0.0.1:0").expect("port").local_addr().expect("addr").port();
+    let mut child = Command::new("git")
+        .args(["daemon", "--reuseaddr", "--export-all", "--enable=receive-pack", "--listen=127.0.0.1"])
+        .arg(format!("--port={port}"))
+        .arg(format!("--base-path={}", base.display()))
+        .arg(base)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("git daemon");
+    for _ in 0..100 {
+        if std::net::TcpStream::connect(("127.0.0.1", port)).is_ok() {
+            return Daemon { child, port };
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    panic!("git daemon did not start");
+}
+
+#[test]
+fn push_and_clone_through_git_daemon() {
+    let env = TestEnv::new();
+    let a = env.path().join("a");
+    history(&env, &a);
+    let served = env.path().join("served");
+    std::fs::create_dir(&served).expect("dir");
+    git(&["init", "-q", "--bare", served.join("rib.git").to_str().expect("p")]);
+    let d = daemon(&served);
+    let url = format!("git://127.0.0.1:{}/rib.git", d.port);
+    env.run_in(&a, &["remote", "add", "origin", &url]).ok();
+    env.run_in(&a, &["push"]).ok();
+    env.run(&["clone", &url, "b"]).ok();
+    let b = env.path().join("b");
+    assert_eq!(log(&env, &a)[0]["id"], log(&env, &b)[0]["id"]);
+    env.run_in(&b, &["verify", "--all"]).ok();
+}
+
+#[test]
+fn two_clones_diverge_pull_merges_and_both_converge() {
+    let env = TestEnv::new();
+    let a = env.path().join("a");
+    history(&env, &a);
+    let bare = env.path().join("shared.git");
+    git(&["init", "-q", "--bare", bare.to_str().expect("p")]);
+    env.run_in(&a, &["remote", "add", "origin", bare.to_str().expect("p")]).ok();
+    env.run_in(&a, &["push"]).ok();
+    env.run(&["clone", bare.to_str().expect("p"), "b"]).ok();
+    let b = env.path().join("b");
+    env.run_in(&a, &["pose", "seg3", "--translate", "0.3,0,0", "-m", "team A moves 3"]).ok();
+    env.run_in(&b, &["pose", "seg6", "--rotate", "X:2", "-m", "team B turns 6"]).ok();
+    env.run_in(&a, &["push"]).ok();
+    // B is behind: its push is refused, nothing changes on the remote.
+    let tip = git(&["--git-dir", bare.to_str().expect("p"), "rev-parse", "main"]);
+    env.run_in(&b, &["push"]).fails(1, "pull first");
+    assert_eq!(git(&["--git-dir", bare.to_str().expect("p"), "rev-parse", "main"]), tip);
+    env.run_in(&b, &["pull"]).ok();
+    let merged = log(&env, &b);
+    assert_eq!(merged[0]["op"]["kind"], "merge");
+    env.run_in(&b, &["push"]).ok();
+    env.run_in(&a, &["pull"]).ok();
+    assert_eq!(log(&env, &a)[0]["id"], merged[0]["id"], "A fast-forwards to the merge");
+    env.run_in(&a, &["verify", "--all"]).ok();
+    env.run_in(&b, &["fsck"]).ok();
+}
+
+#[test]
+fn a_tampered_object_is_refused_by_fetch_and_clone() {
+    let env = TestEnv::new();
+    let a = env.path().join("a");
+    history(&env, &a);
+    let bare = env.path().join("bare.git");
+    git(&["init", "-q", "--bare", bare.to_str().expect("p")]);
+    env.run_in(&a, &["remote", "add", "origin", bare.to_str().expect("p")]).ok();
+    env.run_in(&a, &["push"]).ok();
+    env.run(&["clone", bare.to_str().expect("p"), "b"]).ok();
+    let b = env.path().join("b");
+    env.run_in(&a, &["pose", "seg5", "--translate", "0,0,0.5", "-m", "later step"]).ok();
+    env.run_in(&a, &["push"]).ok();
+    // Rewrite the tip: the pose object of the new step gets other bytes under the same name.
+    let repo = git2::Repository::open_bare(&bare).expect("bare");
+    let tip = repo.find_reference("refs/heads/main").expect("main").peel_to_commit().expect("commit");
+    let tree = tip.tree().expect("tree");
+    let objects =
+        tree.get_name("objects").expect("objects").to_object(&repo).expect("o").peel_to_tree().expect("t");
+    let rj: Value = serde_json::from_slice(
+        repo.find_blob(tree.get_name("relic.json").expect("json").id()).expect("b").content(),
+    )
+    .expect("json");
+    let state_hex = rj["state"].as_str().expect("state").to_string();
+    let fan = objects
+        .get_name(&state_hex[..2])
+        .expect("fan")
+        .to_object(&repo)
+        .expect("o")
+        .peel_to_tree()
+        .expect("t");
+    let mut bytes =
+        repo.find_blob(fan.get_name(&state_hex[2..]).expect("state").id()).expect("blob").content().to_vec();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 0x01;
+    let forged = repo.blob(&bytes).expect("blob");
+    let mut fb = repo.treebuilder(Some(&fan)).expect("tb");
+    fb.insert(&state_hex[2..], forged, 0o100644).expect("insert");
+    let mut ob = repo.treebuilder(Some(&objects)).expect("tb");
+    ob.insert(&state_hex[..2], fb.write().expect("w"), 0o040000).expect("insert");
+    let mut rb = repo.treebuilder(Some(&tree)).expect("tb");
+    rb.insert("objects", ob.write().expect("w"), 0o040000).expect("insert");
+    let new_tree = repo.find_tree(rb.write().expect("w")).expect("tree");
+    let parents: Vec<git2::Commit> = tip.parents().collect();
+    let parent_refs: Vec<&git2::Commit> = parents.iter().collect();
+    let forged_commit = repo
+        .commit(None, &tip.author(), &tip.committer(), tip.message().unwrap_or(""), &new_tree, &parent_refs)
+        .expect("c");
+    repo.reference("refs/heads/main", forged_commit, true, "tamper").expect("ref");
+    // Fetch refuses it, naming the object; B is exactly as it was.
+    let before = (
+        env.run_in(&b, &["rev-parse", "HEAD"]).ok().to_string(),
+        json(env.run_in(&b, &["fsck", "--json"]).ok())["objects"].clone(),
+    );
+    let out = env.run_in(&b, &["fetch"]);
+    out.fails(1, "refused");
+    assert!(out.stderr.contains(&state_hex), "{}", out.stderr);
+    env.run_in(&b, &["rev-parse", "origin/main"]).ok();
+    let after = (
+        env.run_in(&b, &["rev-parse", "HEAD"]).ok().to_string(),
+        json(env.run_in(&b, &["fsck", "--json"]).ok())["objects"].clone(),
+    );
+    assert_eq!(before, after);
+    assert_eq!(
+        env.run_in(&b, &["rev-parse", "origin/main"]).ok().trim(),
+        log(&env, &a)[1]["id"].as_str().expect("id"),
+        "origin/main did not move"
+    );
+    // A fresh clone refuses it too, and leaves nothing behind.
+    env.run(&["clone", bare.to_str().expect("p"), "c"]).fails(1, "refused");
+    assert!(!env.path().join("c").exists());
+}
