@@ -15,7 +15,7 @@ use crate::store::{
     self, Commit, CommitId, MemStore, Object, ObjectId, ObjectStore, StoreError, StoreResult, codec,
 };
 use serde::{Deserialize, Serialize};
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use thiserror::Error;
 
@@ -99,20 +99,37 @@ fn write_map(repo: &Repo, map: &BTreeMap<String, String>) -> RemoteResult<()> {
     Ok(())
 }
 
-/// Every object a commit needs besides other commits: itself, its state and all they reach.
-fn objects_of(store: &dyn ObjectStore, id: &CommitId) -> StoreResult<BTreeSet<ObjectId>> {
-    let mut seen = BTreeSet::new();
+/// Every object a commit needs besides other commits: itself, its state and all they reach,
+/// with their git blobs. `blobs` remembers what earlier commits of the same push wrote, so each
+/// object is read and written once per push.
+fn blobs_of(
+    store: &dyn ObjectStore,
+    git: &git2::Repository,
+    id: &CommitId,
+    blobs: &mut BTreeMap<ObjectId, (git2::Oid, Vec<ObjectId>)>,
+) -> RemoteResult<BTreeMap<ObjectId, git2::Oid>> {
+    let mut out = BTreeMap::new();
     let mut stack = vec![id.0];
     while let Some(o) = stack.pop() {
-        if !seen.insert(o) {
+        if out.contains_key(&o) {
             continue;
         }
-        match store.read(&o)? {
-            Object::Commit(c) => stack.push(c.state.0),
-            other => stack.extend(other.references()),
+        if let Some((oid, refs)) = blobs.get(&o) {
+            out.insert(o, *oid);
+            stack.extend(refs.iter().copied());
+            continue;
         }
+        let bytes = store.read_bytes(&o)?;
+        let refs = match codec::decode(&bytes).map_err(|reason| StoreError::Corrupt { id: o, reason })? {
+            Object::Commit(c) => vec![c.state.0],
+            other => other.references(),
+        };
+        let oid = git.blob(&bytes)?;
+        blobs.insert(o, (oid, refs.clone()));
+        out.insert(o, oid);
+        stack.extend(refs);
     }
-    Ok(seen)
+    Ok(out)
 }
 
 fn signature(c: &Commit) -> RemoteResult<git2::Signature<'static>> {
@@ -129,14 +146,13 @@ fn map_commit(
     id: CommitId,
 ) -> RemoteResult<git2::Oid> {
     let history = crate::history::walk::ancestors(repo.store(), &[id])?;
+    let mut blobs = BTreeMap::new();
     for (cid, c) in history.into_iter().rev() {
         if map.contains_key(&cid.to_string()) {
             continue;
         }
         let mut fans: BTreeMap<String, git2::TreeBuilder> = BTreeMap::new();
-        for o in objects_of(repo.store(), &cid)? {
-            let bytes = repo.store().read_bytes(&o)?;
-            let blob = git.blob(&bytes)?;
+        for (o, blob) in blobs_of(repo.store(), git, &cid, &mut blobs)? {
             let h = o.to_hex();
             let fan = match fans.entry(h[..2].to_string()) {
                 std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),

@@ -95,8 +95,10 @@ impl Drop for Daemon {
 
 fn daemon(base: &Path) -> Daemon {
     let port = std::net::TcpListener::bind("127.0.0.1:0").expect("port").local_addr().expect("addr").port();
-    let mut child = Command::new("git")
-        .args(["daemon", "--reuseaddr", "--export-all", "--enable=receive-pack", "--listen=127.0.0.1"])
+    // git-daemon itself (not `git daemon`, whose wrapper would outlive a kill).
+    let exec_path = git(&["--exec-path"]).trim().to_string();
+    let mut child = Command::new(Path::new(&exec_path).join("git-daemon"))
+        .args(["--reuseaddr", "--export-all", "--enable=receive-pack", "--listen=127.0.0.1"])
         .arg(format!("--port={port}"))
         .arg(format!("--base-path={}", base.display()))
         .arg(base)
