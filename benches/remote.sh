@@ -22,7 +22,7 @@ echo "bare repository: $(du -sb rib.git | cut -f1) bytes"
 mkdir stl && cd stl && git init -q
 for rev in $("$relic" -C ../rib log --oneline | awk '{print $1}' | tac); do
   "$relic" -q -C ../rib export "$rev" -o "$PWD/step.stl" >/dev/null 2>&1
-  git add step.stl && git -c user.name=b -c user.email=b@b commit -qm "$rev"
+  git add step.stl && git -c user.name=b -c user.email=b@b commit -q --allow-empty -m "$rev"
 done
 git gc -q --aggressive
 echo "one binary STL per step, git add + commit + gc: $(du -sb .git | cut -f1) bytes"

@@ -268,6 +268,11 @@ pub fn push(
         pushed.push((name.clone(), oid.to_string()));
     }
     write_map(repo, &map)?;
+    // The operation log travels too, under a ref of relic's own (replaced on every push).
+    if let Some(name) = oplog_ref(repo)? {
+        map_oplog(repo, &git, &name)?;
+        specs.push(format!("+{name}:{name}"));
+    }
     let mut remote = git.remote_anonymous(url)?;
     let rejected = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
     let sink = rejected.clone();
@@ -303,7 +308,7 @@ pub fn push(
 }
 
 /// What a fetch brought.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Fetched {
     /// Remote refs (`heads/main`, `tags/v1`) and the relic commit each names.
     pub refs: Vec<(String, CommitId)>,
@@ -311,6 +316,8 @@ pub struct Fetched {
     pub commits: usize,
     /// Objects imported.
     pub objects: usize,
+    /// The operation logs the remote holds, per author, checked.
+    pub oplogs: Vec<(String, Vec<OplogJson>)>,
 }
 
 /// Fetches `url` into the mapping repository under `refs/relic-fetch/*`, checks every object
@@ -325,16 +332,28 @@ pub fn fetch(
     let git = mapping_repo(repo)?;
     let mut remote = git.remote_anonymous(url)?;
     // What an earlier fetch left is not what this remote holds.
-    for r in git.references_glob("refs/relic-fetch/*")? {
-        r?.delete()?;
+    for glob in ["refs/relic-fetch/*", "refs/relic-fetch-oplog/*"] {
+        for r in git.references_glob(glob)? {
+            r?.delete()?;
+        }
     }
     let mut opts = git2::FetchOptions::new();
     opts.remote_callbacks(callbacks(progress));
     remote.fetch(
-        &["+refs/heads/*:refs/relic-fetch/heads/*", "+refs/tags/*:refs/relic-fetch/tags/*"],
+        &[
+            "+refs/heads/*:refs/relic-fetch/heads/*",
+            "+refs/tags/*:refs/relic-fetch/tags/*",
+            "+refs/relic/oplog/*:refs/relic-fetch-oplog/*",
+        ],
         Some(&mut opts),
         None,
     )?;
+    let mut oplogs = Vec::new();
+    for r in git.references_glob("refs/relic-fetch-oplog/*")? {
+        let r = r?;
+        let who = r.name().unwrap_or("").trim_start_matches("refs/relic-fetch-oplog/").to_string();
+        oplogs.push((who, check_oplog(&git, &r.peel_to_commit()?)?));
+    }
     let staged = MemStore::new();
     let mut map = read_map(repo);
     let mut tips = Vec::new();
@@ -426,7 +445,7 @@ pub fn fetch(
         repo.store().write_bytes(id, &bytes)?;
     }
     write_map(repo, &map)?;
-    Ok(Fetched { refs: tips, commits: new_commits.len(), objects: ids.len() })
+    Ok(Fetched { refs: tips, commits: new_commits.len(), objects: ids.len(), oplogs })
 }
 
 /// Reads staged objects first, then the local store.
@@ -452,4 +471,135 @@ impl ObjectStore for Overlay<'_> {
         v.dedup();
         Ok(v)
     }
+}
+
+/// One operation-log entry as the host shows it (`oplog.json` under `refs/relic/oplog/*`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct OplogJson {
+    /// The entry's id.
+    pub id: crate::store::OpEntryId,
+    /// The command as typed.
+    pub command: String,
+    /// `Name <email>`.
+    pub author: String,
+    /// RFC 3339.
+    pub time: String,
+    /// Every ref it moved: `name`, `old`, `new` (commit ids or `ref: NAME`, or null).
+    pub updates: Vec<(String, Option<String>, Option<String>)>,
+}
+
+fn target_text(t: &Option<store::RefTarget>) -> Option<String> {
+    t.as_ref().map(|t| match t {
+        store::RefTarget::Commit(c) => c.to_string(),
+        store::RefTarget::Symbolic(s) => format!("ref: {s}"),
+    })
+}
+
+/// The ref the operation log of this repository travels under: `refs/relic/oplog/<author>`.
+pub fn oplog_ref(repo: &Repo) -> RemoteResult<Option<String>> {
+    let log = repo.oplog()?;
+    let Some((_, newest)) = log.first() else { return Ok(None) };
+    let slug: String = newest
+        .author
+        .name
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '-' })
+        .collect::<String>()
+        .trim_matches('-')
+        .to_string();
+    Ok(Some(format!("refs/relic/oplog/{}", if slug.is_empty() { "unknown".into() } else { slug })))
+}
+
+/// Writes the operation log as a git commit (`oplog.json` and the entries' canonical bytes
+/// under `objects/`) and points `name` at it in the mapping repository.
+fn map_oplog(repo: &Repo, git: &git2::Repository, name: &str) -> RemoteResult<()> {
+    let log = repo.oplog()?;
+    let mut fans: BTreeMap<String, git2::TreeBuilder> = BTreeMap::new();
+    let mut readable = Vec::new();
+    for (id, e) in &log {
+        let bytes = repo.store().read_bytes(&id.0)?;
+        let blob = git.blob(&bytes)?;
+        let h = id.0.to_hex();
+        let fan = match fans.entry(h[..2].to_string()) {
+            std::collections::btree_map::Entry::Occupied(o) => o.into_mut(),
+            std::collections::btree_map::Entry::Vacant(v) => v.insert(git.treebuilder(None)?),
+        };
+        fan.insert(&h[2..], blob, 0o100644)?;
+        readable.push(OplogJson {
+            id: *id,
+            command: e.command.clone(),
+            author: e.author.to_string(),
+            time: crate::json::format_time(e.time),
+            updates: e
+                .updates
+                .iter()
+                .map(|u| (u.name.clone(), target_text(&u.old), target_text(&u.new)))
+                .collect(),
+        });
+    }
+    let mut objects = git.treebuilder(None)?;
+    for (n, fan) in fans {
+        objects.insert(&n, fan.write()?, 0o040000)?;
+    }
+    let text = serde_json::to_vec_pretty(&readable).map_err(|e| RemoteError::Refused(e.to_string()))?;
+    let mut root = git.treebuilder(None)?;
+    root.insert("oplog.json", git.blob(&text)?, 0o100644)?;
+    root.insert("objects", objects.write()?, 0o040000)?;
+    let tree = git.find_tree(root.write()?)?;
+    let (newest_id, newest) =
+        log.first().ok_or_else(|| RemoteError::Refused("the operation log is empty".into()))?;
+    let email = newest.author.email.clone().unwrap_or_else(|| "unknown@relic.invalid".into());
+    let sig = git2::Signature::new(
+        &newest.author.name,
+        &email,
+        &git2::Time::new(newest.time.seconds, newest.time.offset_minutes),
+    )?;
+    let oid = git.commit(
+        None,
+        &sig,
+        &sig,
+        &format!("relic operation log up to {}", newest_id.0.short(12)),
+        &tree,
+        &[],
+    )?;
+    git.reference(name, oid, true, "relic push")?;
+    Ok(())
+}
+
+/// Checks a fetched operation log: every entry's bytes hash to its name and decode to what
+/// `oplog.json` says. Returns the readable entries.
+fn check_oplog(git: &git2::Repository, commit: &git2::Commit) -> RemoteResult<Vec<OplogJson>> {
+    let tree = commit.tree()?;
+    let json = tree
+        .get_name("oplog.json")
+        .ok_or_else(|| RemoteError::Refused("an operation log without oplog.json".into()))?;
+    let entries: Vec<OplogJson> = serde_json::from_slice(git.find_blob(json.id())?.content())
+        .map_err(|e| RemoteError::Refused(format!("oplog.json is unreadable: {e}")))?;
+    let objects = tree
+        .get_name("objects")
+        .ok_or_else(|| RemoteError::Refused("an operation log without objects".into()))?;
+    let objects = objects.to_object(git)?.peel_to_tree()?;
+    for e in &entries {
+        let h = e.id.0.to_hex();
+        let fan = objects
+            .get_name(&h[..2])
+            .ok_or_else(|| RemoteError::Refused(format!("operation-log entry {h} is missing")))?;
+        let fan = fan.to_object(git)?.peel_to_tree()?;
+        let blob = fan
+            .get_name(&h[2..])
+            .ok_or_else(|| RemoteError::Refused(format!("operation-log entry {h} is missing")))?;
+        let bytes = git.find_blob(blob.id())?.content().to_vec();
+        if codec::id_of(&bytes) != e.id.0 {
+            return Err(RemoteError::Refused(format!("operation-log entry {h} does not hash to its name")));
+        }
+        match codec::decode(&bytes) {
+            Ok(Object::OpEntry(o)) if o.command == e.command => {}
+            _ => {
+                return Err(RemoteError::Refused(format!(
+                    "operation-log entry {h} disagrees with oplog.json"
+                )));
+            }
+        }
+    }
+    Ok(entries)
 }

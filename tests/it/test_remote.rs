@@ -52,6 +52,17 @@ fn push_to_a_bare_repository_and_clone_it_back() {
     assert_eq!(rj["message"], "rotate 4");
     assert_eq!(rj["op"]["kind"], "pose");
     assert_eq!(rj["id"], log(&env, &a)[0]["id"]);
+    // The operation log travels under a ref of relic's own, readable on the host.
+    let oplog =
+        git(&["--git-dir", bare.to_str().expect("p"), "show", "refs/relic/oplog/test-preparator:oplog.json"]);
+    let entries = json(&oplog);
+    assert!(
+        entries
+            .as_array()
+            .expect("entries")
+            .iter()
+            .any(|e| e["command"].as_str().expect("c").starts_with("relic init"))
+    );
     // Pushing again changes nothing.
     let tip = git(&["--git-dir", bare.to_str().expect("p"), "rev-parse", "main"]);
     env.run_in(&a, &["push"]).ok();
@@ -70,6 +81,10 @@ fn push_to_a_bare_repository_and_clone_it_back() {
     );
     env.run_in(&b, &["verify", "--all"]).ok();
     env.run_in(&b, &["fsck"]).ok();
+    let travelled = json(
+        &std::fs::read_to_string(b.join(".relic/remote-oplogs/origin/test-preparator.json")).expect("oplog"),
+    );
+    assert_eq!(travelled, entries, "the clone keeps the remote's operation log, checked");
     // The same history recorded in another repository maps to the same git commits.
     let c = env.path().join("c");
     history(&env, &c);

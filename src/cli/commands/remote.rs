@@ -207,6 +207,13 @@ fn fetch_into(
     if !changes.is_empty() {
         repo.transact(&changes, &env.context()?)?;
     }
+    // The remote's operation logs, checked, kept readable beside the repository.
+    for (who, entries) in &f.oplogs {
+        let dir = repo.dot_dir().join("remote-oplogs").join(name);
+        std::fs::create_dir_all(&dir)?;
+        let text = serde_json::to_vec_pretty(entries).map_err(|e| CliError::internal(e.into()))?;
+        relic::io::atomic_write(&dir.join(format!("{who}.json")), |w| w.write_all(&text))?;
+    }
     env.note(format!(
         "fetched {}: {} commit(s), {} object(s){}",
         name,
