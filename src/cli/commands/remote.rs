@@ -150,18 +150,23 @@ pub fn remote(env: &Env, args: RemoteArgs) -> CliResult<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// The branch given, or the current one.
+fn branch_or_current(repo: &Repo, given: Option<String>, verb: &str) -> CliResult<String> {
+    match given {
+        Some(b) => Ok(b),
+        None => match repo.head()? {
+            Head::Branch(b, _) => Ok(b),
+            Head::Detached(_) => Err(CliError::usage(format!("HEAD is detached; name the branch to {verb}"))),
+        },
+    }
+}
+
 /// Runs `relic push`.
 pub fn push(env: &Env, args: PushArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     let name = args.remote.unwrap_or_else(|| "origin".into());
     let url = url_of(&repo, &name)?;
-    let branch = match args.branch {
-        Some(b) => b,
-        None => match repo.head()? {
-            Head::Branch(b, _) => b,
-            Head::Detached(_) => return Err(CliError::usage("HEAD is detached; name the branch to push")),
-        },
-    };
+    let branch = branch_or_current(&repo, args.branch, "push")?;
     let mut refs = vec![format!("refs/heads/{branch}")];
     if args.tags {
         refs.extend(repo.list_refs("refs/tags/")?.into_iter().map(|(n, _)| n));
@@ -240,13 +245,7 @@ pub fn pull(env: &Env, args: PullArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     let name = args.remote.unwrap_or_else(|| "origin".into());
     let url = url_of(&repo, &name)?;
-    let branch = match args.branch {
-        Some(b) => b,
-        None => match repo.head()? {
-            Head::Branch(b, _) => b,
-            Head::Detached(_) => return Err(CliError::usage("HEAD is detached; name the branch to pull")),
-        },
-    };
+    let branch = branch_or_current(&repo, args.branch, "pull")?;
     fetch_into(env, &repo, &name, &url, args.no_verify)?;
     super::merge::run(
         env,
