@@ -247,61 +247,50 @@ impl<'a> Evaluator<'a> {
             self.meshes.clear();
             self.meshes.insert(state.base, store::read_mesh(self.store, &state.base)?);
         }
-        let base = &self.meshes[&state.base];
-        let deformed = match (state.rig, state.weights, state.pose) {
-            (Some(r), Some(w), Some(p)) => {
-                let rig = store::read_rig(self.store, &r)?.rig;
-                let pose = store::read_pose(self.store, &p)?;
-                if pose.deform.len() != rig.segments.len() {
-                    return Err(StoreError::Corrupt { id: p.0, reason: "pose and rig disagree".into() });
-                }
-                if !self.tables.contains_key(&(r, w)) {
-                    let (weights, _) = store::read_weights(self.store, &w)?;
-                    weights
-                        .check(base.vertex_count())
-                        .map_err(|e| StoreError::Corrupt { id: w.0, reason: e.to_string() })?;
-                    let vw = crate::rig::weights::VertexWeights::build(&rig, &weights, base.vertex_count());
-                    self.tables.clear();
-                    self.tables.insert((r, w), vw);
-                }
-                let out = crate::rig::skin::deform(
-                    base.positions(),
-                    &self.tables[&(r, w)],
-                    &pose.deform,
-                    &rig.premat,
-                    &rig.postmat,
-                );
-                base.with_positions(out)
-                    .map_err(|e| StoreError::Corrupt { id: p.0, reason: format!("evaluation gives {e}") })?
-            }
-            _ => base.clone(),
-        };
+        let base = self.meshes[&state.base].clone();
+        let deformed = self.deform(state, base)?;
         recon::apply_stack(self.store, &state.recon, deformed, None)
+    }
+
+    /// Applies the state's armature deformation to `base` (unchanged without rig, weights and
+    /// pose), reusing the weight table of the previous call when rig and weights are the same.
+    pub fn deform(&mut self, state: &State, base: Mesh) -> StoreResult<Mesh> {
+        let (Some(r), Some(w), Some(p)) = (state.rig, state.weights, state.pose) else {
+            return Ok(base);
+        };
+        let rig = store::read_rig(self.store, &r)?.rig;
+        let pose = store::read_pose(self.store, &p)?;
+        if pose.deform.len() != rig.segments.len() {
+            return Err(StoreError::Corrupt {
+                id: p.0,
+                reason: format!("{} deform matrices for {} segments", pose.deform.len(), rig.segments.len()),
+            });
+        }
+        if !self.tables.contains_key(&(r, w)) {
+            let (weights, _) = store::read_weights(self.store, &w)?;
+            weights
+                .check(base.vertex_count())
+                .map_err(|e| StoreError::Corrupt { id: w.0, reason: e.to_string() })?;
+            let vw = crate::rig::weights::VertexWeights::build(&rig, &weights, base.vertex_count());
+            self.tables.clear();
+            self.tables.insert((r, w), vw);
+        }
+        let out = crate::rig::skin::deform(
+            base.positions(),
+            &self.tables[&(r, w)],
+            &pose.deform,
+            &rig.premat,
+            &rig.postmat,
+        );
+        base.with_positions(out)
+            .map_err(|e| StoreError::Corrupt { id: p.0, reason: format!("evaluation gives {e}") })
     }
 }
 
 /// Applies the state's armature deformation to its base mesh (unchanged without rig, weights
 /// and pose).
 pub fn deform(store: &dyn ObjectStore, state: &State, base: Mesh) -> StoreResult<Mesh> {
-    let (Some(rig_id), Some(weights_id), Some(pose_id)) = (state.rig, state.weights, state.pose) else {
-        return Ok(base);
-    };
-    let rig = store::read_rig(store, &rig_id)?.rig;
-    let (weights, _) = store::read_weights(store, &weights_id)?;
-    let pose = store::read_pose(store, &pose_id)?;
-    weights
-        .check(base.vertex_count())
-        .map_err(|e| StoreError::Corrupt { id: weights_id.0, reason: e.to_string() })?;
-    if pose.deform.len() != rig.segments.len() {
-        return Err(StoreError::Corrupt {
-            id: pose_id.0,
-            reason: format!("{} deform matrices for {} segments", pose.deform.len(), rig.segments.len()),
-        });
-    }
-    let vw = crate::rig::weights::VertexWeights::build(&rig, &weights, base.vertex_count());
-    let out = crate::rig::skin::deform(base.positions(), &vw, &pose.deform, &rig.premat, &rig.postmat);
-    base.with_positions(out)
-        .map_err(|e| StoreError::Corrupt { id: pose_id.0, reason: format!("evaluation gives {e}") })
+    Evaluator::new(store).deform(state, base)
 }
 
 /// Re-derives the state's recorded pose and deform matrices from its pose channels and rig,
