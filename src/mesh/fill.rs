@@ -155,19 +155,9 @@ mod tests {
 
     #[test]
     fn a_cube_with_a_missing_face_is_closed_outwards() {
-        let p = (0..8).map(|i| [(i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32]).collect();
-        let t = vec![
-            [0, 2, 1],
-            [1, 2, 3],
-            [4, 5, 6],
-            [5, 7, 6],
-            [0, 1, 4],
-            [1, 5, 4],
-            [2, 6, 3],
-            [3, 6, 7],
-            [0, 4, 2],
-            [2, 4, 6],
-        ];
+        let cube = crate::mesh::metrics::tests::unit_cube();
+        let (p, all) = cube.into_parts();
+        let t = all[..10].to_vec();
         let open = Mesh::new(p, t.clone()).expect("open cube");
         let (add, report) = fill_holes(&open, 8);
         assert_eq!(report.filled, vec![4]);

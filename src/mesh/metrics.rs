@@ -139,10 +139,11 @@ pub fn stats(mesh: &Mesh) -> MeshStats {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn unit_cube() -> Mesh {
+    /// A unit cube, 8 corners and 12 outward triangles, for tests of the mesh module.
+    pub(crate) fn unit_cube() -> Mesh {
         let p = (0..8).map(|i| [(i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32]).collect();
         let t = vec![
             [0, 2, 1],
