@@ -48,6 +48,9 @@ pub enum RepoError {
     /// Another command holds the lock.
     #[error("another relic command is updating this repository ({} exists); retry when it is done, or delete the file if no relic command is running", .0.display())]
     Locked(PathBuf),
+    /// The repository's own files are damaged (a truncated ref, an unreadable state file).
+    #[error("the repository is damaged: {0} (`relic fsck` lists every problem)")]
+    Corrupt(String),
     /// A ref changed between read and update: another writer won.
     #[error(
         "{name} moved while this command ran (another relic command updated it); nothing was changed, retry"
@@ -279,7 +282,11 @@ impl Repo {
 
     /// Reads a ref by full name.
     pub fn read_ref(&self, name: &str) -> RepoResult<Option<RefTarget>> {
-        self.refs.read(name).map_err(io_err("read", &self.dot.join(name)))
+        let name = refs::RefName::parse(name).map_err(|e| RepoError::BadRef(e.to_string()))?;
+        self.refs.read(name.as_str()).map_err(|e| match e.kind() {
+            std::io::ErrorKind::InvalidData => RepoError::Corrupt(e.to_string()),
+            _ => io_err("read", &self.dot.join(name.as_str()))(e),
+        })
     }
 
     /// Lists refs below a prefix (`refs/heads/`, `refs/tags/`).
@@ -300,6 +307,35 @@ impl Repo {
             }
             None => Err(RepoError::BadRef("HEAD is missing".into())),
         }
+    }
+
+    /// The named remotes (`.relic/remotes.json`: name → URL). A file that is not such a map is
+    /// an error, never read as "no remotes" (the next write would lose them).
+    pub fn remotes(&self) -> RepoResult<std::collections::BTreeMap<String, String>> {
+        let path = self.dot.join("remotes.json");
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Default::default()),
+            Err(e) => return Err(io_err("read", &path)(e)),
+        };
+        let map: std::collections::BTreeMap<String, String> = serde_json::from_str(&text).map_err(|e| {
+            RepoError::Corrupt(format!("{} is not a JSON map of remote names to URLs: {e}", path.display()))
+        })?;
+        for name in map.keys() {
+            refs::check_component("remote", name)
+                .map_err(|e| RepoError::Corrupt(format!("{}: {e}", path.display())))?;
+        }
+        Ok(map)
+    }
+
+    /// Replaces the named remotes, crash-safely.
+    pub fn set_remotes(&self, remotes: &std::collections::BTreeMap<String, String>) -> RepoResult<()> {
+        for name in remotes.keys() {
+            refs::check_component("remote", name).map_err(|e| RepoError::BadRef(e.to_string()))?;
+        }
+        let path = self.dot.join("remotes.json");
+        let text = serde_json::to_vec_pretty(remotes).map_err(|e| RepoError::Corrupt(e.to_string()))?;
+        crate::io::atomic_write(&path, |w| w.write_all(&text)).map_err(io_err("write", &path))
     }
 
     /// Reads a commit.
@@ -348,7 +384,7 @@ impl Repo {
             format!("refs/remotes/{base}"),
         ];
         for name in candidates.iter().filter(|n| n.starts_with("refs/")) {
-            if refs::check_name(name).is_ok() {
+            if refs::RefName::parse(name).is_ok() {
                 if let Some(RefTarget::Commit(c)) = self.read_ref(name)? {
                     return Ok(c);
                 }
@@ -413,6 +449,17 @@ impl Repo {
         ctx: &CommandContext,
         undoes: Option<OpEntryId>,
     ) -> RepoResult<OpEntryId> {
+        for c in changes {
+            refs::RefName::parse(&c.name).map_err(|e| RepoError::BadRef(e.to_string()))?;
+            if let Some(RefTarget::Symbolic(s)) = &c.new {
+                if !refs::RefName::parse(s).is_ok_and(|r| r.is_branch()) {
+                    return Err(RepoError::BadRef(format!(
+                        "{} cannot name {s:?}: it is not a branch",
+                        c.name
+                    )));
+                }
+            }
+        }
         let lock = self.dot.join("lock");
         match std::fs::OpenOptions::new().write(true).create_new(true).open(&lock) {
             Ok(_) => {}

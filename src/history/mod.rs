@@ -6,8 +6,11 @@
 pub mod bisect;
 pub mod diff;
 pub mod merge;
+pub mod refname;
 pub mod refs;
 pub mod revert;
 pub mod revision;
 pub mod undo;
 pub mod walk;
+
+pub use refname::RefName;

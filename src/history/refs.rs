@@ -4,34 +4,10 @@
 use crate::store::{CommitId, ObjectId, RefTarget};
 use std::path::{Path, PathBuf};
 
-/// The symbolic ref that names the current branch or commit.
-pub const HEAD: &str = "HEAD";
-/// Where branches live.
-pub const HEADS: &str = "refs/heads/";
-/// Where tags live.
-pub const TAGS: &str = "refs/tags/";
+pub use super::refname::{HEAD, HEADS, REMOTES, RefName, RefNameError, TAGS, check_component, check_name};
 
-/// Checks a short branch or tag name by git's rules; returns why it is refused.
-pub fn check_name(name: &str) -> Result<(), String> {
-    let bad = name.is_empty()
-        || name == "HEAD"
-        || name.starts_with('-')
-        || name.starts_with('/')
-        || name.ends_with('/')
-        || name.ends_with(".lock")
-        || name.ends_with('.')
-        || name.contains("..")
-        || name.contains("//")
-        || name.contains("@{")
-        || name.split('/').any(|c| c.starts_with('.'))
-        || name.chars().any(|c| c.is_control() || " ~^:?*[\\".contains(c));
-    if bad {
-        Err(format!(
-            "{name:?} is not a valid name (no spaces, ~ ^ : ? * [ \\, '..', leading '-' or '.', trailing '.lock')"
-        ))
-    } else {
-        Ok(())
-    }
+fn invalid(e: RefNameError) -> std::io::Error {
+    std::io::Error::new(std::io::ErrorKind::InvalidInput, e.to_string())
 }
 
 /// Reads and writes ref files below a `.relic` directory.
@@ -46,13 +22,16 @@ impl RefFiles {
         RefFiles { dir: dir.into() }
     }
 
-    fn path(&self, name: &str) -> PathBuf {
-        self.dir.join(name)
+    /// The file of a ref; refuses (`InvalidInput`) a name that is not a valid full ref name, so
+    /// no name can reach a path outside the ref namespaces.
+    fn path(&self, name: &str) -> std::io::Result<PathBuf> {
+        let name = RefName::parse(name).map_err(invalid)?;
+        Ok(self.dir.join(name.as_str()))
     }
 
     /// Reads a ref; `Ok(None)` when it does not exist.
     pub fn read(&self, name: &str) -> std::io::Result<Option<RefTarget>> {
-        let path = self.path(name);
+        let path = self.path(name)?;
         let text = match std::fs::read_to_string(&path) {
             Ok(t) => t,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
@@ -61,6 +40,12 @@ impl RefFiles {
         };
         let text = text.trim();
         if let Some(target) = text.strip_prefix("ref: ") {
+            if !RefName::parse(target).is_ok_and(|r| r.is_branch()) {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::InvalidData,
+                    format!("{} names {target:?}, which is not a branch", path.display()),
+                ));
+            }
             return Ok(Some(RefTarget::Symbolic(target.to_string())));
         }
         ObjectId::from_hex(text).map(|id| Some(RefTarget::Commit(CommitId(id)))).ok_or_else(|| {
@@ -73,7 +58,15 @@ impl RefFiles {
 
     /// Writes (or with `None` deletes) a ref crash-safely.
     pub fn write(&self, name: &str, target: Option<&RefTarget>) -> std::io::Result<()> {
-        let path = self.path(name);
+        let path = self.path(name)?;
+        if let Some(RefTarget::Symbolic(s)) = target {
+            if !RefName::parse(s).is_ok_and(|r| r.is_branch()) {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::InvalidInput,
+                    format!("{name} cannot name {s:?}: a symbolic ref names a branch"),
+                ));
+            }
+        }
         match target {
             None => match std::fs::remove_file(&path) {
                 Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e),
@@ -95,11 +88,43 @@ impl RefFiles {
         }
     }
 
-    /// Lists the refs below `prefix` (`refs/heads/`), as full names in ascending order.
-    pub fn list(&self, prefix: &str) -> std::io::Result<Vec<(String, CommitId)>> {
+    /// Every file below `prefix` (`refs/`, `refs/heads/`) as a full name in ascending order, with
+    /// its target or the sentence saying why it is not a valid ref (a bad name, a truncated id).
+    /// Temporary files of interrupted writes (`.NAME.tmp-…`) are listed by [`RefFiles::temp_files`].
+    pub fn scan(&self, prefix: &str) -> std::io::Result<Vec<(String, Result<RefTarget, String>)>> {
+        if !prefix.starts_with("refs/") || prefix.contains("..") {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                format!("{prefix:?} is not a ref namespace"),
+            ));
+        }
         let mut out = Vec::new();
-        let root = self.path(prefix);
-        let mut stack = vec![root.clone()];
+        for (name, path) in self.files(prefix)? {
+            if is_temp(&name) {
+                continue;
+            }
+            let r = match RefName::parse(&name) {
+                Err(e) => Err(format!("{} is not a valid ref: {e}", path.display())),
+                Ok(_) => match self.read(&name) {
+                    Ok(Some(t)) => Ok(t),
+                    Ok(None) => continue,
+                    Err(e) => Err(e.to_string()),
+                },
+            };
+            out.push((name, r));
+        }
+        out.sort_by(|a, b| a.0.cmp(&b.0));
+        Ok(out)
+    }
+
+    /// The temporary files left below `refs/` by interrupted writes.
+    pub fn temp_files(&self) -> std::io::Result<Vec<PathBuf>> {
+        Ok(self.files("refs/")?.into_iter().filter(|(n, _)| is_temp(n)).map(|(_, p)| p).collect())
+    }
+
+    fn files(&self, prefix: &str) -> std::io::Result<Vec<(String, PathBuf)>> {
+        let mut out = Vec::new();
+        let mut stack = vec![self.dir.join(prefix)];
         while let Some(d) = stack.pop() {
             let entries = match std::fs::read_dir(&d) {
                 Ok(e) => e,
@@ -107,24 +132,35 @@ impl RefFiles {
                 Err(e) => return Err(e),
             };
             for e in entries {
-                let p = e?.path();
-                if p.is_dir() {
+                let e = e?;
+                let p = e.path();
+                if e.file_type()?.is_dir() {
                     stack.push(p);
                     continue;
                 }
                 let rel = p.strip_prefix(&self.dir).unwrap_or(&p);
-                let name = rel.to_string_lossy().replace('\\', "/");
-                if name.contains(".tmp-") || name.starts_with('.') || name.contains("/.") {
-                    continue;
-                }
-                if let Some(RefTarget::Commit(c)) = self.read(&name)? {
-                    out.push((name, c));
-                }
+                out.push((rel.to_string_lossy().replace('\\', "/"), p));
             }
         }
-        out.sort();
         Ok(out)
     }
+
+    /// Lists the valid refs below `prefix` that name a commit, as full names in ascending order;
+    /// a bad ref file is left out (`relic fsck` reports it), so one bad file stops nothing.
+    pub fn list(&self, prefix: &str) -> std::io::Result<Vec<(String, CommitId)>> {
+        Ok(self
+            .scan(prefix)?
+            .into_iter()
+            .filter_map(|(n, r)| match r {
+                Ok(RefTarget::Commit(c)) => Some((n, c)),
+                _ => None,
+            })
+            .collect())
+    }
+}
+
+fn is_temp(name: &str) -> bool {
+    name.rsplit('/').next().is_some_and(|f| f.starts_with('.') && f.contains(".tmp-"))
 }
 
 fn remove_empty_parents(root: &Path, path: &Path) {
@@ -137,20 +173,5 @@ fn remove_empty_parents(root: &Path, path: &Path) {
             break;
         }
         p = d.parent();
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn names() {
-        for ok in ["main", "team-a/rib", "v1.0", "stage_B"] {
-            assert!(check_name(ok).is_ok(), "{ok}");
-        }
-        for bad in ["", "HEAD", "-x", "a..b", "a b", "x.lock", "a~1", "a^", ".hidden", "a/.b", "a:b"] {
-            assert!(check_name(bad).is_err(), "{bad}");
-        }
     }
 }

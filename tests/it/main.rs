@@ -11,6 +11,7 @@ mod test_repo;
 mod test_retro;
 mod test_schema;
 mod test_store;
+mod test_txn;
 
 /// Every file in tests/it/ must be a module above, so that none is silently skipped.
 #[test]

@@ -78,7 +78,7 @@ fn branches_tags_switch_and_checkout() {
     let head = env.run(&["rev-parse", "HEAD"]).ok().trim().to_string();
     env.run(&["branch", "team-b"]).ok();
     env.run(&["branch", "team-b"]).fails(2, "already exists");
-    env.run(&["branch", "bad name"]).fails(2, "not a valid name");
+    env.run(&["branch", "bad name"]).fails(2, "is not a valid branch name");
     env.run(&["tag", "v1"]).ok();
     assert_eq!(env.run(&["rev-parse", "v1"]).ok().trim(), head);
     assert_eq!(env.run(&["rev-parse", "team-b"]).ok().trim(), head);

@@ -3,7 +3,7 @@
 use crate::cli::Env;
 use crate::cli::error::{CliError, CliResult};
 use clap::Args;
-use relic::history::refs::{HEAD, HEADS, TAGS, check_name};
+use relic::history::refs::{HEAD, HEADS, RefName, RefNameError, TAGS};
 use relic::repo::{Head, RefChange};
 use relic::store::RefTarget;
 use std::process::ExitCode;
@@ -46,8 +46,8 @@ pub struct TagArgs {
     pub delete: Option<String>,
 }
 
-fn valid(name: &str) -> CliResult<()> {
-    check_name(name).map_err(CliError::usage)
+fn bad_name(e: RefNameError) -> CliError {
+    CliError::usage(e.to_string())
 }
 
 /// Runs `relic branch`.
@@ -55,7 +55,7 @@ pub fn branch(env: &Env, args: BranchArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     let head = repo.head()?;
     if let Some(name) = args.delete {
-        let full = format!("{HEADS}{name}");
+        let full = RefName::branch(&name).map_err(bad_name)?.to_string();
         let Some(old) = repo.read_ref(&full)? else {
             return Err(CliError::usage(format!("no branch named {name:?}")));
         };
@@ -86,8 +86,7 @@ pub fn branch(env: &Env, args: BranchArgs) -> CliResult<ExitCode> {
         }
         return Ok(ExitCode::SUCCESS);
     };
-    valid(&name)?;
-    let full = format!("{HEADS}{name}");
+    let full = RefName::branch(&name).map_err(bad_name)?.to_string();
     if repo.read_ref(&full)?.is_some() {
         return Err(CliError::usage(format!("a branch named {name:?} already exists")));
     }
@@ -103,7 +102,7 @@ pub fn branch(env: &Env, args: BranchArgs) -> CliResult<ExitCode> {
 /// Runs `relic switch`.
 pub fn switch(env: &Env, args: SwitchArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
-    let full = format!("{HEADS}{}", args.name);
+    let full = RefName::branch(&args.name).map_err(bad_name)?.to_string();
     if !matches!(repo.read_ref(&full)?, Some(RefTarget::Commit(_))) {
         return Err(CliError::usage(format!(
             "no branch named {:?}; `relic branch {0}` creates it, `relic checkout REV` visits a commit",
@@ -122,7 +121,9 @@ pub fn switch(env: &Env, args: SwitchArgs) -> CliResult<ExitCode> {
 /// Runs `relic checkout`: a branch name switches to it, anything else detaches HEAD.
 pub fn checkout(env: &Env, args: CheckoutArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
-    if check_name(&args.rev).is_ok() && repo.read_ref(&format!("{HEADS}{}", args.rev))?.is_some() {
+    let is_branch =
+        RefName::branch(&args.rev).is_ok_and(|b| repo.read_ref(b.as_str()).is_ok_and(|t| t.is_some()));
+    if is_branch {
         return switch(env, SwitchArgs { name: args.rev });
     }
     let id = repo.resolve(&args.rev)?;
@@ -144,7 +145,7 @@ pub fn checkout(env: &Env, args: CheckoutArgs) -> CliResult<ExitCode> {
 pub fn tag(env: &Env, args: TagArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     if let Some(name) = args.delete {
-        let full = format!("{TAGS}{name}");
+        let full = RefName::tag(&name).map_err(bad_name)?.to_string();
         let Some(old) = repo.read_ref(&full)? else {
             return Err(CliError::usage(format!("no tag named {name:?}")));
         };
@@ -158,8 +159,7 @@ pub fn tag(env: &Env, args: TagArgs) -> CliResult<ExitCode> {
         }
         return Ok(ExitCode::SUCCESS);
     };
-    valid(&name)?;
-    let full = format!("{TAGS}{name}");
+    let full = RefName::tag(&name).map_err(bad_name)?.to_string();
     if repo.read_ref(&full)?.is_some() {
         return Err(CliError::usage(format!("a tag named {name:?} already exists")));
     }

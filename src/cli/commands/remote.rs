@@ -3,6 +3,7 @@
 use crate::cli::Env;
 use crate::cli::error::{CliError, CliResult};
 use clap::{Args, Subcommand};
+use relic::history::refs::{RefName, RefNameError, check_component};
 use relic::remote::git::{self, RemoteError};
 use relic::repo::{Head, RefChange, Repo};
 use relic::store::RefTarget;
@@ -95,25 +96,9 @@ fn remote_err(e: RemoteError) -> CliError {
     }
 }
 
-fn remotes_path(repo: &Repo) -> PathBuf {
-    repo.dot_dir().join("remotes.json")
-}
-
-fn read_remotes(repo: &Repo) -> BTreeMap<String, String> {
-    std::fs::read_to_string(remotes_path(repo))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .unwrap_or_default()
-}
-
-fn write_remotes(repo: &Repo, r: &BTreeMap<String, String>) -> CliResult<()> {
-    let text = serde_json::to_vec_pretty(r).map_err(|e| CliError::internal(e.into()))?;
-    relic::io::atomic_write(&remotes_path(repo), |w| w.write_all(&text))?;
-    Ok(())
-}
-
 fn url_of(repo: &Repo, name: &str) -> CliResult<String> {
-    read_remotes(repo).get(name).cloned().ok_or_else(|| {
+    check_component("remote", name).map_err(|e| CliError::usage(e.to_string()))?;
+    repo.remotes()?.get(name).cloned().ok_or_else(|| {
         CliError::usage(format!("no remote named {name:?}; `relic remote add {name} URL` first"))
     })
 }
@@ -121,21 +106,21 @@ fn url_of(repo: &Repo, name: &str) -> CliResult<String> {
 /// Runs `relic remote`.
 pub fn remote(env: &Env, args: RemoteArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
-    let mut r = read_remotes(&repo);
+    let mut r = repo.remotes()?;
     match args.command {
         Some(RemoteCommand::Add { name, url }) => {
-            relic::history::refs::check_name(&name).map_err(CliError::usage)?;
+            check_component("remote", &name).map_err(|e| CliError::usage(e.to_string()))?;
             if r.contains_key(&name) {
                 return Err(CliError::usage(format!("a remote named {name:?} exists")));
             }
             r.insert(name, url);
-            write_remotes(&repo, &r)?;
+            repo.set_remotes(&r)?;
         }
         Some(RemoteCommand::Remove { name }) => {
             if r.remove(&name).is_none() {
                 return Err(CliError::usage(format!("no remote named {name:?}")));
             }
-            write_remotes(&repo, &r)?;
+            repo.set_remotes(&r)?;
         }
         None => {
             for (name, url) in &r {
@@ -167,7 +152,7 @@ pub fn push(env: &Env, args: PushArgs) -> CliResult<ExitCode> {
     let name = args.remote.unwrap_or_else(|| "origin".into());
     let url = url_of(&repo, &name)?;
     let branch = branch_or_current(&repo, args.branch, "push")?;
-    let mut refs = vec![format!("refs/heads/{branch}")];
+    let mut refs = vec![RefName::branch(&branch).map_err(|e| CliError::usage(e.to_string()))?.to_string()];
     if args.tags {
         refs.extend(repo.list_refs("refs/tags/")?.into_iter().map(|(n, _)| n));
     }
@@ -191,12 +176,17 @@ fn fetch_into(
     let f = git::fetch(repo, url, no_verify, &bar).map_err(remote_err)?;
     let mut changes = Vec::new();
     let mut heads = Vec::new();
+    let refused = |e: RefNameError| CliError::check(format!("{url} offers a ref relic refuses: {e}"));
+    for (who, _) in &f.oplogs {
+        check_component("operation-log", who).map_err(refused)?;
+    }
     for (r, id) in &f.refs {
         let full = if let Some(b) = r.strip_prefix("heads/") {
+            let full = RefName::remote_branch(name, b).map_err(refused)?.to_string();
             heads.push((b.to_string(), *id));
-            format!("refs/remotes/{name}/{b}")
+            full
         } else if let Some(t) = r.strip_prefix("tags/") {
-            let local = format!("refs/tags/{t}");
+            let local = RefName::tag(t).map_err(refused)?.to_string();
             if repo.read_ref(&local)?.is_some() {
                 continue;
             }
@@ -246,6 +236,7 @@ pub fn pull(env: &Env, args: PullArgs) -> CliResult<ExitCode> {
     let name = args.remote.unwrap_or_else(|| "origin".into());
     let url = url_of(&repo, &name)?;
     let branch = branch_or_current(&repo, args.branch, "pull")?;
+    RefName::remote_branch(&name, &branch).map_err(|e| CliError::usage(e.to_string()))?;
     fetch_into(env, &repo, &name, &url, args.no_verify)?;
     super::merge::run(
         env,
@@ -267,6 +258,9 @@ pub fn clone(env: &Env, args: CloneArgs) -> CliResult<ExitCode> {
         }
     };
     let dir = if dir.is_absolute() { dir } else { env.cwd.join(dir) };
+    if dir.join(relic::repo::DOT_DIR).exists() {
+        return Err(CliError::from(relic::repo::RepoError::AlreadyExists(dir)));
+    }
     let created = !dir.exists();
     std::fs::create_dir_all(&dir)?;
     let url = if std::path::Path::new(&args.url).exists() {
@@ -274,17 +268,14 @@ pub fn clone(env: &Env, args: CloneArgs) -> CliResult<ExitCode> {
     } else {
         args.url.clone()
     };
-    let cleanup = |dir: &std::path::Path| {
-        let _ = std::fs::remove_dir_all(dir.join(relic::repo::DOT_DIR));
-        if created {
-            let _ = std::fs::remove_dir(dir);
-        }
-    };
+    // Only what this clone created is removed on failure: never a repository that was there.
+    let mut made_repo = false;
     let result = (|| -> CliResult<()> {
         let repo = Repo::init_empty(&dir)?;
+        made_repo = true;
         let mut r = BTreeMap::new();
         r.insert("origin".to_string(), url.clone());
-        write_remotes(&repo, &r)?;
+        repo.set_remotes(&r)?;
         let heads = fetch_into(env, &repo, "origin", &url, args.no_verify)?;
         let (branch, id) = heads
             .iter()
@@ -311,7 +302,12 @@ pub fn clone(env: &Env, args: CloneArgs) -> CliResult<ExitCode> {
         Ok(())
     })();
     if result.is_err() {
-        cleanup(&dir);
+        if made_repo {
+            let _ = std::fs::remove_dir_all(dir.join(relic::repo::DOT_DIR));
+        }
+        if created {
+            let _ = std::fs::remove_dir(&dir);
+        }
     }
     result.map(|_| ExitCode::SUCCESS)
 }
