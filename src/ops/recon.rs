@@ -200,6 +200,33 @@ fn read_triangles(store: &dyn ObjectStore, ids: &[ChunkId], count: u64) -> Store
     })
 }
 
+/// Checks, before anything is allocated from it, that a remesh's vertex count is what its data
+/// holds: every new vertex comes from exactly one run or one anchor, runs copy in-range vertices
+/// and no two runs write the same new vertex. (The anchors' own ranges are checked as they are
+/// applied.)
+fn check_remesh_sources(vertex_count: u64, runs: &[[u32; 3]], anchors: usize, n: usize) -> StoreResult<()> {
+    let mut spans: Vec<(u64, u64)> = Vec::with_capacity(runs.len());
+    let mut copied = 0u64;
+    for &[dst, src, len] in runs {
+        let (d, s, l) = (u64::from(dst), u64::from(src), u64::from(len));
+        if d + l > vertex_count || s + l > n as u64 || vertex_count > 1 << 32 {
+            return Err(corrupt(format!("a remesh run {dst}+{len} from {src} is out of range")));
+        }
+        spans.push((d, l));
+        copied += l;
+    }
+    spans.sort_unstable();
+    if let Some(w) = spans.windows(2).find(|w| w[0].0 + w[0].1 > w[1].0) {
+        return Err(corrupt(format!("two remesh runs both write vertex {}", w[1].0)));
+    }
+    if copied + anchors as u64 != vertex_count {
+        return Err(corrupt(format!(
+            "a remesh of {vertex_count} vertices holds {copied} copied and {anchors} anchored ones"
+        )));
+    }
+    Ok(())
+}
+
 fn moved_beyond_tolerance(a: Position, b: Position) -> bool {
     let t = crate::mesh::MOVED_TOLERANCE_MM;
     (0..3).map(|k| (f64::from(a[k]) - f64::from(b[k])).powi(2)).sum::<f64>() > t * t
@@ -253,9 +280,7 @@ pub fn apply(
                 (u32_at(e, 0), s, d)
             })?;
             let tris = read_triangles(store, triangles, *triangle_count)?;
-            if m > (1 << 31) {
-                return Err(corrupt(format!("a remesh of {m} vertices")));
-            }
+            check_remesh_sources(*vertex_count, runs, anc.len(), n)?;
             let prev = mesh.positions();
             let mut pos = vec![[0f32; 3]; m];
             let mut filled = vec![false; m];

@@ -265,12 +265,9 @@ pub fn import_rig(
 ) -> Result<(State, Vec<String>), StepError> {
     let old = armature(store, state)?;
     let keep: Vec<Channel> = old.map(|a| a.pose.channels).unwrap_or_default();
-    let kept: Vec<String> = rig
-        .segments
-        .iter()
-        .filter(|s| keep.iter().any(|c| c.segment == s.name))
-        .map(|s| s.name.clone())
-        .collect();
+    let old_names: std::collections::BTreeSet<&str> = keep.iter().map(|c| c.segment.as_str()).collect();
+    let kept: Vec<String> =
+        rig.segments.iter().filter(|s| old_names.contains(s.name.as_str())).map(|s| s.name.clone()).collect();
     let channels = pose::carry_over(&rig, &keep);
     Ok((with_rig(store, state, rig, source, channels)?, kept))
 }

@@ -109,28 +109,50 @@ pub fn order_segments(segments: Vec<Segment>) -> Result<Vec<Segment>, RigError> 
             }
         }
     }
-    let mut out = Vec::with_capacity(segments.len());
-    let mut placed = std::collections::BTreeSet::new();
-    fn visit(
-        name: Option<&str>,
-        segments: &[Segment],
-        out: &mut Vec<Segment>,
-        placed: &mut std::collections::BTreeSet<String>,
-    ) {
-        for s in segments.iter().filter(|s| s.parent.as_deref() == name) {
-            if placed.insert(s.name.clone()) {
-                out.push(s.clone());
-                visit(Some(&s.name), segments, out, placed);
-            }
+    // Children of each segment (and of the root, index `n`), in their given order; then a
+    // depth-first walk with an explicit stack, so any depth of parenting is fine and the
+    // work is linear in the number of segments.
+    let n = segments.len();
+    let index: std::collections::BTreeMap<&str, usize> =
+        segments.iter().enumerate().map(|(i, s)| (s.name.as_str(), i)).collect();
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); n + 1];
+    for (i, s) in segments.iter().enumerate() {
+        let p = s.parent.as_deref().map_or(n, |p| index[p]);
+        children[p].push(i);
+    }
+    let mut order = Vec::with_capacity(n);
+    let mut placed = vec![false; n];
+    let mut stack: Vec<usize> = children[n].iter().rev().copied().collect();
+    while let Some(i) = stack.pop() {
+        if std::mem::replace(&mut placed[i], true) {
+            continue;
         }
+        order.push(i);
+        stack.extend(children[i].iter().rev().copied());
     }
-    visit(None, &segments, &mut out, &mut placed);
-    if out.len() != segments.len() {
-        let cyc: Vec<&str> =
-            segments.iter().filter(|s| !placed.contains(&s.name)).map(|s| s.name.as_str()).collect();
-        return Err(RigError::Invalid(format!("segments {cyc:?} form a cycle of parents")));
+    if order.len() != n {
+        let cyc: Vec<&str> = segments
+            .iter()
+            .zip(&placed)
+            .filter(|(_, p)| !**p)
+            .map(|(s, _)| s.name.as_str())
+            .take(10)
+            .collect();
+        let more = n - order.len();
+        return Err(RigError::Invalid(format!(
+            "segments {cyc:?}{} form a cycle of parents",
+            if more > cyc.len() { format!(" (and {} more)", more - cyc.len()) } else { String::new() }
+        )));
     }
-    Ok(out)
+    let mut slots: Vec<Option<Segment>> = segments.into_iter().map(Some).collect();
+    Ok(order.into_iter().filter_map(|i| slots[i].take()).collect())
+}
+
+/// The parent index of each segment, from a name lookup built once (linear in the rig).
+pub fn parent_indices(segments: &[Segment]) -> Vec<Option<usize>> {
+    let index: std::collections::BTreeMap<&str, usize> =
+        segments.iter().enumerate().map(|(i, s)| (s.name.as_str(), i)).collect();
+    segments.iter().map(|s| s.parent.as_deref().and_then(|p| index.get(p).copied())).collect()
 }
 
 fn where_is(head_l: V3, tail_l: V3, roll_l: f32, parent: Option<&Rest>) -> Rest {
@@ -152,8 +174,7 @@ fn where_is(head_l: V3, tail_l: V3, roll_l: f32, parent: Option<&Rest>) -> Rest 
 /// Blender (`armature_finalize_restpose`). `segments` must be in rig order.
 pub fn rest_matrices(segments: &[Segment]) -> Vec<Rest> {
     let mut out: Vec<Rest> = Vec::with_capacity(segments.len());
-    for s in segments {
-        let parent = s.parent.as_ref().and_then(|p| segments.iter().position(|x| &x.name == p));
+    for (s, parent) in segments.iter().zip(parent_indices(segments)) {
         let (head_l, tail_l) = match parent {
             Some(pi) => {
                 let inv = math::inv4(&out[pi].arm_mat);

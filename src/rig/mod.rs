@@ -75,8 +75,18 @@ impl Rig {
         self.segments.iter().position(|s| s.name == name)
     }
 
-    /// Returns the parent index of segment `i`.
+    /// Returns the parent index of segment `i` (a search: use [`Rig::parents`] in loops).
     pub fn parent_of(&self, i: usize) -> Option<usize> {
         self.segments[i].parent.as_ref().and_then(|p| self.index_of(p))
+    }
+
+    /// Returns every segment's parent index, in rig order (linear in the rig).
+    pub fn parents(&self) -> Vec<Option<usize>> {
+        armature::parent_indices(&self.segments)
+    }
+
+    /// Returns a lookup from segment name to index (built once, for loops over many names).
+    pub fn name_index(&self) -> std::collections::BTreeMap<&str, usize> {
+        self.segments.iter().enumerate().map(|(i, s)| (s.name.as_str(), i)).collect()
     }
 }

@@ -290,6 +290,7 @@ pub fn resolve(rig: &Rig, channels: &[Channel]) -> Result<Resolved, RigError> {
         )));
     }
     let mut pose: Vec<M4> = Vec::with_capacity(channels.len());
+    let parents = rig.parents();
     for (i, (s, ch)) in rig.segments.iter().zip(channels).enumerate() {
         if ch.segment != s.name {
             return Err(RigError::Invalid(format!(
@@ -299,7 +300,7 @@ pub fn resolve(rig: &Rig, channels: &[Channel]) -> Result<Resolved, RigError> {
         }
         ch.check()?;
         let chan = channel_matrix(ch, s.connect);
-        let parent = rig.parent_of(i);
+        let parent = parents[i];
         let (rotscale, loc, post) = match parent {
             None => parent_transform(rig, i, &rig.rest[i].arm_mat, None),
             Some(p) => {
@@ -326,8 +327,10 @@ pub fn resolve(rig: &Rig, channels: &[Channel]) -> Result<Resolved, RigError> {
 
 /// Rest channels for every segment of `rig`, keeping those of `keep` whose segment names stay.
 pub fn carry_over(rig: &Rig, keep: &[Channel]) -> Vec<Channel> {
+    let kept: std::collections::BTreeMap<&str, &Channel> =
+        keep.iter().map(|c| (c.segment.as_str(), c)).collect();
     rig.segments
         .iter()
-        .map(|s| keep.iter().find(|c| c.segment == s.name).cloned().unwrap_or_else(|| Channel::rest(&s.name)))
+        .map(|s| kept.get(s.name.as_str()).map_or_else(|| Channel::rest(&s.name), |c| (*c).clone()))
         .collect()
 }

@@ -81,10 +81,13 @@ pub struct VertexWeights {
 impl VertexWeights {
     /// Gathers the entries of groups that name a deforming segment of `rig`, skipping zeros.
     pub fn build(rig: &Rig, weights: &Weights, vertex_count: usize) -> VertexWeights {
+        let index = rig.name_index();
         let seg_of: Vec<Option<u32>> = weights
             .groups
             .iter()
-            .map(|g| rig.index_of(&g.name).filter(|&i| rig.segments[i].deform).map(|i| i as u32))
+            .map(|g| {
+                index.get(g.name.as_str()).copied().filter(|&i| rig.segments[i].deform).map(|i| i as u32)
+            })
             .collect();
         let mut count = vec![0u32; vertex_count + 1];
         for (g, s) in weights.groups.iter().zip(&seg_of) {

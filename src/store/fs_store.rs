@@ -8,6 +8,48 @@ use std::path::{Path, PathBuf};
 /// zstd level: fast enough for a 100 MB import in well under a second on two cores.
 const ZSTD_LEVEL: i32 = 3;
 
+/// The largest window a stored object's zstd frame may ask for (2^23 bytes; level 3 writes at
+/// most 2^21): a hostile frame cannot make the decoder allocate more.
+const MAX_WINDOW_LOG: u32 = 23;
+
+/// No object compresses to more than this (zstd's worst-case growth of the largest object).
+const MAX_COMPRESSED_BYTES: u64 = (codec::MAX_OBJECT_BYTES + codec::MAX_OBJECT_BYTES / 128 + 4096) as u64;
+
+/// Decompresses a stored object, refusing it as soon as it exceeds the size its kind allows:
+/// the frame's declared size is checked before anything is decoded, and the stream is cut at
+/// the limit of the kind its first bytes name, so a small file that expands to gigabytes costs
+/// at most that limit.
+pub fn decompress(compressed: &[u8]) -> Result<Vec<u8>, String> {
+    use std::io::Read;
+    let declared = zstd::zstd_safe::get_frame_content_size(compressed).ok().flatten();
+    if let Some(n) = declared {
+        if n > codec::MAX_OBJECT_BYTES as u64 {
+            return Err(format!("it declares {n} bytes, more than any object can hold"));
+        }
+    }
+    let fail = |e: std::io::Error| format!("cannot decompress: {e}");
+    let mut dec = zstd::stream::read::Decoder::with_buffer(compressed).map_err(fail)?;
+    dec.window_log_max(MAX_WINDOW_LOG).map_err(fail)?;
+    let mut prefix = [0u8; codec::PREFIX_BYTES];
+    let mut got = 0;
+    while got < prefix.len() {
+        match dec.read(&mut prefix[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(fail(e)),
+        }
+    }
+    let (kind, limit) = codec::limit_of_prefix(&prefix[..got])?;
+    let mut out = Vec::with_capacity(declared.map_or(64 << 10, |n| n as usize).min(limit));
+    out.extend_from_slice(&prefix[..got]);
+    dec.take((limit - got) as u64 + 1).read_to_end(&mut out).map_err(fail)?;
+    if out.len() > limit {
+        return Err(format!("it expands beyond {limit} bytes, the most a {kind} object can hold"));
+    }
+    Ok(out)
+}
+
 /// An [`ObjectStore`] in a directory.
 #[derive(Debug, Clone)]
 pub struct FsStore {
@@ -41,15 +83,23 @@ impl FsStore {
 impl ObjectStore for FsStore {
     fn read_bytes(&self, id: &ObjectId) -> StoreResult<Vec<u8>> {
         let path = self.path_of(id);
-        let compressed = std::fs::read(&path).map_err(|source| {
+        let not_found_or = |source: std::io::Error| {
             if source.kind() == std::io::ErrorKind::NotFound {
                 StoreError::NotFound { id: *id }
             } else {
                 StoreError::Io { action: "read", path: path.clone(), source }
             }
-        })?;
-        let bytes = zstd::decode_all(compressed.as_slice())
-            .map_err(|e| StoreError::Corrupt { id: *id, reason: format!("cannot decompress: {e}") })?;
+        };
+        let file = std::fs::File::open(&path).map_err(not_found_or)?;
+        let corrupt = |reason: String| StoreError::Corrupt { id: *id, reason };
+        let len = file.metadata().map_err(not_found_or)?.len();
+        if len > MAX_COMPRESSED_BYTES {
+            return Err(corrupt(format!("its file holds {len} bytes, more than any object compresses to")));
+        }
+        let mut compressed = Vec::with_capacity(len as usize);
+        std::io::Read::read_to_end(&mut std::io::Read::take(file, MAX_COMPRESSED_BYTES), &mut compressed)
+            .map_err(not_found_or)?;
+        let bytes = decompress(&compressed).map_err(corrupt)?;
         let actual = codec::id_of(&bytes);
         if actual != *id {
             return Err(StoreError::Corrupt { id: *id, reason: format!("its content hashes to {actual}") });

@@ -13,7 +13,7 @@ mod id;
 mod mem_store;
 mod object;
 
-pub use fs_store::FsStore;
+pub use fs_store::{FsStore, decompress};
 pub use id::{ObjectId, deserialize_hash32, hex, parse_hex32};
 pub use mem_store::MemStore;
 pub use object::*;

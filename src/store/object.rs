@@ -456,26 +456,46 @@ pub fn read_elements<T: Send>(
     count: u64,
     decode: impl Fn(&[u8]) -> T + Sync,
 ) -> StoreResult<Vec<T>> {
+    let owner = ids.first().map(|c| c.0).unwrap_or(ObjectId([0; 32]));
+    let chunks = read_checked_chunks(store, ids, kind, count, owner)?;
+    // The count is now the number of elements the chunks hold: allocating it is safe.
+    let mut out = Vec::with_capacity(count as usize);
+    for c in &chunks {
+        out.extend(c.data.chunks_exact(kind.element_size()).map(&decode));
+    }
+    Ok(out)
+}
+
+/// Reads chunks of `kind`, checking each one's kind and size and that together they hold
+/// `count` elements — before anything is allocated from `count`.
+fn read_checked_chunks(
+    store: &dyn ObjectStore,
+    ids: &[ChunkId],
+    kind: ChunkKind,
+    count: u64,
+    owner: ObjectId,
+) -> StoreResult<Vec<Chunk>> {
     let chunks: Vec<Chunk> = ids.par_iter().map(|c| read_chunk(store, c)).collect::<StoreResult<_>>()?;
-    let mut out = Vec::with_capacity(count.min(1 << 26) as usize);
-    let size = kind.element_size();
+    let mut sum = 0u64;
     for (c, cid) in chunks.iter().zip(ids) {
-        if c.kind != kind || c.data.len() != c.count as usize * size {
+        if c.kind != kind
+            || c.count as usize > CHUNK_ELEMENTS
+            || c.data.len() != c.count as usize * kind.element_size()
+        {
             return Err(StoreError::Corrupt {
                 id: cid.0,
                 reason: format!("not a {kind:?} chunk of {} elements", c.count),
             });
         }
-        out.extend(c.data.chunks_exact(size).map(&decode));
+        sum += u64::from(c.count);
     }
-    if out.len() as u64 != count {
-        let id = ids.first().map(|c| c.0).unwrap_or(ObjectId([0; 32]));
+    if sum != count {
         return Err(StoreError::Corrupt {
-            id,
-            reason: format!("{} elements where {count} were recorded", out.len()),
+            id: owner,
+            reason: format!("its {kind:?} chunks hold {sum} elements, it says {count}"),
         });
     }
-    Ok(out)
+    Ok(chunks)
 }
 
 fn chunk_objects<T: Sync>(
@@ -524,23 +544,8 @@ pub fn write_mesh(store: &dyn ObjectStore, mesh: &Mesh) -> StoreResult<MeshId> {
 pub fn read_mesh(store: &dyn ObjectStore, id: &MeshId) -> StoreResult<Mesh> {
     let obj = read_mesh_object(store, id)?;
     let corrupt = |reason: String| StoreError::Corrupt { id: id.0, reason };
-    let read_kind = |ids: &[ChunkId], kind: ChunkKind, total: u64| -> StoreResult<Vec<Chunk>> {
-        let chunks: Vec<Chunk> = ids.par_iter().map(|c| read_chunk(store, c)).collect::<StoreResult<_>>()?;
-        let mut sum = 0u64;
-        for (c, cid) in chunks.iter().zip(ids) {
-            if c.kind != kind || c.data.len() != c.count as usize * kind.element_size() {
-                return Err(StoreError::Corrupt {
-                    id: cid.0,
-                    reason: format!("not a {kind:?} chunk of {} elements", c.count),
-                });
-            }
-            sum += u64::from(c.count);
-        }
-        if sum != total {
-            return Err(corrupt(format!("its {kind:?} chunks hold {sum} elements, it says {total}")));
-        }
-        Ok(chunks)
-    };
+    let read_kind =
+        |ids: &[ChunkId], kind: ChunkKind, total: u64| read_checked_chunks(store, ids, kind, total, id.0);
     let pchunks = read_kind(&obj.positions, ChunkKind::Positions, obj.vertex_count)?;
     let tchunks = read_kind(&obj.triangles, ChunkKind::Triangles, obj.triangle_count)?;
     let mut positions = Vec::with_capacity(obj.vertex_count as usize);
@@ -598,26 +603,9 @@ pub fn read_weights(
     let obj = read_weights_object(store, id)?;
     let mut groups = Vec::with_capacity(obj.groups.len());
     for g in &obj.groups {
-        let chunks: Vec<Chunk> =
-            g.chunks.par_iter().map(|c| read_chunk(store, c)).collect::<StoreResult<_>>()?;
-        let mut weights = Vec::with_capacity(g.count as usize);
-        for (c, cid) in chunks.iter().zip(&g.chunks) {
-            if c.kind != ChunkKind::Weights || c.data.len() != c.count as usize * 8 {
-                return Err(StoreError::Corrupt { id: cid.0, reason: "not a weights chunk".into() });
-            }
-            for e in c.data.chunks_exact(8) {
-                weights.push((
-                    u32::from_le_bytes([e[0], e[1], e[2], e[3]]),
-                    f32::from_le_bytes([e[4], e[5], e[6], e[7]]),
-                ));
-            }
-        }
-        if weights.len() as u64 != g.count {
-            return Err(StoreError::Corrupt {
-                id: id.0,
-                reason: format!("group {:?} holds {} entries, it says {}", g.name, weights.len(), g.count),
-            });
-        }
+        let weights = read_elements(store, &g.chunks, ChunkKind::Weights, g.count, |e| {
+            (u32::from_le_bytes([e[0], e[1], e[2], e[3]]), f32::from_le_bytes([e[4], e[5], e[6], e[7]]))
+        })?;
         groups.push(crate::rig::Group { name: g.name.clone(), weights });
     }
     Ok((crate::rig::Weights { groups }, obj))

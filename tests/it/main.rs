@@ -4,6 +4,7 @@ mod common;
 mod test_blender;
 mod test_cli;
 mod test_history;
+mod test_hostile;
 mod test_io;
 mod test_recon;
 mod test_remote;
