@@ -20,6 +20,7 @@ pub mod ops;
 pub mod progress;
 pub mod remote;
 pub mod repo;
+pub mod report;
 pub mod rig;
 pub mod store;
 

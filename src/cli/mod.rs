@@ -117,6 +117,8 @@ enum Command {
     Pull(commands::remote::PullArgs),
     /// Copy a restoration from a git repository, verified on arrival
     Clone(commands::remote::CloneArgs),
+    /// Write the audit report of a restoration (HTML, Markdown or RO-Crate)
+    Report(commands::report::ReportArgs),
     /// Build a synthetic fragmented rib and record the restoration workflow on it
     Demo(commands::demo::DemoArgs),
 }
@@ -292,6 +294,7 @@ fn run(env: &Env, command: Command) -> CliResult<ExitCode> {
         Command::Fetch(a) => commands::remote::fetch(env, a),
         Command::Pull(a) => commands::remote::pull(env, a),
         Command::Clone(a) => commands::remote::clone(env, a),
+        Command::Report(a) => commands::report::run(env, a),
         Command::Demo(a) => commands::demo::run(env, a),
     }
 }

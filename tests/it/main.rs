@@ -9,6 +9,7 @@ mod test_io;
 mod test_recon;
 mod test_remote;
 mod test_repo;
+mod test_report;
 mod test_retro;
 mod test_schema;
 mod test_store;

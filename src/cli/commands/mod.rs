@@ -11,6 +11,7 @@ pub mod merge;
 pub mod recon;
 pub mod refs;
 pub mod remote;
+pub mod report;
 pub mod retro;
 
 use super::error::{CliError, CliResult};

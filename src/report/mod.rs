@@ -1,0 +1,445 @@
+//! The audit report of a restoration, for a publication: every step along the first-parent
+//! history with its measurements and hashes, pictures, the retroanimation in a WebGL viewer,
+//! comparisons with other lines of restoration, and how to verify it — as one self-contained
+//! HTML page, as Markdown with PNG files beside it, or as an RO-Crate with W3C PROV.
+//!
+//! [`collect`] gathers the history's data from the store (the same library code `relic show`
+//! and `relic diff` use); [`build`] turns it into files in memory. Nothing here writes to disk:
+//! the caller writes the returned files, after everything has been computed, so a failure
+//! writes nothing.
+//!
+//! **Invariant:** the output is a pure function of the history and the options — no clock, no
+//! machine name, no temporary path. The only times in it are the commits' own.
+
+mod html;
+mod markdown;
+mod prov;
+mod rocrate;
+
+use crate::history::diff::{self, Diff};
+use crate::json::{Measurement, Provenance, format_time};
+use crate::mesh::ResultHash;
+use crate::mesh::tension::TensionStats;
+use crate::ops::Operation;
+use crate::ops::recon::Provenance as VertexProvenance;
+use crate::repo::{Repo, RepoError};
+use crate::store::{CommitId, StateId, StoreError};
+
+/// The report's formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReportFormat {
+    /// One self-contained `index.html`.
+    Html,
+    /// `README.md` with PNG files beside it.
+    Markdown,
+    /// An RO-Crate (Process Run Crate) with PROV-JSON, the meshes and the pictures.
+    RoCrate,
+}
+
+/// What to report and how.
+#[derive(Debug, Clone)]
+pub struct ReportOptions {
+    /// The format.
+    pub format: ReportFormat,
+    /// Other lines of restoration to compare the reported one with (revisions, usually branches).
+    pub compare: Vec<String>,
+}
+
+/// Errors of the report.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ReportError {
+    /// A revision or the repository failed.
+    #[error(transparent)]
+    Repo(#[from] RepoError),
+    /// The store failed.
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    /// An armature or pose could not be read.
+    #[error(transparent)]
+    Step(#[from] crate::ops::retro::StepError),
+    /// The same branch given twice.
+    #[error("--compare {0}: {1}")]
+    BadCompare(String, String),
+    /// A file of the report could not be encoded.
+    #[error("cannot encode {0}: {1}")]
+    Encode(String, String),
+}
+
+/// Results of report functions.
+pub type ReportResult<T> = Result<T, ReportError>;
+
+/// One step of the reported history.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    /// Its position along the first-parent history (0 = the delineation).
+    pub index: usize,
+    /// The commit.
+    pub id: CommitId,
+    /// Its parents (two for a merge).
+    pub parents: Vec<CommitId>,
+    /// The state the step leads to.
+    pub state: StateId,
+    /// The message.
+    pub message: String,
+    /// The author's name.
+    pub author_name: String,
+    /// The author's e-mail address, when known.
+    pub author_email: Option<String>,
+    /// RFC 3339 time, in the author's offset.
+    pub time: String,
+    /// The op's kind (`pose`, `fill-holes`, …).
+    pub kind: String,
+    /// The op in words (`relic log`'s summary).
+    pub summary: String,
+    /// Per moved segment, the motion (with anatomical words when `relic axes` is set).
+    pub measurements: Vec<Measurement>,
+    /// Edge-length ratios against the delineated mesh, when the result is deformed and keeps
+    /// the delineated vertices.
+    pub tension: Option<TensionStats>,
+    /// Vertex counts by provenance.
+    pub provenance: Provenance,
+    /// Share of the result's surface area that is reconstructed (0..1): each triangle's area
+    /// split equally among its three corners, the reconstructed corners' parts summed.
+    pub reconstructed_share: f64,
+    /// The recorded result hash.
+    pub result: ResultHash,
+    /// Whether the result differs from the previous step's.
+    pub changes_result: bool,
+    /// Vertices of the result.
+    pub vertices: u64,
+    /// Triangles of the result.
+    pub triangles: u64,
+    /// Surface area of the result (mm²).
+    pub area: f64,
+    /// MorphoSource processing activity types of this step (empty when it does not change the
+    /// mesh, e.g. an armature or weights step).
+    pub activities: Vec<&'static str>,
+}
+
+/// A comparison of the reported restoration (A) with another line (B).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Comparison {
+    /// The revision as given.
+    pub name: String,
+    /// What `relic diff` reports (A = the reported revision, B = this one).
+    pub diff: Diff,
+}
+
+/// Everything the report says, before it is formatted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct History {
+    /// The specimen's name (from the delineation), or its source file.
+    pub specimen: String,
+    /// The delineated mesh's source file, its blake3 and its size.
+    pub source: (String, String, u64),
+    /// The revision as given.
+    pub rev: String,
+    /// The reported commit.
+    pub head: CommitId,
+    /// Oldest first: the delineation, then every step along first parents.
+    pub steps: Vec<Step>,
+    /// The comparisons, in the order given.
+    pub comparisons: Vec<Comparison>,
+    /// The relic that wrote the report.
+    pub relic_version: String,
+}
+
+/// A picture the report shows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Picture {
+    /// Its file name (`pictures/step-03.png`).
+    pub file: String,
+    /// What it shows.
+    pub caption: String,
+    /// The PNG bytes.
+    pub png: Vec<u8>,
+}
+
+/// A file of the report: its path relative to the output folder (`/`-separated) and bytes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OutputFile {
+    /// Relative path.
+    pub path: String,
+    /// Contents.
+    pub bytes: Vec<u8>,
+}
+
+/// The MorphoSource processing activity types a step's op amounts to.
+fn activities(op: &Operation, measurements: &[Measurement]) -> Vec<&'static str> {
+    match op {
+        Operation::Pose(_) | Operation::PoseImport(_) => {
+            let mut out = Vec::new();
+            if measurements.iter().any(|m| m.angle_deg > 0.0) {
+                out.push("TransformRotation");
+            }
+            if measurements.iter().any(|m| m.distance_mm > 0.0) {
+                out.push("TransformTranslation");
+            }
+            if measurements.iter().any(|m| m.scale.iter().any(|s| (s - 1.0).abs() > 1e-9)) {
+                out.push("TransformScale");
+            }
+            out
+        }
+        Operation::CommitMesh(c) => match c.edit.as_str() {
+            "infill" => vec!["Patch"],
+            "smooth" => vec!["SmoothingNoiseReduction"],
+            _ => vec!["Reconstruction"],
+        },
+        Operation::FillHoles(_) => vec!["Patch"],
+        Operation::Smooth(_) => vec!["SmoothingNoiseReduction"],
+        Operation::RemoveIslands(_) => vec!["Reconstruction"],
+        Operation::Reflect(_) => vec!["TransformReflection"],
+        Operation::Merge(_) => vec!["Merge"],
+        _ => vec![],
+    }
+}
+
+/// Gathers the report's data for `rev` and the `compare` revisions.
+pub fn collect(repo: &Repo, rev: &str, compare: &[String]) -> ReportResult<History> {
+    let head = repo.resolve(rev)?;
+    let mut others = Vec::new();
+    for name in compare {
+        let id = repo.resolve(name)?;
+        if others.iter().any(|(n, _): &(String, CommitId)| n == name) {
+            return Err(ReportError::BadCompare(name.clone(), "given twice".into()));
+        }
+        others.push((name.clone(), id));
+    }
+    let store = repo.store();
+    let mut chain = crate::history::walk::first_parents(store, head)?;
+    chain.reverse();
+    let mut steps: Vec<Step> = Vec::with_capacity(chain.len());
+    let mut parent_arm: Option<crate::ops::retro::Armature> = None;
+    for (index, (id, c)) in chain.iter().enumerate() {
+        let state = crate::store::read_state(store, &c.state)?;
+        let (mesh, prov, base) = crate::ops::evaluate_with_provenance(store, &state)?;
+        let arm = crate::ops::retro::armature(store, &state)?;
+        let mut measurements = Vec::new();
+        if let Some(a) = &arm {
+            for seg in c.op.posed_segments() {
+                let before = parent_arm.as_ref().map(|p| (&p.rig, &p.pose));
+                if let Some(m) = crate::rig::measure::segment_motion(before, (&a.rig, &a.pose), &seg) {
+                    measurements.push(Measurement::new(&m, state.axes.as_ref()));
+                }
+            }
+        }
+        let count = |p: VertexProvenance| prov.iter().filter(|&&x| x == p).count() as u64;
+        let tension = (mesh.vertex_count() == base.vertex_count()
+            && (state.weights.is_some() || !state.recon.is_empty()))
+        .then(|| crate::mesh::tension::tension(&base, &mesh).1);
+        let (area, recon_area) = surface_shares(&mesh, &prov);
+        let activities = activities(&c.op, &measurements);
+        steps.push(Step {
+            index,
+            id: *id,
+            parents: c.parents.clone(),
+            state: c.state,
+            message: c.message.clone(),
+            author_name: c.author.name.clone(),
+            author_email: c.author.email.clone(),
+            time: format_time(c.time),
+            kind: c.op.kind().to_string(),
+            summary: c.op.summary(),
+            measurements,
+            tension,
+            provenance: Provenance {
+                original: count(VertexProvenance::Original),
+                moved: count(VertexProvenance::Moved),
+                reconstructed: count(VertexProvenance::Reconstructed),
+            },
+            reconstructed_share: if area > 0.0 { recon_area / area } else { 0.0 },
+            result: c.result,
+            changes_result: index == 0 || steps.last().is_some_and(|p| p.result != c.result),
+            vertices: mesh.vertex_count() as u64,
+            triangles: mesh.triangle_count() as u64,
+            area,
+            activities,
+        });
+        parent_arm = arm;
+    }
+    let (specimen, source) = match chain.first().map(|(_, c)| &c.op) {
+        Some(Operation::Delineation(d)) => (
+            d.specimen.clone().unwrap_or_else(|| d.source.clone()),
+            (d.source.clone(), d.source_blake3.clone(), d.source_bytes),
+        ),
+        _ => ("specimen".to_string(), (String::new(), String::new(), 0)),
+    };
+    let mut comparisons = Vec::new();
+    for (name, id) in others {
+        comparisons.push(Comparison { name, diff: compare_with(repo, head, id)?.0 });
+    }
+    Ok(History {
+        specimen,
+        source,
+        rev: rev.to_string(),
+        head,
+        steps,
+        comparisons,
+        relic_version: crate::VERSION.to_string(),
+    })
+}
+
+/// The total surface area and its reconstructed part (see [`Step::reconstructed_share`]).
+fn surface_shares(mesh: &crate::mesh::Mesh, prov: &[VertexProvenance]) -> (f64, f64) {
+    let p = mesh.positions();
+    let (mut total, mut recon) = (0f64, 0f64);
+    for t in mesh.triangles() {
+        let [a, b, c] = t.map(|i| p[i as usize].map(f64::from));
+        let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+        let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+        let n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
+        let area = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() / 2.0;
+        total += area;
+        let k = t.iter().filter(|&&i| prov.get(i as usize) == Some(&VertexProvenance::Reconstructed)).count();
+        recon += area * k as f64 / 3.0;
+    }
+    (total, recon)
+}
+
+/// `relic diff A B` as the report needs it: the difference, B's result and B's per-vertex
+/// distances to A (for the heatmap).
+fn compare_with(repo: &Repo, a: CommitId, b: CommitId) -> ReportResult<(Diff, crate::mesh::Mesh, Vec<f64>)> {
+    let store = repo.store();
+    let sa = crate::store::read_state(store, &repo.commit(&a)?.state)?;
+    let sb = crate::store::read_state(store, &repo.commit(&b)?.state)?;
+    let ops = diff::ops_diff(store, a, b)?;
+    let arm_a = crate::ops::retro::armature(store, &sa)?;
+    let arm_b = crate::ops::retro::armature(store, &sb)?;
+    let names = |x: &crate::ops::retro::Armature| x.rig.segments.iter().map(|s| s.name.clone()).collect();
+    let (segments, only_a, only_b) = match (&arm_a, &arm_b) {
+        (Some(x), Some(y)) => diff::segment_diffs(x, y),
+        (Some(x), None) => (vec![], names(x), vec![]),
+        (None, Some(y)) => (vec![], vec![], names(y)),
+        (None, None) => (vec![], vec![], vec![]),
+    };
+    let ma = crate::ops::evaluate(store, &sa)?;
+    let mb = crate::ops::evaluate(store, &sb)?;
+    let vertices = if sa.base == sb.base { diff::vertex_diff(&ma, &mb, 0.1) } else { None };
+    let (hausdorff_mm, mean_distance_mm, b_to_a) = diff::surface_distances(&ma, &mb);
+    let d = Diff {
+        a,
+        b,
+        ops,
+        segments,
+        segments_only_a: only_a,
+        segments_only_b: only_b,
+        same_rig: sa.rig == sb.rig,
+        same_weights: sa.weights == sb.weights,
+        vertices,
+        hausdorff_mm,
+        mean_distance_mm,
+    };
+    Ok((d, mb, b_to_a))
+}
+
+/// Builds the report of `rev` in memory: the files to write into the output folder.
+pub fn build(repo: &Repo, rev: &str, opts: &ReportOptions) -> ReportResult<Vec<OutputFile>> {
+    let history = collect(repo, rev, &opts.compare)?;
+    let pictures: Vec<Picture> = Vec::new();
+    Ok(match opts.format {
+        ReportFormat::Html => {
+            vec![OutputFile {
+                path: "index.html".into(),
+                bytes: html::page(&history, &pictures, None).into_bytes(),
+            }]
+        }
+        ReportFormat::Markdown => {
+            let mut files = vec![OutputFile {
+                path: "README.md".into(),
+                bytes: markdown::page(&history, &pictures).into_bytes(),
+            }];
+            files.extend(pictures.iter().map(|p| OutputFile { path: p.file.clone(), bytes: p.png.clone() }));
+            files
+        }
+        ReportFormat::RoCrate => rocrate::files(repo, &history, &pictures)?,
+    })
+}
+
+/// The commands that let a reader check the reported history.
+pub fn verify_commands(h: &History) -> Vec<String> {
+    vec![
+        "relic clone URL specimen        # URL: where the restoration is published (a git remote)".into(),
+        "cd specimen".into(),
+        format!(
+            "relic verify --all               # re-evaluates every step; {} must be among them",
+            h.head.0.short(12)
+        ),
+        format!("relic rev-parse {}", h.head.0.short(12)),
+        format!(
+            "relic show {}             # result {}",
+            h.head.0.short(12),
+            h.steps.last().map(|s| s.result.to_string()).unwrap_or_default()
+        ),
+    ]
+}
+
+/// Formats a number of millimetres for text (up to 4 decimals, trailing zeros dropped).
+fn mm(x: f64) -> String {
+    let s = format!("{x:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.to_string() }
+}
+
+/// Percent with two decimals.
+fn percent(x: f64) -> String {
+    format!("{:.2} %", x * 100.0)
+}
+
+/// The measurements of a step, one line per moved segment.
+fn measurement_lines(s: &Step) -> Vec<String> {
+    s.measurements
+        .iter()
+        .map(|m| {
+            let mut parts = Vec::new();
+            if m.angle_deg > 0.0 {
+                parts.push(format!(
+                    "rotated {}° about ({:.4}, {:.4}, {:.4})",
+                    mm(m.angle_deg),
+                    m.axis[0],
+                    m.axis[1],
+                    m.axis[2]
+                ));
+            }
+            if m.distance_mm > 0.0 {
+                parts.push(format!(
+                    "head moved ({}, {}, {}) mm, {} mm",
+                    mm(m.translation[0]),
+                    mm(m.translation[1]),
+                    mm(m.translation[2]),
+                    mm(m.distance_mm)
+                ));
+            }
+            if m.scale.iter().any(|x| (x - 1.0).abs() > 1e-9) {
+                parts.push(format!("scaled {:.5}, {:.5}, {:.5}", m.scale[0], m.scale[1], m.scale[2]));
+            }
+            if parts.is_empty() {
+                parts.push("back to rest".into());
+            }
+            let words = m.anatomical.as_ref().map(|w| format!(" — {w}")).unwrap_or_default();
+            format!("{}: {} (armature axes){words}", m.segment, parts.join(", "))
+        })
+        .collect()
+}
+
+/// The tension statistics in words.
+fn tension_line(t: &TensionStats) -> String {
+    format!(
+        "edge length ratio {:.5} .. {:.5} (mean {:.5}); {} stretched and {} shrunk by more than 0.1 % of {} edges",
+        t.min_ratio, t.max_ratio, t.mean_ratio, t.stretched_edges, t.shrunk_edges, t.edges
+    )
+}
+
+/// The file of a comparison's heatmap.
+fn heatmap_file(name: &str) -> String {
+    let safe: String = name
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '.' { c } else { '_' })
+        .collect();
+    format!("pictures/compare-{safe}.png")
+}
+
+/// The file of a distinct result mesh in the RO-Crate.
+fn mesh_file(result: &ResultHash) -> String {
+    format!("meshes/{}.ply", &result.to_hex()[..16])
+}
