@@ -23,6 +23,7 @@ pub mod repo;
 pub mod report;
 pub mod rig;
 pub mod store;
+pub mod txn;
 
 /// The version of relic recorded in every commit.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

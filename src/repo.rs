@@ -16,9 +16,11 @@ use crate::mesh::{Mesh, MeshError, ResultHash, result_hash};
 use crate::ops::{self, Operation};
 use crate::store::{
     self, Commit, CommitId, FORMAT_VERSION, FsStore, Object, ObjectId, ObjectStore, OpEntry, OpEntryId,
-    RefTarget, RefUpdate, Signature, State, StateId, StoreError, Timestamp,
+    RefTarget, Signature, State, StateId, StoreError, Timestamp,
 };
+use crate::txn::{Hooks, LockGuard, Transaction};
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 use thiserror::Error;
 
 /// The name of the repository directory.
@@ -45,9 +47,19 @@ pub enum RepoError {
     /// A bad ref name, or a ref that exists or is missing.
     #[error("{0}")]
     BadRef(String),
-    /// Another command holds the lock.
-    #[error("another relic command is updating this repository ({} exists); retry when it is done, or delete the file if no relic command is running", .0.display())]
-    Locked(PathBuf),
+    /// Another command held the lock for longer than this one waits.
+    #[error("another relic command is updating this repository: {owner} holds {} (waited {waited} s); retry when it is done", path.display())]
+    Locked {
+        /// The lock file.
+        path: PathBuf,
+        /// Who holds it.
+        owner: String,
+        /// Seconds waited.
+        waited: u64,
+    },
+    /// A merge or bisection in progress forbids the command.
+    #[error("{0}")]
+    InProgress(String),
     /// The repository's own files are damaged (a truncated ref, an unreadable state file).
     #[error("the repository is damaged: {0} (`relic fsck` lists every problem)")]
     Corrupt(String),
@@ -167,13 +179,64 @@ pub struct Repo {
     dot: PathBuf,
     store: FsStore,
     refs: RefFiles,
+    hooks: Arc<Hooks>,
+    /// The lock held for the whole command ([`Repo::lock`]), shared by clones.
+    session: Arc<Mutex<Option<Arc<LockGuard>>>>,
 }
 
 impl Repo {
     fn at(root: PathBuf, dot: PathBuf) -> RepoResult<Repo> {
         let store = FsStore::new(dot.join("objects"))?;
         let refs = RefFiles::new(&dot);
-        Ok(Repo { root, dot, store, refs })
+        Ok(Repo { root, dot, store, refs, hooks: Arc::default(), session: Arc::default() })
+    }
+
+    /// Plugs in failpoints, the lock timeout and the wait reports.
+    pub fn with_hooks(mut self, hooks: Hooks) -> Repo {
+        self.store.set_failpoints(hooks.failpoints.clone());
+        self.hooks = Arc::new(hooks);
+        self
+    }
+
+    /// The hooks in use.
+    pub fn hooks(&self) -> &Hooks {
+        &self.hooks
+    }
+
+    pub(crate) fn refs(&self) -> &RefFiles {
+        &self.refs
+    }
+
+    /// Holds `.relic/lock` until this repository value (and its clones) is dropped, so a whole
+    /// command — its reads, its computation and its transactions — runs as one writer: a second
+    /// writer waits for it instead of recording on top of a state it read before. Finishes an
+    /// interrupted command first (replays its journal).
+    pub fn lock(&self, command: &str) -> RepoResult<()> {
+        let mut s = self.session.lock().unwrap_or_else(|p| p.into_inner());
+        if s.is_none() {
+            let g = crate::txn::acquire(&self.dot, &self.hooks, command)?;
+            crate::txn::replay(self, &self.hooks)?;
+            *s = Some(g);
+        }
+        Ok(())
+    }
+
+    /// Finishes a command a crash interrupted after its commit point, if any (waiting for the
+    /// lock only then). Readers call it before reading refs.
+    pub fn recover(&self) -> RepoResult<()> {
+        if self.dot.join(crate::txn::JOURNAL).exists() {
+            let _g = crate::txn::acquire(&self.dot, &self.hooks, "recover")?;
+            crate::txn::replay(self, &self.hooks)?;
+        }
+        Ok(())
+    }
+
+    /// Opens a transaction: takes the lock (or shares the command's) and replays an interrupted
+    /// journal.
+    pub fn begin(&self, ctx: &CommandContext) -> RepoResult<Transaction<'_>> {
+        let g = crate::txn::acquire(&self.dot, &self.hooks, &ctx.command)?;
+        crate::txn::replay(self, &self.hooks)?;
+        Ok(Transaction::new(self, g, ctx))
     }
 
     /// Finds the repository in `start` or the nearest folder above it.
@@ -328,14 +391,37 @@ impl Repo {
         Ok(map)
     }
 
-    /// Replaces the named remotes, crash-safely.
-    pub fn set_remotes(&self, remotes: &std::collections::BTreeMap<String, String>) -> RepoResult<()> {
-        for name in remotes.keys() {
-            refs::check_component("remote", name).map_err(|e| RepoError::BadRef(e.to_string()))?;
+    /// Replaces the named remotes, in one transaction.
+    pub fn set_remotes(
+        &self,
+        remotes: &std::collections::BTreeMap<String, String>,
+        ctx: &CommandContext,
+    ) -> RepoResult<()> {
+        let mut tx = self.begin(ctx)?;
+        tx.set_remotes(remotes)?;
+        tx.commit()?;
+        Ok(())
+    }
+
+    fn state_file<T: serde::de::DeserializeOwned>(&self, name: &str, what: &str) -> RepoResult<Option<T>> {
+        let path = self.dot.join(name);
+        match std::fs::read_to_string(&path) {
+            Ok(t) => serde_json::from_str(&t)
+                .map(Some)
+                .map_err(|e| RepoError::Corrupt(format!("{} is not a readable {what}: {e}", path.display()))),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(io_err("read", &path)(e)),
         }
-        let path = self.dot.join("remotes.json");
-        let text = serde_json::to_vec_pretty(remotes).map_err(|e| RepoError::Corrupt(e.to_string()))?;
-        crate::io::atomic_write(&path, |w| w.write_all(&text)).map_err(io_err("write", &path))
+    }
+
+    /// The merge waiting for its conflicts to be resolved (`.relic/MERGE`), if any.
+    pub fn pending_merge(&self) -> RepoResult<Option<crate::history::merge::Pending>> {
+        self.state_file("MERGE", "merge state")
+    }
+
+    /// The bisection in progress (`.relic/BISECT`), if any.
+    pub fn bisection(&self) -> RepoResult<Option<crate::history::bisect::Bisect>> {
+        self.state_file("BISECT", "bisection state")
     }
 
     /// Reads a commit.
@@ -426,11 +512,15 @@ impl Repo {
         Ok(out)
     }
 
-    /// Moves refs atomically with respect to other relic commands: under `.relic/lock`, checks
-    /// that every ref still has its expected value, writes the new values and appends one
-    /// operation-log entry. Returns the entry's id.
-    pub fn transact(&self, changes: &[RefChange], ctx: &CommandContext) -> RepoResult<OpEntryId> {
-        self.transact_with(changes, ctx, None)
+    /// Moves refs in one transaction: under `.relic/lock`, checks that every ref still has its
+    /// expected value, then commits the new values with one operation-log entry. Returns the
+    /// entry's id (none when no ref changes).
+    pub fn transact(&self, changes: &[RefChange], ctx: &CommandContext) -> RepoResult<Option<OpEntryId>> {
+        let mut tx = self.begin(ctx)?;
+        for c in changes {
+            tx.update_ref(&c.name, c.expected.clone(), c.new.clone())?;
+        }
+        tx.commit()
     }
 
     /// Like [`Repo::transact`], recording that the entry takes back `undone`.
@@ -439,69 +529,13 @@ impl Repo {
         changes: &[RefChange],
         ctx: &CommandContext,
         undone: OpEntryId,
-    ) -> RepoResult<OpEntryId> {
-        self.transact_with(changes, ctx, Some(undone))
-    }
-
-    fn transact_with(
-        &self,
-        changes: &[RefChange],
-        ctx: &CommandContext,
-        undoes: Option<OpEntryId>,
-    ) -> RepoResult<OpEntryId> {
+    ) -> RepoResult<Option<OpEntryId>> {
+        let mut tx = self.begin(ctx)?;
         for c in changes {
-            refs::RefName::parse(&c.name).map_err(|e| RepoError::BadRef(e.to_string()))?;
-            if let Some(RefTarget::Symbolic(s)) = &c.new {
-                if !refs::RefName::parse(s).is_ok_and(|r| r.is_branch()) {
-                    return Err(RepoError::BadRef(format!(
-                        "{} cannot name {s:?}: it is not a branch",
-                        c.name
-                    )));
-                }
-            }
+            tx.update_ref(&c.name, c.expected.clone(), c.new.clone())?;
         }
-        let lock = self.dot.join("lock");
-        match std::fs::OpenOptions::new().write(true).create_new(true).open(&lock) {
-            Ok(_) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => return Err(RepoError::Locked(lock)),
-            Err(e) => return Err(io_err("create", &lock)(e)),
-        }
-        let result = self.transact_locked(changes, ctx, undoes);
-        let _ = std::fs::remove_file(&lock);
-        result
-    }
-
-    fn transact_locked(
-        &self,
-        changes: &[RefChange],
-        ctx: &CommandContext,
-        undoes: Option<OpEntryId>,
-    ) -> RepoResult<OpEntryId> {
-        for c in changes {
-            if self.read_ref(&c.name)? != c.expected {
-                return Err(RepoError::Conflict { name: c.name.clone() });
-            }
-        }
-        let parent = self.oplog_head()?;
-        let entry = OpEntry {
-            version: FORMAT_VERSION,
-            parent,
-            time: ctx.time,
-            author: ctx.author.clone(),
-            command: ctx.command.clone(),
-            updates: changes
-                .iter()
-                .map(|c| RefUpdate { name: c.name.clone(), old: c.expected.clone(), new: c.new.clone() })
-                .collect(),
-            undoes,
-        };
-        let entry_id = OpEntryId(self.store.write(&Object::OpEntry(entry))?);
-        for c in changes {
-            self.refs.write(&c.name, c.new.as_ref()).map_err(io_err("write", &self.dot.join(&c.name)))?;
-        }
-        let oplog = self.dot.join("oplog");
-        crate::io::atomic_write(&oplog, |w| writeln!(w, "{entry_id}")).map_err(io_err("write", &oplog))?;
-        Ok(entry_id)
+        tx.set_undoes(undone);
+        tx.commit()
     }
 
     /// Records a step on `HEAD`: evaluates `state`, writes the commit with `HEAD` as its
@@ -536,33 +570,9 @@ impl Repo {
         ctx: &CommandContext,
         second: Option<CommitId>,
     ) -> RepoResult<CommitId> {
-        let head = self.head()?;
-        let state_id = store::write_state(&self.store, state)?;
-        let mesh = ops::evaluate(&self.store, state)?;
-        let commit = Commit {
-            version: FORMAT_VERSION,
-            parents: std::iter::once(head.commit()).chain(second).collect(),
-            op,
-            state: state_id,
-            result: result_hash(&mesh),
-            author: ctx.author.clone(),
-            time: ctx.time,
-            message: message.to_string(),
-            relic_version: crate::VERSION.to_string(),
-        };
-        let id = store::write_commit(&self.store, &commit)?;
-        let name = match &head {
-            Head::Branch(b, _) => format!("{HEADS}{b}"),
-            Head::Detached(_) => HEAD.to_string(),
-        };
-        self.transact(
-            &[RefChange {
-                name,
-                expected: Some(RefTarget::Commit(head.commit())),
-                new: Some(RefTarget::Commit(id)),
-            }],
-            ctx,
-        )?;
+        let mut tx = self.begin(ctx)?;
+        let id = tx.record(op, state, message, second)?;
+        tx.commit()?;
         Ok(id)
     }
 

@@ -53,7 +53,8 @@ impl From<RepoError> for CliError {
             RepoError::NotARepository(_)
             | RepoError::AlreadyExists(_)
             | RepoError::UnknownRevision { .. }
-            | RepoError::BadRef(_) => 2,
+            | RepoError::BadRef(_)
+            | RepoError::InProgress(_) => 2,
             _ => 1,
         };
         CliError { code, error: e.into() }

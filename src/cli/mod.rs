@@ -133,12 +133,42 @@ pub struct Env {
     pub quiet: bool,
     /// The command line, for the operation log.
     pub command_line: String,
+    /// Whether the command may write: it then holds the repository's lock for its whole run.
+    pub writes: bool,
+    /// `RELIC_FAILPOINT` (tests only).
+    pub failpoints: relic::txn::Failpoints,
 }
 
 impl Env {
     /// Opens the repository of the working folder.
+    ///
+    /// A command that writes takes the lock now and keeps it until it ends, so a second writer
+    /// waits (with a message) rather than recording on top of what it read before; a reader only
+    /// finishes a command a crash interrupted.
     pub fn repo(&self) -> CliResult<Repo> {
-        Repo::discover(&self.cwd).map_err(CliError::from)
+        let quiet = self.quiet;
+        let hooks = relic::txn::Hooks {
+            failpoints: self.failpoints.clone(),
+            lock_timeout: std::time::Duration::from_secs(600),
+            on_wait: Some(std::sync::Arc::new(move |owner: &str, waited: std::time::Duration| {
+                let s = waited.as_secs();
+                if !quiet && (s == 1 || s % 10 == 0) {
+                    let _ = writeln!(std::io::stderr(), "waiting for {owner} to finish ({s} s)…");
+                }
+            })),
+            on_note: Some(std::sync::Arc::new(move |msg: &str| {
+                if !quiet {
+                    let _ = writeln!(std::io::stderr(), "note: {msg}");
+                }
+            })),
+        };
+        let repo = Repo::discover(&self.cwd)?.with_hooks(hooks);
+        if self.writes {
+            repo.lock(&self.command_line)?;
+        } else {
+            repo.recover()?;
+        }
+        Ok(repo)
     }
 
     /// Returns the author, time and command line of this invocation.
@@ -246,7 +276,28 @@ pub fn main() -> ExitCode {
         .chain(args.iter().skip(1).map(|a| quote(a)))
         .collect::<Vec<_>>()
         .join(" ");
-    let env = Env { cwd, json: cli.json, quiet: cli.quiet, command_line };
+    let failpoints = match std::env::var("RELIC_FAILPOINT") {
+        Ok(spec) if !spec.is_empty() => match relic::txn::Failpoints::parse(&spec) {
+            Ok(f) => f,
+            Err(e) => return CliError::usage(format!("RELIC_FAILPOINT={e}")).report(),
+        },
+        _ => relic::txn::Failpoints::none(),
+    };
+    let writes = !matches!(
+        cli.command,
+        Command::Status
+            | Command::Log(_)
+            | Command::Show(_)
+            | Command::RevParse(_)
+            | Command::Export(_)
+            | Command::Hash(_)
+            | Command::Verify(_)
+            | Command::Fsck
+            | Command::Oplog
+            | Command::Diff(_)
+            | Command::Blame(_)
+    );
+    let env = Env { cwd, json: cli.json, quiet: cli.quiet, command_line, writes, failpoints };
     match run(&env, cli.command) {
         Ok(code) => code,
         Err(e) => e.report(),

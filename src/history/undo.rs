@@ -1,4 +1,5 @@
-//! Undo: the newest command in the operation log that is neither an undo nor undone yet.
+//! Undo: the newest command in the operation log that is neither an undo nor undone yet, nor a
+//! bisection's move of HEAD (those are passed over: a bisection ends where it began).
 
 use crate::repo::{Repo, RepoResult};
 use crate::store::{OpEntry, OpEntryId};
@@ -13,7 +14,7 @@ pub fn last_undoable(repo: &Repo) -> RepoResult<Option<(OpEntryId, OpEntry)>> {
             undone.insert(id);
             continue;
         }
-        if !undone.contains(&id) {
+        if !undone.contains(&id) && !e.transient {
             return Ok(Some((id, e)));
         }
     }

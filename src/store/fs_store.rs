@@ -54,6 +54,7 @@ pub fn decompress(compressed: &[u8]) -> Result<Vec<u8>, String> {
 #[derive(Debug, Clone)]
 pub struct FsStore {
     dir: PathBuf,
+    failpoints: crate::txn::Failpoints,
 }
 
 impl FsStore {
@@ -65,13 +66,18 @@ impl FsStore {
             path: dir.clone(),
             source,
         })?;
-        Ok(FsStore { dir })
+        Ok(FsStore { dir, failpoints: crate::txn::Failpoints::none() })
     }
 
     /// Returns the path of the file holding `id`.
     pub fn path_of(&self, id: &ObjectId) -> PathBuf {
         let h = id.to_hex();
         self.dir.join(&h[..2]).join(&h[2..])
+    }
+
+    /// Sets the test failpoints (the `object` write point).
+    pub fn set_failpoints(&mut self, f: crate::txn::Failpoints) {
+        self.failpoints = f;
     }
 
     /// Returns the directory.
@@ -114,7 +120,10 @@ impl ObjectStore for FsStore {
             move |source| StoreError::Io { action, path, source }
         };
         let parent = path.parent().unwrap_or(&self.dir);
-        std::fs::create_dir_all(parent).map_err(io("create", parent))?;
+        if !parent.is_dir() {
+            std::fs::create_dir_all(parent).map_err(io("create", parent))?;
+            crate::io::sync_dir(&self.dir);
+        }
         let compressed = zstd::encode_all(bytes, ZSTD_LEVEL).map_err(io("compress", &path))?;
         let tmp = self.dir.join("tmp").join(format!(
             "{}-{}-{}",
@@ -126,12 +135,15 @@ impl ObjectStore for FsStore {
             let mut f = std::fs::OpenOptions::new().write(true).create_new(true).open(&tmp)?;
             f.write_all(&compressed)?;
             f.sync_data()?;
-            std::fs::rename(&tmp, &path)
+            std::fs::rename(&tmp, &path)?;
+            // The rename is durable only once the folder's entry is on disk.
+            std::fs::File::open(parent)?.sync_all()
         })();
         if let Err(source) = result {
             let _ = std::fs::remove_file(&tmp);
             return Err(StoreError::Io { action: "write", path, source });
         }
+        self.failpoints.hit("object");
         Ok(())
     }
 

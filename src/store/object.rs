@@ -403,6 +403,9 @@ pub struct OpEntry {
     /// The entry this one takes back (`relic undo`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub undoes: Option<OpEntryId>,
+    /// A bisection's move of HEAD, which `relic undo` passes over.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub transient: bool,
 }
 
 macro_rules! typed_read {

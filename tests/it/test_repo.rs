@@ -15,6 +15,14 @@ fn ctx(n: i64) -> CommandContext {
     }
 }
 
+fn relic_host() -> String {
+    ["/proc/sys/kernel/hostname", "/etc/hostname"]
+        .iter()
+        .find_map(|p| std::fs::read_to_string(p).ok())
+        .map(|s| s.trim().to_string())
+        .unwrap_or_default()
+}
+
 fn delineation(mesh: &Mesh) -> Delineation {
     Delineation {
         source: "cube.stl".into(),
@@ -104,13 +112,23 @@ fn ref_moves_are_compare_and_swap_under_a_lock() {
     assert!(matches!(repo.transact(std::slice::from_ref(&stale), &ctx(5)), Err(RepoError::Conflict { .. })));
     assert_eq!(repo.resolve("main").expect("main"), ids[3]);
     assert_eq!(repo.oplog().expect("oplog").len(), log_before);
-    // While another command holds the lock, nobody moves refs.
+    // While another live command holds the lock, nobody moves refs: a writer waits, and gives
+    // up after its timeout naming the owner.
     let lock = repo.dot_dir().join("lock");
-    std::fs::write(&lock, b"").expect("lock");
+    let owner =
+        format!(r#"{{"pid":1,"host":{:?},"start":"","since":0,"command":"relic other"}}"#, relic_host());
+    std::fs::write(&lock, owner).expect("lock");
+    let hooks =
+        relic::txn::Hooks { lock_timeout: std::time::Duration::from_millis(300), ..Default::default() };
+    let waiting = repo.clone().with_hooks(hooks);
     let fresh = RefChange { expected: Some(RefTarget::Commit(ids[3])), ..stale };
-    assert!(matches!(repo.transact(std::slice::from_ref(&fresh), &ctx(6)), Err(RepoError::Locked(_))));
-    std::fs::remove_file(&lock).expect("unlock");
-    repo.transact(&[fresh], &ctx(7)).expect("now it works");
+    let r = waiting.transact(std::slice::from_ref(&fresh), &ctx(6));
+    assert!(matches!(&r, Err(RepoError::Locked { owner, .. }) if owner.contains("pid 1 ")), "{r:?}");
+    // A lock whose process is gone is broken.
+    std::fs::write(&lock, format!(r#"{{"pid":4000000000,"host":{:?},"start":"x","since":0}}"#, relic_host()))
+        .expect("lock");
+    repo.transact(&[fresh], &ctx(7)).expect("the stale lock is broken");
+    assert!(!lock.exists());
     assert_eq!(repo.resolve("main").expect("main"), ids[0]);
 }
 

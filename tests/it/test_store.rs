@@ -70,6 +70,7 @@ fn decode_then_encode_gives_the_same_bytes() {
                 new: Some(RefTarget::Symbolic("refs/heads/main".into())),
             }],
             undoes: None,
+            transient: false,
         }),
     ];
     for o in objects {

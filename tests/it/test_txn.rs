@@ -106,3 +106,66 @@ fn a_malformed_remotes_file_is_an_error_not_no_remotes() {
     env.run_in(&repo, &["fetch"]).fails(1, "remotes.json is not a JSON map");
     assert_same(&before, &snapshot(env.path()));
 }
+
+/// The rib oracle case, rigged and weighted, in `env`'s folder.
+fn rigged(env: &TestEnv) {
+    let dir = fixture("blender/rib");
+    let d = |f: &str| dir.join(f).display().to_string();
+    env.run(&["init", &d("base.obj")]).ok();
+    env.run(&["rig", "import", "--format", "blender", &d("rig.json")]).ok();
+    env.run(&["weights", "import", "--format", "blender", &d("weights.json")]).ok();
+}
+
+#[test]
+fn a_waiting_merge_cannot_be_carried_to_another_branch() {
+    let env = TestEnv::new();
+    rigged(&env);
+    env.run(&["branch", "team-b"]).ok();
+    env.run(&["pose", "seg4", "--rotate", "Z:10"]).ok();
+    env.run(&["switch", "team-b"]).ok();
+    env.run(&["pose", "seg4", "--rotate", "Z:12"]).ok();
+    env.run(&["switch", "main"]).ok();
+    env.run(&["merge", "team-b"]).fails(1, "conflict(s) to resolve");
+    let before = snapshot(env.path());
+    for args in [
+        &["switch", "team-b"][..],
+        &["checkout", "HEAD~1"],
+        &["checkout", "team-b"],
+        &["undo"],
+        &["reset", "--hard", "HEAD~1"],
+        &["bisect", "start", "HEAD", "HEAD~1"],
+    ] {
+        env.run(args).fails(2, "a merge is in progress");
+    }
+    assert_same(&before, &snapshot(env.path()));
+    // The merge finishes where it began, in one operation that also ends the merge state.
+    env.run(&["resolve", "seg4.rotation", "--theirs"]).ok();
+    assert!(!env.path().join(".relic/MERGE").exists());
+    let log = env.run(&["oplog"]).ok().to_string();
+    assert!(log.contains("relic resolve seg4.rotation --theirs"), "{log}");
+    env.run(&["undo"]).ok();
+    env.run(&["fsck"]).ok();
+}
+
+#[test]
+fn undo_passes_over_a_bisection() {
+    let env = TestEnv::new();
+    rigged(&env);
+    for k in 0..4 {
+        env.run(&["pose", "seg5", "--rotate", "Z:0.5", "-m", &format!("step {k}")]).ok();
+    }
+    let tip = env.run(&["rev-parse", "HEAD"]).ok().trim().to_string();
+    env.run(&["bisect", "start", "HEAD", "HEAD~4"]).ok();
+    env.run(&["undo"]).fails(2, "a bisection is in progress");
+    env.run(&["switch", "main"]).fails(2, "a bisection is in progress");
+    env.run(&["bisect", "good"]).ok();
+    env.run(&["bisect", "reset"]).ok();
+    assert_eq!(env.run(&["rev-parse", "HEAD"]).ok().trim(), tip);
+    // The undo takes back the last step, not a bisection move: HEAD stays on main.
+    env.run(&["undo"]).ok();
+    let st: serde_json::Value = serde_json::from_str(env.run(&["status", "--json"]).ok()).expect("json");
+    assert_eq!(st["branch"], "main");
+    assert_eq!(env.run(&["rev-parse", "HEAD"]).ok().trim(), env.run(&["rev-parse", "main"]).ok().trim());
+    assert_ne!(env.run(&["rev-parse", "HEAD"]).ok().trim(), tip);
+    env.run(&["fsck"]).ok();
+}

@@ -6,7 +6,7 @@ use crate::cli::error::{CliError, CliResult};
 use clap::{Args, Subcommand};
 use relic::history::bisect::{self, Bisect, Next};
 use relic::history::refs::HEAD;
-use relic::repo::{RefChange, Repo};
+use relic::repo::Repo;
 use relic::store::{CommitId, RefTarget};
 use std::process::ExitCode;
 
@@ -45,37 +45,38 @@ pub struct RunArgs {
     pub command: Vec<String>,
 }
 
-fn state_path(repo: &Repo) -> std::path::PathBuf {
-    repo.dot_dir().join("BISECT")
-}
-
 fn load(repo: &Repo) -> CliResult<Bisect> {
-    let t = std::fs::read_to_string(state_path(repo))
-        .map_err(|_| CliError::usage("no bisection in progress; `relic bisect start BAD GOOD` first"))?;
-    serde_json::from_str(&t)
-        .map_err(|e| CliError::internal(anyhow::anyhow!("unreadable bisection state: {e}")))
+    repo.bisection()?
+        .ok_or_else(|| CliError::usage("no bisection in progress; `relic bisect start BAD GOOD` first"))
 }
 
-fn save(repo: &Repo, b: &Bisect) -> CliResult<()> {
-    let text = serde_json::to_vec_pretty(b).map_err(|e| CliError::internal(e.into()))?;
-    relic::io::atomic_write(&state_path(repo), |w| w.write_all(&text))?;
+/// Saves the bisection and moves HEAD to the next commit to test, in one operation that
+/// `relic undo` passes over.
+fn save(env: &Env, repo: &Repo, b: &Bisect, head: Option<CommitId>) -> CliResult<()> {
+    let mut tx = repo.begin(&env.context()?)?;
+    tx.set_transient();
+    tx.set_bisect(Some(b))?;
+    if let Some(id) = head {
+        tx.set_ref(HEAD, Some(RefTarget::Commit(id)))?;
+    }
+    tx.commit()?;
     Ok(())
 }
 
 fn checkout(env: &Env, repo: &Repo, id: CommitId) -> CliResult<()> {
-    let old = repo.read_ref(HEAD)?;
-    repo.transact(
-        &[RefChange { name: HEAD.into(), expected: old, new: Some(RefTarget::Commit(id)) }],
-        &env.context()?,
-    )?;
+    let mut tx = repo.begin(&env.context()?)?;
+    tx.set_transient();
+    tx.set_ref(HEAD, Some(RefTarget::Commit(id)))?;
+    tx.commit()?;
     Ok(())
 }
 
-/// Moves to the next commit to test, or reports the first bad one.
+/// Saves the bisection and moves to the next commit to test, or reports the first bad one.
 fn advance(env: &Env, repo: &Repo, b: &Bisect) -> CliResult<Option<CommitId>> {
-    match b.next() {
+    let next = b.next();
+    save(env, repo, b, if let Next::Test(id) = &next { Some(*id) } else { None })?;
+    match next {
         Next::Test(id) => {
-            checkout(env, repo, id)?;
             let c = repo.commit(&id)?;
             out!(
                 "testing {} {} ({} steps between good and bad)",
@@ -107,13 +108,12 @@ pub fn run(env: &Env, cmd: BisectCommand) -> CliResult<ExitCode> {
     match cmd {
         BisectCommand::Start { bad, good } => {
             refuse_during_merge(&repo)?;
-            if state_path(&repo).exists() {
+            if repo.bisection()?.is_some() {
                 return Err(CliError::usage("a bisection is in progress; `relic bisect reset` first"));
             }
             let (bad, good) = (repo.resolve(&bad)?, repo.resolve(&good)?);
             let original = repo.read_ref(HEAD)?.ok_or_else(|| CliError::usage("HEAD is missing"))?;
             let b = Bisect::start(repo.store(), bad, good, original)?.map_err(CliError::usage)?;
-            save(&repo, &b)?;
             advance(env, &repo, &b)?;
         }
         BisectCommand::Good | BisectCommand::Bad | BisectCommand::Skip => {
@@ -125,17 +125,15 @@ pub fn run(env: &Env, cmd: BisectCommand) -> CliResult<ExitCode> {
             };
             let head = repo.head()?.commit();
             b.mark(head, verdict).map_err(CliError::usage)?;
-            save(&repo, &b)?;
             advance(env, &repo, &b)?;
         }
         BisectCommand::Reset => {
             let b = load(&repo)?;
-            let old = repo.read_ref(HEAD)?;
-            repo.transact(
-                &[RefChange { name: HEAD.into(), expected: old, new: Some(b.original.clone()) }],
-                &env.context()?,
-            )?;
-            std::fs::remove_file(state_path(&repo))?;
+            let mut tx = repo.begin(&env.context()?)?;
+            tx.set_transient();
+            tx.set_ref(HEAD, Some(b.original.clone()))?;
+            tx.set_bisect(None)?;
+            tx.commit()?;
             env.note("bisection ended; HEAD is back where it was");
         }
         BisectCommand::Log => {
@@ -209,7 +207,7 @@ fn run_auto(env: &Env, repo: &Repo, args: RunArgs) -> CliResult<ExitCode> {
             c.message.lines().next().unwrap_or("")
         );
         b.mark(id, verdict).map_err(CliError::usage)?;
-        save(repo, &b)?;
+        save(env, repo, &b, None)?;
     }
     env.note(format!("{evaluations} evaluation(s) for {} steps (at most {bound} needed)", b.steps()));
     advance(env, repo, &b)?;

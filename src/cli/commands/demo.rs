@@ -77,7 +77,14 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
         args.seed,
         r.ground_truth.missing_pieces
     ));
-    let sub = Env { cwd: dir.clone(), json: false, quiet: env.quiet, command_line: env.command_line.clone() };
+    let sub = Env {
+        cwd: dir.clone(),
+        json: false,
+        quiet: env.quiet,
+        command_line: env.command_line.clone(),
+        writes: env.writes,
+        failpoints: env.failpoints.clone(),
+    };
     let init = super::init::InitArgs {
         mesh: PathBuf::from("rib.stl"),
         name: Some(format!("synthetic rib (seed {})", args.seed)),
@@ -121,7 +128,14 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
     };
     let rig_text = serde_json::to_vec_pretty(&rig_file).map_err(|e| CliError::internal(e.into()))?;
     atomic_write(&dir.join("rig.json"), |w| w.write_all(&rig_text))?;
-    let quiet = Env { cwd: dir.clone(), json: true, quiet: true, command_line: env.command_line.clone() };
+    let quiet = Env {
+        cwd: dir.clone(),
+        json: true,
+        quiet: true,
+        command_line: env.command_line.clone(),
+        writes: env.writes,
+        failpoints: env.failpoints.clone(),
+    };
     let (_, state) = super::retro::head_state(&repo)?;
     let (id, state) = super::retro::import_rig(
         &quiet,

@@ -194,7 +194,7 @@ pub fn reset(env: &Env, args: ResetArgs) -> CliResult<ExitCode> {
 
 /// Refuses to move refs while a merge waits for its conflicts to be resolved.
 pub fn refuse_during_merge(repo: &Repo) -> CliResult<()> {
-    if repo.dot_dir().join("MERGE").exists() {
+    if repo.pending_merge()?.is_some() {
         return Err(CliError::usage(
             "a merge is in progress: resolve its conflicts (`relic status`, `relic resolve`) or `relic merge --abort`",
         ));
@@ -242,6 +242,12 @@ pub fn revert(env: &Env, args: RevertArgs) -> CliResult<ExitCode> {
 /// Runs `relic undo`: takes back the newest command that moved refs and is not taken back yet.
 pub fn undo(env: &Env) -> CliResult<ExitCode> {
     let repo = env.repo()?;
+    refuse_during_merge(&repo)?;
+    if repo.bisection()?.is_some() {
+        return Err(CliError::usage(
+            "a bisection is in progress: `relic bisect reset` first (undo never walks through its moves)",
+        ));
+    }
     let (entry_id, entry) = relic::history::undo::last_undoable(&repo)?
         .ok_or_else(|| CliError::usage("nothing to undo: the operation log holds no command to take back"))?;
     if entry.updates.iter().any(|u| u.old.is_none() && u.name == HEAD) {

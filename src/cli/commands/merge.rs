@@ -45,25 +45,20 @@ pub struct ResolveArgs {
     pub value: Option<String>,
 }
 
-fn pending_path(repo: &Repo) -> std::path::PathBuf {
-    repo.dot_dir().join("MERGE")
-}
-
 /// Reads the merge in progress, if any.
 pub fn read_pending(repo: &Repo) -> CliResult<Option<Pending>> {
-    let path = pending_path(repo);
-    match std::fs::read_to_string(&path) {
-        Ok(t) => serde_json::from_str(&t).map(Some).map_err(|e| {
-            CliError::internal(anyhow::anyhow!("{}: unreadable merge state: {e}", path.display()))
-        }),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(e.into()),
-    }
+    Ok(repo.pending_merge()?)
 }
 
-fn write_pending(repo: &Repo, p: &Pending) -> CliResult<()> {
-    let text = serde_json::to_vec_pretty(p).map_err(|e| CliError::internal(e.into()))?;
-    relic::io::atomic_write(&pending_path(repo), |w| w.write_all(&text))?;
+/// Refuses to finish a merge anywhere but on the commit it started from.
+fn check_ours(head: &Head, p: &Pending) -> CliResult<()> {
+    if head.commit() != p.ours {
+        return Err(CliError::usage(format!(
+            "HEAD is at {}, but the merge in progress started on {}; `relic merge --abort` and merge again",
+            head.commit().0.short(12),
+            p.ours.0.short(12)
+        )));
+    }
     Ok(())
 }
 
@@ -82,8 +77,12 @@ fn finish(env: &Env, repo: &Repo, p: &Pending) -> CliResult<()> {
         base: p.base,
         resolved: p.resolved.clone(),
     });
-    let id = repo.record_merge(op, &state, &p.message, &env.context()?, p.theirs)?;
-    let _ = std::fs::remove_file(pending_path(repo));
+    // One operation: the merge commit, the branch's move and the end of the merge state.
+    let mut tx = repo.begin(&env.context()?)?;
+    check_ours(&tx.head()?, p)?;
+    let id = tx.record(op, &state, &p.message, Some(p.theirs))?;
+    tx.set_merge(None)?;
+    tx.commit()?;
     out!("{} merged {} (base {})", id.0.short(12), p.theirs.0.short(12), p.base.0.short(12));
     Ok(())
 }
@@ -95,7 +94,9 @@ pub fn run(env: &Env, args: MergeArgs) -> CliResult<ExitCode> {
         if read_pending(&repo)?.is_none() {
             return Err(CliError::usage("no merge in progress"));
         }
-        std::fs::remove_file(pending_path(&repo))?;
+        let mut tx = repo.begin(&env.context()?)?;
+        tx.set_merge(None)?;
+        tx.commit()?;
         env.note("merge aborted; the branch is as it was");
         return Ok(ExitCode::SUCCESS);
     }
@@ -137,7 +138,9 @@ pub fn run(env: &Env, args: MergeArgs) -> CliResult<ExitCode> {
         finish(env, &repo, &pending)?;
         return Ok(ExitCode::SUCCESS);
     }
-    write_pending(&repo, &pending)?;
+    let mut tx = repo.begin(&env.context()?)?;
+    tx.set_merge(Some(&pending))?;
+    tx.commit()?;
     out!("merge of {branch} stopped on {} conflict(s):", pending.conflicts.len());
     print_conflicts(&pending)?;
     out!("resolve each with `relic resolve PATH --ours|--theirs|--base|--value V`, or `relic merge --abort`");
@@ -148,6 +151,7 @@ pub fn run(env: &Env, args: MergeArgs) -> CliResult<ExitCode> {
 pub fn resolve(env: &Env, args: ResolveArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     let mut p = read_pending(&repo)?.ok_or_else(|| CliError::usage("no merge in progress"))?;
+    check_ours(&repo.head()?, &p)?;
     let choice = if args.ours {
         Choice::Ours
     } else if args.theirs {
@@ -167,7 +171,9 @@ pub fn resolve(env: &Env, args: ResolveArgs) -> CliResult<ExitCode> {
     if p.conflicts.is_empty() {
         finish(env, &repo, &p)?;
     } else {
-        write_pending(&repo, &p)?;
+        let mut tx = repo.begin(&env.context()?)?;
+        tx.set_merge(Some(&p))?;
+        tx.commit()?;
         out!("{} conflict(s) left:", p.conflicts.len());
         print_conflicts(&p)?;
     }

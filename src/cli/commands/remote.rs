@@ -114,13 +114,13 @@ pub fn remote(env: &Env, args: RemoteArgs) -> CliResult<ExitCode> {
                 return Err(CliError::usage(format!("a remote named {name:?} exists")));
             }
             r.insert(name, url);
-            repo.set_remotes(&r)?;
+            repo.set_remotes(&r, &env.context()?)?;
         }
         Some(RemoteCommand::Remove { name }) => {
             if r.remove(&name).is_none() {
                 return Err(CliError::usage(format!("no remote named {name:?}")));
             }
-            repo.set_remotes(&r)?;
+            repo.set_remotes(&r, &env.context()?)?;
         }
         None => {
             for (name, url) in &r {
@@ -275,7 +275,7 @@ pub fn clone(env: &Env, args: CloneArgs) -> CliResult<ExitCode> {
         made_repo = true;
         let mut r = BTreeMap::new();
         r.insert("origin".to_string(), url.clone());
-        repo.set_remotes(&r)?;
+        repo.set_remotes(&r, &env.context()?)?;
         let heads = fetch_into(env, &repo, "origin", &url, args.no_verify)?;
         let (branch, id) = heads
             .iter()
