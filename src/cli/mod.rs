@@ -296,6 +296,7 @@ pub fn main() -> ExitCode {
             | Command::Oplog
             | Command::Diff(_)
             | Command::Blame(_)
+            | Command::Report(_)
     );
     let env = Env { cwd, json: cli.json, quiet: cli.quiet, command_line, writes, failpoints };
     match run(&env, cli.command) {
