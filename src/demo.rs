@@ -510,7 +510,8 @@ pub fn rib_steps(truth: &GroundTruth) -> Vec<DemoStep> {
         let translate = [h1[0] - h0[0], h1[1] - h0[1], h1[2] - h0[2]];
         let rot = mul(&after, &invert(&before));
         let tr = rot[0][0] + rot[1][1] + rot[2][2];
-        let angle = ((tr - 1.0) / 2.0).clamp(-1.0, 1.0).acos();
+        // libm, pinned in Cargo.toml, not the platform's acos: the angle goes into a recorded step.
+        let angle = libm::acos(((tr - 1.0) / 2.0).clamp(-1.0, 1.0));
         let rotate = (angle > 1e-9).then(|| {
             let v = [rot[2][1] - rot[1][2], rot[0][2] - rot[2][0], rot[1][0] - rot[0][1]];
             (normalize(v), angle.to_degrees())

@@ -37,10 +37,11 @@ impl CliError {
 
     /// Prints the error on stderr and returns its exit code; a closed stdout is success.
     pub fn report(self) -> ExitCode {
-        if let Some(io) = self.error.downcast_ref::<std::io::Error>() {
-            if io.kind() == std::io::ErrorKind::BrokenPipe {
-                return ExitCode::SUCCESS;
-            }
+        let broken_pipe = self.error.chain().any(|e| {
+            e.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+        });
+        if broken_pipe {
+            return ExitCode::SUCCESS;
         }
         let _ = writeln!(std::io::stderr(), "error: {:#}", self.error);
         ExitCode::from(self.code)

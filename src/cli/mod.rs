@@ -186,7 +186,9 @@ impl Env {
     /// Writes `value` as pretty JSON on stdout.
     pub fn print_json<T: serde::Serialize>(&self, value: &T) -> CliResult<()> {
         let mut out = std::io::stdout().lock();
-        serde_json::to_writer_pretty(&mut out, value).map_err(|e| CliError::internal(e.into()))?;
+        serde_json::to_writer_pretty(&mut out, value).map_err(|e| {
+            if e.is_io() { CliError::from(std::io::Error::from(e)) } else { CliError::internal(e.into()) }
+        })?;
         writeln!(out)?;
         Ok(())
     }

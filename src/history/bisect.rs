@@ -150,13 +150,11 @@ pub fn parse_check(s: &str) -> Result<Check, String> {
     })
 }
 
-/// Evaluates a predicate on a result; `reference` is the mesh of a Hausdorff check.
-pub fn is_bad(check: &Check, base: &Mesh, result: &Mesh, reference: Option<&Mesh>) -> bool {
+/// Evaluates a predicate on a traced result; `reference` is the mesh of a Hausdorff check.
+pub fn is_bad(check: &Check, traced: &crate::ops::Traced, reference: Option<&Mesh>) -> bool {
+    let (base, result) = (&traced.base, &traced.result);
     match check {
-        Check::Tension(x) => {
-            result.vertex_count() == base.vertex_count()
-                && crate::mesh::tension::tension(base, result).1.max_ratio > *x
-        }
+        Check::Tension(x) => traced.tension().1.max_ratio > *x,
         Check::Hausdorff(_, mm) => {
             reference.is_some_and(|r| crate::history::diff::surface_distances(r, result).0 > *mm)
         }

@@ -57,3 +57,35 @@ pub fn first_parents(store: &dyn ObjectStore, start: CommitId) -> StoreResult<Ve
     }
     Ok(out)
 }
+
+/// The commits reachable from `from` but from none of `kept` (the branches and tags), newest
+/// first: what leaving a detached HEAD at `from` would leave behind.
+pub fn left_behind(
+    store: &dyn ObjectStore,
+    from: CommitId,
+    kept: &[CommitId],
+) -> StoreResult<Vec<(CommitId, Commit)>> {
+    let mut reachable: BTreeSet<CommitId> = BTreeSet::new();
+    let mut stack: Vec<CommitId> = kept.to_vec();
+    while let Some(id) = stack.pop() {
+        if reachable.insert(id) {
+            stack.extend(read_commit(store, &id)?.parents);
+        }
+    }
+    if reachable.contains(&from) {
+        return Ok(vec![]);
+    }
+    let mut out = Vec::new();
+    let mut seen: BTreeSet<CommitId> = BTreeSet::new();
+    let mut stack = vec![from];
+    while let Some(id) = stack.pop() {
+        if reachable.contains(&id) || !seen.insert(id) {
+            continue;
+        }
+        let c = read_commit(store, &id)?;
+        stack.extend(c.parents.iter().copied());
+        out.push((id, c));
+    }
+    out.sort_by_key(|(id, c)| (std::cmp::Reverse(c.time.seconds), *id));
+    Ok(out)
+}

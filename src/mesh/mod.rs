@@ -173,6 +173,29 @@ impl Mesh {
         }
         next as usize == self.positions.len()
     }
+
+    /// The mesh an STL export of this one reads back as: STL stores only triangle corners, so
+    /// unused vertices vanish and vertices at bit-identical positions weld into one (in
+    /// first-use order, as relic's STL reader does).
+    pub fn stl_round_trip(&self) -> Mesh {
+        let mut index: std::collections::HashMap<[u32; 3], u32> = std::collections::HashMap::new();
+        let mut positions: Vec<Position> = Vec::new();
+        let triangles = self
+            .triangles
+            .iter()
+            .map(|t| {
+                t.map(|i| {
+                    let p = self.positions[i as usize];
+                    *index.entry(p.map(f32::to_bits)).or_insert_with(|| {
+                        positions.push(p);
+                        (positions.len() - 1) as u32
+                    })
+                })
+            })
+            .collect();
+        // Positions and indices come from a valid mesh, so the invariants hold.
+        Mesh { positions, triangles }
+    }
 }
 
 /// A vertex farther than this from its delineated position counts as moved (mm): above the

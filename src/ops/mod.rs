@@ -1,7 +1,8 @@
 //! Operations: the recorded steps, as plain data, and the evaluation of a state.
 //!
 //! **Invariant:** evaluation is a pure function of the stored objects and uses only
-//! addition, subtraction, multiplication, division and square root in a fixed order (DESIGN.md section 3); any transcendental value an operation
+//! addition, subtraction, multiplication, division and square root in a fixed order
+//! (docs/cli.md, "Determinism"); any transcendental value an operation
 //! needs is computed when it is recorded and stored in it.
 
 pub mod recon;
@@ -139,11 +140,11 @@ impl Operation {
                 format!("weights import: {} ({} groups, {} entries)", w.source, w.groups, w.entries)
             }
             Operation::WeightsAuto(w) => format!(
-                "weights auto: {} components to {} segments, blend {} mm ({} vertices blended)",
-                w.components,
-                w.vertices_per_segment.len(),
+                "weights auto: {} to {}, blend {} mm ({} blended)",
+                plural(w.components, "component"),
+                plural(w.vertices_per_segment.len() as u64, "segment"),
                 w.blend_mm,
-                w.blended_vertices
+                plural(w.blended_vertices, "vertex"),
             ),
             Operation::Pose(p) => {
                 format!("pose: {}", p.changes.iter().map(|c| c.describe()).collect::<Vec<_>>().join("; "))
@@ -174,8 +175,11 @@ impl Operation {
                 s.moved_vertices
             ),
             Operation::RemoveIslands(r) => format!(
-                "remove-islands (< {} triangles): {} components, {} triangles, {} vertices removed",
-                r.min_triangles, r.removed_components, r.removed_triangles, r.removed_vertices
+                "remove-islands (< {} triangles): {}, {}, {} removed",
+                r.min_triangles,
+                plural(r.removed_components, "component"),
+                plural(r.removed_triangles, "triangle"),
+                plural(r.removed_vertices, "vertex")
             ),
             Operation::Reflect(r) => format!(
                 "reflect about {}{}",
@@ -198,6 +202,15 @@ impl Operation {
     }
 }
 
+/// `n` and the noun, in the plural unless `n` is 1 ("1 component", "2 vertices").
+pub fn plural(n: u64, noun: &str) -> String {
+    match (n, noun) {
+        (1, _) => format!("1 {noun}"),
+        (_, "vertex") => format!("{n} vertices"),
+        _ => format!("{n} {noun}s"),
+    }
+}
+
 /// Evaluates `state`: the reconstruction stack applied to the armature-deformed base mesh.
 pub fn evaluate(store: &dyn ObjectStore, state: &State) -> StoreResult<Mesh> {
     let base = store::read_mesh(store, &state.base)?;
@@ -205,15 +218,32 @@ pub fn evaluate(store: &dyn ObjectStore, state: &State) -> StoreResult<Mesh> {
     recon::apply_stack(store, &state.recon, deformed, None)
 }
 
-/// Evaluates `state` and says where every vertex of the result comes from; also returns the
-/// base mesh.
-pub fn evaluate_with_provenance(
-    store: &dyn ObjectStore,
-    state: &State,
-) -> StoreResult<(Mesh, Vec<recon::Provenance>, Mesh)> {
+/// A result with its lineage: where each vertex comes from and which delineated vertex it
+/// descends from, and the delineated (base) mesh.
+#[derive(Debug, Clone)]
+pub struct Traced {
+    /// The result mesh.
+    pub result: Mesh,
+    /// Per vertex of the result: provenance and origin.
+    pub lineage: recon::Lineage,
+    /// The delineated mesh.
+    pub base: Mesh,
+}
+
+impl Traced {
+    /// The tension map against the delineated mesh: per vertex of the result the mean edge
+    /// ratio of its descended edges (`None` for added vertices), and the statistics.
+    pub fn tension(&self) -> (Vec<Option<f64>>, crate::mesh::tension::TensionStats) {
+        crate::mesh::tension::tension_by_origin(&self.base, &self.result, &self.lineage.origin)
+    }
+}
+
+/// Evaluates `state` and traces every vertex of the result back: its provenance and the
+/// delineated vertex it descends from.
+pub fn evaluate_traced(store: &dyn ObjectStore, state: &State) -> StoreResult<Traced> {
     let base = store::read_mesh(store, &state.base)?;
     let deformed = deform(store, state, base.clone())?;
-    let mut prov: Vec<recon::Provenance> = base
+    let prov: Vec<recon::Provenance> = base
         .positions()
         .iter()
         .zip(deformed.positions())
@@ -223,8 +253,19 @@ pub fn evaluate_with_provenance(
             if d2 > t * t { recon::Provenance::Moved } else { recon::Provenance::Original }
         })
         .collect();
-    let result = recon::apply_stack(store, &state.recon, deformed, Some(&mut prov))?;
-    Ok((result, prov, base))
+    let mut lineage = recon::Lineage::identity(prov);
+    let result = recon::apply_stack(store, &state.recon, deformed, Some(&mut lineage))?;
+    Ok(Traced { result, lineage, base })
+}
+
+/// Evaluates `state` and says where every vertex of the result comes from; also returns the
+/// base mesh.
+pub fn evaluate_with_provenance(
+    store: &dyn ObjectStore,
+    state: &State,
+) -> StoreResult<(Mesh, Vec<recon::Provenance>, Mesh)> {
+    let t = evaluate_traced(store, state)?;
+    Ok((t.result, t.lineage.provenance, t.base))
 }
 
 /// Evaluates many states, reading each base mesh and building each weight table once (a

@@ -24,6 +24,27 @@ pub enum Provenance {
     Reconstructed,
 }
 
+/// No origin: a vertex added by reconstruction, not descended from the delineated mesh.
+pub const NO_ORIGIN: u32 = u32::MAX;
+
+/// Per-vertex lineage of a result: where each vertex comes from, and which vertex of the
+/// delineated mesh it descends from ([`NO_ORIGIN`] for added vertices).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Lineage {
+    /// Original, moved or reconstructed.
+    pub provenance: Vec<Provenance>,
+    /// The delineated vertex each vertex descends from, or [`NO_ORIGIN`].
+    pub origin: Vec<u32>,
+}
+
+impl Lineage {
+    /// The lineage of the delineated mesh itself: every vertex its own origin.
+    pub fn identity(provenance: Vec<Provenance>) -> Self {
+        let origin = (0..provenance.len() as u32).collect();
+        Lineage { provenance, origin }
+    }
+}
+
 /// What kind of reconstruction a step is, as the user calls it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "kebab-case")]
@@ -232,13 +253,21 @@ fn moved_beyond_tolerance(a: Position, b: Position) -> bool {
     (0..3).map(|k| (f64::from(a[k]) - f64::from(b[k])).powi(2)).sum::<f64>() > t * t
 }
 
-/// Applies one step to `mesh`, updating per-vertex provenance when given.
+/// Applies one step to `mesh`, updating the per-vertex lineage when given.
+///
+/// Copied and anchored vertices keep the origin of the vertex they come from; when several
+/// vertices of a remesh come from the same one, the copy keeps the origin (else the anchor with
+/// the smallest offset, then the lowest index) and the others count as added.
 pub fn apply(
     store: &dyn ObjectStore,
     step: &ReconStep,
     mesh: Mesh,
-    prov: Option<&mut Vec<Provenance>>,
+    lineage: Option<&mut Lineage>,
 ) -> StoreResult<Mesh> {
+    let (prov, origin) = match lineage {
+        Some(l) => (Some(&mut l.provenance), Some(&mut l.origin)),
+        None => (None, None),
+    };
     let n = mesh.vertex_count();
     match &step.data {
         ReconData::Displace { count, offsets, pinned_count, pinned } => {
@@ -286,6 +315,9 @@ pub fn apply(
             let mut filled = vec![false; m];
             let mut new_prov = vec![Provenance::Original; m];
             let old_prov = prov.as_ref().map(|p| p.as_slice());
+            // Per new vertex, the previous vertex it comes from and how far it is from it (0 for
+            // a copy); which claim on an origin wins is decided after all are known.
+            let mut from: Vec<(u32, f32)> = vec![(NO_ORIGIN, 0.0); m];
             for &[dst, src, len] in runs {
                 let (d, s, l) = (dst as usize, src as usize, len as usize);
                 if d + l > m || s + l > n {
@@ -296,6 +328,9 @@ pub fn apply(
                 if let Some(op) = old_prov {
                     new_prov[d..d + l].copy_from_slice(&op[s..s + l]);
                 }
+                for k in 0..l {
+                    from[d + k] = ((s + k) as u32, 0.0);
+                }
             }
             for &(dst, src, d) in &anc {
                 let dst = dst as usize;
@@ -305,7 +340,9 @@ pub fn apply(
                 if src == u32::MAX {
                     pos[dst] = d;
                     new_prov[dst] = Provenance::Reconstructed;
+                    from[dst] = (NO_ORIGIN, 0.0);
                 } else {
+                    from[dst] = (src, d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
                     let p = prev[src as usize];
                     pos[dst] = [p[0] + d[0], p[1] + d[1], p[2] + d[2]];
                     new_prov[dst] = if moved_beyond_tolerance(p, pos[dst]) {
@@ -321,6 +358,9 @@ pub fn apply(
             }
             if let Some(p) = prov {
                 *p = new_prov;
+            }
+            if let Some(o) = origin {
+                *o = remesh_origins(&from, o, n);
             }
             Mesh::new(pos, tris).map_err(|e| corrupt(format!("a remesh gives {e}")))
         }
@@ -341,6 +381,28 @@ pub fn apply(
     }
 }
 
+/// The origins after a remesh: each previous vertex's origin goes to the one new vertex that
+/// comes from it most closely (a copy, else the smallest offset, then the lowest index).
+fn remesh_origins(from: &[(u32, f32)], old_origin: &[u32], n: usize) -> Vec<u32> {
+    let mut winner: Vec<u32> = vec![NO_ORIGIN; n];
+    for (v, &(src, d2)) in from.iter().enumerate() {
+        if src == NO_ORIGIN {
+            continue;
+        }
+        let w = &mut winner[src as usize];
+        if *w == NO_ORIGIN || d2 < from[*w as usize].1 {
+            *w = v as u32;
+        }
+    }
+    let mut out = vec![NO_ORIGIN; from.len()];
+    for (src, &w) in winner.iter().enumerate() {
+        if w != NO_ORIGIN {
+            out[w as usize] = old_origin.get(src).copied().unwrap_or(NO_ORIGIN);
+        }
+    }
+    out
+}
+
 /// `p − 2 (n·p − offset) n`, in `f64`, rounded to `f32`.
 pub fn reflect_point(p: Position, n: [f64; 3], offset: f64) -> Position {
     let q = p.map(f64::from);
@@ -353,10 +415,10 @@ pub fn apply_stack(
     store: &dyn ObjectStore,
     steps: &[ReconStep],
     mut mesh: Mesh,
-    mut prov: Option<&mut Vec<Provenance>>,
+    mut lineage: Option<&mut Lineage>,
 ) -> StoreResult<Mesh> {
     for s in steps {
-        mesh = apply(store, s, mesh, prov.as_deref_mut())?;
+        mesh = apply(store, s, mesh, lineage.as_deref_mut())?;
     }
     Ok(mesh)
 }

@@ -152,8 +152,10 @@ impl PoseChange {
         if let Some(s) = self.scale {
             parts.push(format!("scale {},{},{}", s[0], s[1], s[2]));
         }
-        let space = if self.space == "local" { String::new() } else { format!(" ({})", self.space) };
-        format!("{} {}{space}", self.segment, parts.join(", then "))
+        if parts.len() == 1 && self.scale.is_some() {
+            return format!("{} {}", self.segment, parts.join(""));
+        }
+        format!("{} {} ({} frame)", self.segment, parts.join(", then "), self.space)
     }
 }
 

@@ -79,7 +79,7 @@ pub fn rotation_of(m: &[[f64; 4]; 4]) -> (f64, [f64; 3]) {
         }
     }
     let cos = ((r[0][0] + r[1][1] + r[2][2] - 1.0) / 2.0).clamp(-1.0, 1.0);
-    let angle = cos.acos();
+    let angle = libm::acos(cos);
     let v = [r[2][1] - r[1][2], r[0][2] - r[2][0], r[1][0] - r[0][1]];
     let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
     if angle < 1e-9 {
@@ -146,7 +146,7 @@ pub fn anatomical_words(m: &SegmentMotion, axes: &Axes) -> String {
         let sense = if d >= 0.0 { "counterclockwise" } else { "clockwise" };
         let off = (1.0 - d.abs()).max(0.0);
         let oblique = if off > 0.02 {
-            format!(", axis {:.0}° off it", d.abs().min(1.0).acos().to_degrees())
+            format!(", axis {:.0}° off it", libm::acos(d.abs().min(1.0)).to_degrees())
         } else {
             String::new()
         };

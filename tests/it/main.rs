@@ -6,6 +6,7 @@ mod test_cli;
 mod test_history;
 mod test_hostile;
 mod test_io;
+mod test_newcomer;
 mod test_recon;
 mod test_remote;
 mod test_repo;
@@ -13,6 +14,7 @@ mod test_report;
 mod test_retro;
 mod test_schema;
 mod test_store;
+mod test_tour;
 mod test_txn;
 
 /// Every file in tests/it/ must be a module above, so that none is silently skipped.

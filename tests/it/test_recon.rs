@@ -159,7 +159,12 @@ fn fill_holes_closes_the_craniums_small_loops_and_leaves_the_molars_big_one() {
 
     let env = TestEnv::new();
     init(&env, "real/pongo_molar_enamel_surface.ply");
-    env.run(&["fill-holes", "--max-edges", "727"]).fails(2, "no boundary loop of at most 727 edges");
+    // Nothing to do is success: a message, exit 0, and no commit.
+    let nothing = env.run(&["fill-holes", "--max-edges", "727"]);
+    nothing.ok();
+    assert!(nothing.stderr.contains("no boundary loop of at most 727 edges"), "{}", nothing.stderr);
+    assert!(nothing.stderr.contains("1 larger loop left, of 728 edges"), "{}", nothing.stderr);
+    assert_eq!(json(env.run(&["log", "--json"]).ok()).as_array().expect("log").len(), 1, "nothing committed");
     env.run(&["fill-holes", "--max-edges", "728"]).ok();
     let show = json(env.run(&["show", "--json"]).ok());
     assert_eq!(show["op"]["filled"], serde_json::json!([728]));
@@ -259,9 +264,7 @@ fn bad_reconstruction_input_is_refused() {
         (vec!["smooth", "--factor", "0"], "--factor 0"),
         (vec!["smooth", "--factor", "-0.5"], "--factor -0.5"),
         (vec!["fill-holes", "--max-edges", "0"], "--max-edges 0"),
-        (vec!["fill-holes"], "no boundary loop"),
         (vec!["remove-islands", "--min-triangles", "0"], "--min-triangles 0"),
-        (vec!["remove-islands", "--min-triangles", "10"], "nothing to remove"),
         (vec!["remove-islands", "--min-triangles", "100000"], "remove the whole mesh"),
         (vec!["reflect", "--plane", "W=0"], "--plane"),
         (vec!["reflect", "--plane", "0,0,0,1"], "must not be zero"),
@@ -269,6 +272,16 @@ fn bad_reconstruction_input_is_refused() {
     let before = commits();
     for (args, needle) in cases {
         env.run(&args).fails(2, needle);
+        assert_eq!(commits(), before, "{args:?} recorded a commit");
+    }
+    // Nothing to do is not bad input: exit 0 with a message, and no commit.
+    for (args, needle) in [
+        (vec!["fill-holes"], "nothing to fill"),
+        (vec!["remove-islands", "--min-triangles", "10"], "nothing to remove"),
+    ] {
+        let out = env.run(&args);
+        out.ok();
+        assert!(out.stderr.contains(needle), "{args:?}: {}", out.stderr);
         assert_eq!(commits(), before, "{args:?} recorded a commit");
     }
 }

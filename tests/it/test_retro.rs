@@ -210,7 +210,13 @@ fn show_measures_what_a_step_did() {
     assert!((t[0].as_f64().expect("x") - 0.6).abs() < 1e-5 && t[1].as_f64().expect("y").abs() < 1e-5, "{t}");
     // With an anatomical frame, in the paper's words.
     env.run(&["axes", "--anterior", "+X", "--dorsal", "+Z"]).ok();
-    env.run(&["pose", "seg2", "--rotate", "dorsal:8.2", "--translate", "0,0,-0.6"]).ok();
+    // A named axis never switches --translate to the anatomical frame behind the user's back.
+    env.run(&["pose", "seg2", "--rotate", "dorsal:8.2", "--translate", "0,0,-0.6"])
+        .fails(2, "give --space anatomical");
+    env.run(&["pose", "seg2", "--rotate", "dorsal:8.2", "--translate", "0,0,-0.6", "--space", "anatomical"])
+        .ok();
+    let log = env.run(&["log", "--oneline"]).ok().to_string();
+    assert!(log.contains("(anatomical frame)"), "the step names its frame: {log}");
     let show = json(env.run(&["show", "--json"]).ok());
     let words = show["measurements"][0]["anatomical"].as_str().expect("words");
     assert!(words.starts_with("8.2° counterclockwise about the dorsal-ventral axis"), "{words}");

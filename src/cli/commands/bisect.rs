@@ -167,13 +167,14 @@ fn run_auto(env: &Env, repo: &Repo, args: RunArgs) -> CliResult<ExitCode> {
         evaluations += 1;
         let c = repo.commit(&id)?;
         let state = relic::store::read_state(repo.store(), &c.state)?;
-        let (mesh, _, base) = relic::ops::evaluate_with_provenance(repo.store(), &state)?;
+        let traced = relic::ops::evaluate_traced(repo.store(), &state)?;
+        let mesh = &traced.result;
         let verdict = match &check {
-            Some(ch) => Some(bisect::is_bad(ch, &base, &mesh, reference.as_ref())),
+            Some(ch) => Some(bisect::is_bad(ch, &traced, reference.as_ref())),
             None => {
                 let file = repo.dot_dir().join("bisect-result.ply");
                 relic::io::atomic_write(&file, |w| {
-                    relic::io::write_mesh(w, &mesh, relic::io::Format::Ply, None)
+                    relic::io::write_mesh(w, mesh, relic::io::Format::Ply, None)
                 })?;
                 let argv: Vec<String> =
                     args.command.iter().map(|a| a.replace("{mesh}", &file.display().to_string())).collect();

@@ -186,7 +186,8 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
     // reference), then smooth the rebuilt patches.
     let fill =
         super::recon::FillArgs { max_edges: 16, message: Some("infill the missing edge pieces".into()) };
-    let (id, filled, fill_op) = super::recon::fill_step(&quiet, &repo, &state, &fill)?;
+    let (id, filled, fill_op) = super::recon::fill_step(&quiet, &repo, &state, &fill)?
+        .ok_or_else(|| CliError::internal(anyhow::anyhow!("the demo rib has no hole to fill")))?;
     rows.push(Row { step: "infill (fill-holes)".into(), id, score: score(&repo, &id)? });
     let restored = repo.evaluate(&repo.commit(&id)?.state)?;
     let (pos, tris) = restored.into_parts();
@@ -262,7 +263,7 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
     out!("");
     out!("the repository is {}; try:", dir.display());
     out!("  relic -C {} log --oneline", dir.display());
-    out!("  relic -C {} show HEAD~7", dir.display());
+    out!("  relic -C {} show HEAD~6", dir.display());
     out!("  relic -C {} export -o restored.ply --color provenance", dir.display());
     out!("  relic -C {} verify --all", dir.display());
     Ok(ExitCode::SUCCESS)

@@ -62,7 +62,8 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
     let id = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
     let c = repo.commit(&id)?;
     let state = relic::store::read_state(repo.store(), &c.state)?;
-    let (mesh, prov, base) = relic::ops::evaluate_with_provenance(repo.store(), &state)?;
+    let traced = relic::ops::evaluate_traced(repo.store(), &state)?;
+    let (mesh, prov, base) = (&traced.result, &traced.lineage.provenance, &traced.base);
     if args.color != ColorMode::None && format != Format::Ply {
         return Err(CliError::usage(format!("{}: vertex colours need a .ply file", args.output.display())));
     }
@@ -70,13 +71,17 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
         ColorMode::None => None,
         ColorMode::Provenance => Some(prov.iter().map(|&p| provenance_color(p)).collect()),
         ColorMode::Tension => {
-            if mesh.vertex_count() != base.vertex_count() {
-                return Err(CliError::usage(
-                    "--color tension compares with the delineated mesh's edges, and this result has a new topology",
+            let (per_vertex, st) = traced.tension();
+            if st.covered_vertices < st.vertices {
+                env.note(format!(
+                    "tension covers {} of {} vertices; the {} with no original edge to compare \
+                     (added by reconstruction) are gray",
+                    st.covered_vertices,
+                    st.vertices,
+                    st.vertices - st.covered_vertices
                 ));
             }
-            let (per_vertex, _) = relic::mesh::tension::tension(&base, &mesh);
-            Some(per_vertex.iter().map(|&r| relic::mesh::tension::tension_color(r)).collect())
+            Some(per_vertex.iter().map(|&r| relic::mesh::tension::tension_color_or_gray(r)).collect())
         }
         ColorMode::Weights(seg) => {
             let internal = |e: relic::ops::retro::StepError| CliError::internal(e.into());
@@ -99,6 +104,23 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
         }
     };
     let out = if args.output.is_absolute() { args.output.clone() } else { env.cwd.join(&args.output) };
+    let welded = (format == Format::Stl).then(|| mesh.stl_round_trip());
+    if let Some(w) = welded.as_ref().filter(|w| w.vertex_count() < mesh.vertex_count()) {
+        let used = mesh.vertices_used().iter().filter(|&&u| u).count();
+        if w.vertex_count() < used {
+            let (before, after) = (relic::mesh::stats(mesh).components, relic::mesh::stats(w).components);
+            env.note(format!(
+                "warning: {} of this mesh share their positions bit for bit with others and weld \
+                 in STL, which stores triangle corners only: the STL reads back as {} instead of {}, \
+                 {} instead of {}. Export .ply or .obj to keep them apart.",
+                relic::ops::plural((used - w.vertex_count()) as u64, "vertex"),
+                relic::ops::plural(w.vertex_count() as u64, "vertex"),
+                used,
+                relic::ops::plural(after, "component"),
+                before
+            ));
+        }
+    }
     if format == Format::Stl && !mesh.is_stl_order() {
         env.note(
             "warning: this mesh's vertex order (or an unused vertex) cannot survive STL, which stores \
@@ -106,7 +128,7 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
              .obj to keep it.",
         );
     }
-    relic::io::atomic_write(&out, |w| relic::io::write_mesh(w, &mesh, format, colors.as_deref()))
+    relic::io::atomic_write(&out, |w| relic::io::write_mesh(w, mesh, format, colors.as_deref()))
         .map_err(|e| CliError::input(anyhow::anyhow!("{}: cannot write: {e}", out.display())))?;
     env.note(format!(
         "wrote {} ({} vertices, {} triangles) from {}",

@@ -59,7 +59,7 @@ pub fn run(env: &Env, args: InitArgs) -> CliResult<ExitCode> {
     let c = repo.commit(&id)?;
     if env.json {
         env.print_json(&relic::json::LogEntry::new(id, &c))?;
-    } else {
+    } else if !env.quiet {
         env.note(format!("Initialized relic repository in {}", repo.dot_dir().display()));
         out!("{} {}", id.0.short(12), c.op.summary());
         out!("result {}", c.result);

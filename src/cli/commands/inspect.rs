@@ -196,8 +196,9 @@ pub fn show(env: &Env, args: ShowArgs) -> CliResult<ExitCode> {
     let id = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
     let c = repo.commit(&id)?;
     let state = relic::store::read_state(repo.store(), &c.state)?;
-    let (mesh, prov, base) = relic::ops::evaluate_with_provenance(repo.store(), &state)?;
-    let stats = relic::mesh::stats(&mesh);
+    let traced = relic::ops::evaluate_traced(repo.store(), &state)?;
+    let (mesh, prov) = (&traced.result, &traced.lineage.provenance);
+    let stats = relic::mesh::stats(mesh);
     let internal = |e: relic::ops::retro::StepError| crate::cli::error::CliError::internal(e.into());
     let arm = relic::ops::retro::armature(repo.store(), &state).map_err(internal)?;
     let parent_arm = match c.parents.first() {
@@ -217,9 +218,7 @@ pub fn show(env: &Env, args: ShowArgs) -> CliResult<ExitCode> {
         }
     }
     let count = |p: relic::ops::recon::Provenance| prov.iter().filter(|&&x| x == p).count() as u64;
-    let same_vertices = mesh.vertex_count() == base.vertex_count();
-    let tension = (same_vertices && (state.weights.is_some() || !state.recon.is_empty()))
-        .then(|| relic::mesh::tension::tension(&base, &mesh).1);
+    let tension = (state.weights.is_some() || !state.recon.is_empty()).then(|| traced.tension().1);
     let segments = arm
         .as_ref()
         .map(|a| {
@@ -268,11 +267,11 @@ pub fn show(env: &Env, args: ShowArgs) -> CliResult<ExitCode> {
     out!("step    {}", c.op.summary());
     out!("result  {}", c.result);
     out!(
-        "mesh    {} vertices ({} used), {} triangles, {} component(s)",
-        s.vertices,
+        "mesh    {} ({} used), {}, {}",
+        relic::ops::plural(s.vertices, "vertex"),
         s.used_vertices,
-        s.triangles,
-        s.components
+        relic::ops::plural(s.triangles, "triangle"),
+        relic::ops::plural(s.components, "component")
     );
     out!(
         "bbox    [{:.3}, {:.3}, {:.3}] .. [{:.3}, {:.3}, {:.3}]  (size {:.3} x {:.3} x {:.3})",
@@ -337,6 +336,16 @@ pub fn show(env: &Env, args: ShowArgs) -> CliResult<ExitCode> {
             t.stretched_edges,
             t.shrunk_edges,
             t.edges
+        );
+        out!(
+            "         the map covers {} of {} vertices{}",
+            t.covered_vertices,
+            t.vertices,
+            if t.covered_vertices < t.vertices {
+                " (the others were added by reconstruction and have no original edge: gray)"
+            } else {
+                ""
+            }
         );
     }
     Ok(ExitCode::SUCCESS)

@@ -185,7 +185,9 @@ pub fn commit_mesh(
 pub fn fill_holes(env: &Env, args: FillArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     let (_, state) = head_state(&repo)?;
-    let (id, _, report) = fill_step(env, &repo, &state, &args)?;
+    let Some((id, _, report)) = fill_step(env, &repo, &state, &args)? else {
+        return Ok(ExitCode::SUCCESS);
+    };
     env.note(format!(
         "filled {} loop(s) with {} triangles; left {} (sizes {:?})",
         report.filled.len(),
@@ -199,25 +201,31 @@ pub fn fill_holes(env: &Env, args: FillArgs) -> CliResult<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Records a fill-holes step on `state`.
+/// Records a fill-holes step on `state`; with no loop to fill, says so and records nothing.
 pub fn fill_step(
     env: &Env,
     repo: &relic::repo::Repo,
     state: &State,
     args: &FillArgs,
-) -> CliResult<(relic::store::CommitId, State, recon::FillHoles)> {
+) -> CliResult<Option<(relic::store::CommitId, State, recon::FillHoles)>> {
     if args.max_edges < 3 {
         return Err(CliError::usage(format!("--max-edges {}: a hole has at least 3 edges", args.max_edges)));
     }
     let cur = current(repo, state)?;
     let (tris, report) = relic::mesh::fill::fill_holes(&cur, args.max_edges);
     if tris.is_empty() {
-        return Err(CliError::usage(format!(
-            "no boundary loop of at most {} edges to fill ({} loops left: sizes {:?})",
-            args.max_edges,
-            report.left.len(),
-            report.left
-        )));
+        env.note(if report.left.is_empty() {
+            "nothing to fill: the result has no boundary loop (it is closed); nothing committed".to_string()
+        } else {
+            format!(
+                "nothing to fill: no boundary loop of at most {} edges (left: {} of {} edges); \
+                 nothing committed",
+                args.max_edges,
+                relic::ops::plural(report.left.len() as u64, "loop"),
+                report.left.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", ")
+            )
+        });
+        return Ok(None);
     }
     let next = push(state, ReconKind::Infill, recon::write_add_triangles(repo.store(), &tris)?);
     let op = recon::FillHoles {
@@ -230,7 +238,7 @@ pub fn fill_step(
         format!("infill: {} holes of at most {} edges", report.filled.len(), args.max_edges)
     });
     let id = record(env, repo, Operation::FillHoles(op.clone()), &next, &msg)?;
-    Ok((id, next, op))
+    Ok(Some((id, next, op)))
 }
 
 /// Parses `--region`: a sphere `X,Y,Z,R` or a file of vertex indices.
@@ -365,10 +373,11 @@ pub fn remove_islands(env: &Env, args: IslandArgs) -> CliResult<ExitCode> {
     let cur = current(&repo, &state)?;
     let (remesh, report) = recon::remove_islands(&cur, args.min_triangles);
     if report.components == 0 {
-        return Err(CliError::usage(format!(
-            "no component has fewer than {} triangles; nothing to remove",
+        env.note(format!(
+            "nothing to remove: no component has fewer than {} triangles; nothing committed",
             args.min_triangles
-        )));
+        ));
+        return Ok(ExitCode::SUCCESS);
     }
     if report.kept_components == 0 {
         return Err(CliError::usage(format!(

@@ -110,10 +110,35 @@ pub fn switch(env: &Env, args: SwitchArgs) -> CliResult<ExitCode> {
         )));
     }
     let old = repo.read_ref(HEAD)?;
+    let behind = match repo.head()? {
+        Head::Detached(c) => {
+            let kept: Vec<_> =
+                repo.list_refs(HEADS)?.into_iter().chain(repo.list_refs(TAGS)?).map(|(_, c)| c).collect();
+            relic::history::walk::left_behind(repo.store(), c, &kept)?
+        }
+        Head::Branch(..) => vec![],
+    };
     repo.transact(
         &[RefChange { name: HEAD.into(), expected: old, new: Some(RefTarget::Symbolic(full)) }],
         &env.context()?,
     )?;
+    if !behind.is_empty() {
+        let mut msg = format!(
+            "warning: you are leaving {} behind, not on any branch or tag:",
+            relic::ops::plural(behind.len() as u64, "commit")
+        );
+        for (id, c) in behind.iter().take(5) {
+            msg.push_str(&format!("\n  {} {}", id.0.short(12), c.message.lines().next().unwrap_or("")));
+        }
+        if behind.len() > 5 {
+            msg.push_str(&format!("\n  … and {} more", behind.len() - 5));
+        }
+        msg.push_str(&format!(
+            "\nto keep them: relic branch NAME {} (or `relic undo` to go back)",
+            behind[0].0.0.short(12)
+        ));
+        env.note(msg);
+    }
     env.note(format!("Switched to branch {}", args.name));
     Ok(ExitCode::SUCCESS)
 }

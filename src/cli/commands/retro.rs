@@ -125,10 +125,11 @@ pub struct PoseArgs {
     pub import: Option<PoseSub>,
     /// The segment to move
     pub segment: Option<String>,
-    /// Translate by X,Y,Z (mm)
+    /// Translate by X,Y,Z (mm, in the frame of --space: the segment's local axes unless given)
     #[arg(long, allow_hyphen_values = true)]
     pub translate: Option<String>,
-    /// Rotate by DEG degrees about AXIS (X, -Y, 0,0.3,1, or dorsal, lateral, … with `relic axes`)
+    /// Rotate by DEG degrees about AXIS: X, -Y or 0,0.3,1 in the frame of --space (local unless
+    /// given), or a named anatomical axis (dorsal, lateral, … with `relic axes`)
     #[arg(long, value_name = "AXIS:DEG", allow_hyphen_values = true)]
     pub rotate: Option<String>,
     /// Rotate by the quaternion W,X,Y,Z
@@ -137,7 +138,8 @@ pub struct PoseArgs {
     /// Scale by S or SX,SY,SZ
     #[arg(long, allow_hyphen_values = true)]
     pub scale: Option<String>,
-    /// The frame the vectors are given in
+    /// The frame of --translate and of a vector --rotate axis [default: local]. A named axis is
+    /// anatomical; it is never taken as a reason to read --translate in another frame
     #[arg(long, value_enum)]
     pub space: Option<SpaceArg>,
     /// Commit message
@@ -463,6 +465,13 @@ pub fn pose(env: &Env, args: PoseArgs) -> CliResult<ExitCode> {
     let rotate = args.rotate.as_deref().map(parse_rotate).transpose()?;
     if let Some((ref given, _, _, Some(implied))) = rotate {
         match space {
+            None if args.translate.is_some() => {
+                return Err(CliError::usage(format!(
+                    "--rotate {given} names an anatomical axis, but --translate would be read in \
+                     the segment's local axes (the default --space); give --space anatomical to read \
+                     both in the anatomical frame, or make the translation a separate step"
+                )));
+            }
             None => space = Some(implied),
             Some(s) if s != implied => {
                 return Err(CliError::usage(format!(
