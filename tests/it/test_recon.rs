@@ -163,7 +163,7 @@ fn fill_holes_closes_the_craniums_small_loops_and_leaves_the_molars_big_one() {
     let nothing = env.run(&["fill-holes", "--max-edges", "727"]);
     nothing.ok();
     assert!(nothing.stderr.contains("no boundary loop of at most 727 edges"), "{}", nothing.stderr);
-    assert!(nothing.stderr.contains("1 larger loop left, of 728 edges"), "{}", nothing.stderr);
+    assert!(nothing.stderr.contains("left: 1 loop of 728 edges"), "{}", nothing.stderr);
     assert_eq!(json(env.run(&["log", "--json"]).ok()).as_array().expect("log").len(), 1, "nothing committed");
     env.run(&["fill-holes", "--max-edges", "728"]).ok();
     let show = json(env.run(&["show", "--json"]).ok());
