@@ -138,6 +138,58 @@ fn signature(c: &Commit) -> RemoteResult<git2::Signature<'static>> {
     Ok(git2::Signature::new(&name, &email, &git2::Time::new(c.time.seconds, c.time.offset_minutes))?)
 }
 
+/// The `relic.json` relic writes for commit `cid`: the exact bytes, so they can be compared.
+fn relic_json(cid: CommitId, c: &Commit) -> RemoteResult<Vec<u8>> {
+    let json = RelicJson {
+        format: "relic-commit".into(),
+        version: 1,
+        id: cid,
+        parents: c.parents.clone(),
+        op: c.op.clone(),
+        state: c.state,
+        result: c.result,
+        author: c.author.to_string(),
+        time: crate::json::format_time(c.time),
+        message: c.message.clone(),
+        relic_version: c.relic_version.clone(),
+    };
+    serde_json::to_vec_pretty(&json).map_err(|e| RemoteError::Refused(e.to_string()))
+}
+
+/// Writes the one git commit relic maps relic commit `cid` to, over the git commits `parents`
+/// (those of `c.parents`, in order), reading objects from `store`. Deterministic: the same
+/// commit, objects and parents always give the same git commit id.
+fn write_git_commit(
+    store: &dyn ObjectStore,
+    git: &git2::Repository,
+    cid: CommitId,
+    c: &Commit,
+    parents: &[git2::Oid],
+    blobs: &mut BTreeMap<ObjectId, (git2::Oid, Vec<ObjectId>)>,
+) -> RemoteResult<git2::Oid> {
+    let mut fans: BTreeMap<String, git2::TreeBuilder> = BTreeMap::new();
+    for (o, blob) in blobs_of(store, git, &cid, blobs)? {
+        let h = o.to_hex();
+        let fan = match fans.entry(h[..2].to_string()) {
+            std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
+            std::collections::btree_map::Entry::Vacant(v) => v.insert(git.treebuilder(None)?),
+        };
+        fan.insert(&h[2..], blob, 0o100644)?;
+    }
+    let mut objects = git.treebuilder(None)?;
+    for (name, fan) in fans {
+        objects.insert(&name, fan.write()?, 0o040000)?;
+    }
+    let mut root = git.treebuilder(None)?;
+    root.insert("relic.json", git.blob(&relic_json(cid, c)?)?, 0o100644)?;
+    root.insert("objects", objects.write()?, 0o040000)?;
+    let tree = git.find_tree(root.write()?)?;
+    let parents: Vec<git2::Commit> = parents.iter().map(|p| git.find_commit(*p)).collect::<Result<_, _>>()?;
+    let sig = signature(c)?;
+    let parent_refs: Vec<&git2::Commit> = parents.iter().collect();
+    Ok(git.commit(None, &sig, &sig, &c.message, &tree, &parent_refs)?)
+}
+
 /// Maps a relic commit (and its ancestors) to git commits in the mapping repository.
 fn map_commit(
     repo: &Repo,
@@ -151,50 +203,17 @@ fn map_commit(
         if map.contains_key(&cid.to_string()) {
             continue;
         }
-        let mut fans: BTreeMap<String, git2::TreeBuilder> = BTreeMap::new();
-        for (o, blob) in blobs_of(repo.store(), git, &cid, &mut blobs)? {
-            let h = o.to_hex();
-            let fan = match fans.entry(h[..2].to_string()) {
-                std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
-                std::collections::btree_map::Entry::Vacant(v) => v.insert(git.treebuilder(None)?),
-            };
-            fan.insert(&h[2..], blob, 0o100644)?;
-        }
-        let mut objects = git.treebuilder(None)?;
-        for (name, fan) in fans {
-            objects.insert(&name, fan.write()?, 0o040000)?;
-        }
-        let json = RelicJson {
-            format: "relic-commit".into(),
-            version: 1,
-            id: cid,
-            parents: c.parents.clone(),
-            op: c.op.clone(),
-            state: c.state,
-            result: c.result,
-            author: c.author.to_string(),
-            time: crate::json::format_time(c.time),
-            message: c.message.clone(),
-            relic_version: c.relic_version.clone(),
-        };
-        let text = serde_json::to_vec_pretty(&json).map_err(|e| RemoteError::Refused(e.to_string()))?;
-        let mut root = git.treebuilder(None)?;
-        root.insert("relic.json", git.blob(&text)?, 0o100644)?;
-        root.insert("objects", objects.write()?, 0o040000)?;
-        let tree = git.find_tree(root.write()?)?;
-        let parents: Vec<git2::Commit> = c
+        let parents: Vec<git2::Oid> = c
             .parents
             .iter()
             .map(|p| {
                 let oid = map
                     .get(&p.to_string())
                     .ok_or_else(|| RemoteError::Refused(format!("parent {p} is not mapped")))?;
-                Ok(git.find_commit(git2::Oid::from_str(oid)?)?)
+                Ok(git2::Oid::from_str(oid)?)
             })
             .collect::<RemoteResult<_>>()?;
-        let sig = signature(&c)?;
-        let parent_refs: Vec<&git2::Commit> = parents.iter().collect();
-        let oid = git.commit(None, &sig, &sig, &c.message, &tree, &parent_refs)?;
+        let oid = write_git_commit(repo.store(), git, cid, &c, &parents, &mut blobs)?;
         map.insert(cid.to_string(), oid.to_string());
     }
     let oid = map.get(&id.to_string()).ok_or_else(|| RemoteError::Refused(format!("{id} is not mapped")))?;
@@ -208,6 +227,27 @@ pub fn git_id(repo: &Repo, id: CommitId) -> RemoteResult<String> {
     let oid = map_commit(repo, &git, &mut map, id)?;
     write_map(repo, &map)?;
     Ok(oid.to_string())
+}
+
+/// The network timeout when none is given: for connecting, and for each read and write.
+pub const DEFAULT_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(60);
+
+/// Sets libgit2's connect and read/write timeouts for every later fetch, push and clone, so a
+/// server that accepts and never answers fails after `timeout` instead of hanging.
+///
+/// # Safety
+/// libgit2 keeps these in process-wide variables without synchronisation: call this before
+/// the process starts any other thread (the CLI does, right after parsing its arguments).
+#[allow(unsafe_code)]
+pub unsafe fn set_network_timeout(timeout: std::time::Duration) -> RemoteResult<()> {
+    let ms = i32::try_from(timeout.as_millis()).unwrap_or(i32::MAX).max(1);
+    // SAFETY: the caller guarantees no other thread exists (see above); the values are plain
+    // integers libgit2 reads when it opens and uses a socket.
+    unsafe {
+        git2::opts::set_server_connect_timeout_in_milliseconds(ms)?;
+        git2::opts::set_server_timeout_in_milliseconds(ms)?;
+    }
+    Ok(())
 }
 
 /// Callbacks with the usual credentials: the ssh agent for ssh, git's credential helpers for
@@ -320,9 +360,238 @@ pub struct Fetched {
     pub oplogs: Vec<(String, Vec<OplogJson>)>,
 }
 
-/// Fetches `url` into the mapping repository under `refs/relic-fetch/*`, checks every object
-/// against its name and (unless `no_verify`) re-evaluates every commit, then writes the objects
-/// into the local store. Refs are left to the caller.
+/// The largest `relic.json` or `oplog.json` read from a remote (pretty JSON of the largest commit).
+const MAX_JSON_BYTES: usize = 4 * (16 << 20);
+
+/// Reads a blob of a fetched tree, refusing it before it is read whole when it is larger than
+/// `limit` or is not a blob.
+fn read_blob_bounded(
+    git: &git2::Repository,
+    oid: git2::Oid,
+    limit: usize,
+    what: &dyn Fn() -> String,
+) -> RemoteResult<Vec<u8>> {
+    let (size, kind) = git.odb()?.read_header(oid)?;
+    if kind != git2::ObjectType::Blob {
+        return Err(RemoteError::Refused(format!("{} is a git {kind}, not a file", what())));
+    }
+    if size > limit {
+        return Err(RemoteError::Refused(format!(
+            "{} holds {size} bytes, more than relic ever writes there ({limit})",
+            what()
+        )));
+    }
+    Ok(git.find_blob(oid)?.content().to_vec())
+}
+
+/// Checks a fetched ref's short name (`heads/B`, `tags/T`, or an operation-log author).
+fn check_remote_ref(name: &str) -> RemoteResult<()> {
+    use crate::history::refs::{RefName, check_component};
+    let checked = if let Some(b) = name.strip_prefix("heads/") {
+        RefName::branch(b).map(|_| ())
+    } else if let Some(t) = name.strip_prefix("tags/") {
+        RefName::tag(t).map(|_| ())
+    } else if let Some(w) = name.strip_prefix("relic/oplog/") {
+        check_component("operation-log", w)
+    } else {
+        return Err(RemoteError::Refused(format!(
+            "the remote offers refs/{name}, which relic does not fetch"
+        )));
+    };
+    checked.map_err(|e| {
+        RemoteError::Refused(format!("the remote offers refs/{name}, a name relic refuses: {e}"))
+    })
+}
+
+/// What a fetch verifies once per git commit and keeps for the commits after it.
+struct Verifier<'a> {
+    repo: &'a Repo,
+    git: &'a git2::Repository,
+    staged: MemStore,
+    /// The relic → git mapping, growing as commits are verified.
+    map: BTreeMap<String, String>,
+    /// git commits known to be exactly what relic writes, with their relic commit.
+    known: BTreeMap<git2::Oid, CommitId>,
+    /// git blobs already checked, with the object they hold.
+    blobs: BTreeMap<git2::Oid, ObjectId>,
+    /// The builder's cache of object blobs.
+    written: BTreeMap<ObjectId, (git2::Oid, Vec<ObjectId>)>,
+    new_commits: Vec<CommitId>,
+}
+
+impl Verifier<'_> {
+    fn overlay(&self) -> Overlay<'_> {
+        Overlay { staged: &self.staged, local: self.repo.store() }
+    }
+
+    /// The git commit relic writes for relic commit `p`, when it is verified or local.
+    fn git_of(&mut self, p: CommitId) -> RemoteResult<Option<git2::Oid>> {
+        if let Some(o) = self.map.get(&p.to_string()) {
+            return Ok(Some(git2::Oid::from_str(o)?));
+        }
+        if self.repo.store().contains(&p.0) {
+            return Ok(Some(map_commit(self.repo, self.git, &mut self.map, p)?));
+        }
+        Ok(None)
+    }
+
+    /// Checks one fetched git commit (its parents are checked already): every blob hashes to
+    /// its name and decodes, the tree holds exactly the objects the commit reaches, and the git
+    /// commit is the one relic writes for it. Returns the relic commit.
+    fn verify(&mut self, gc: &git2::Commit) -> RemoteResult<CommitId> {
+        if let Some(id) = self.known.get(&gc.id()) {
+            return Ok(*id);
+        }
+        let at = gc.id();
+        let refuse = |msg: String| RemoteError::Refused(format!("git commit {at}: {msg}"));
+        let tree = gc.tree()?;
+        let json_entry = tree.get_name("relic.json").ok_or_else(|| refuse("it has no relic.json".into()))?;
+        let json_bytes = read_blob_bounded(self.git, json_entry.id(), MAX_JSON_BYTES, &|| {
+            format!("git commit {at}: relic.json")
+        })?;
+        let rj: RelicJson = serde_json::from_slice(&json_bytes)
+            .map_err(|e| refuse(format!("relic.json is unreadable: {e}")))?;
+        // Every object in the tree: a blob named by its blake3 id that hashes to it and decodes.
+        let objects = tree.get_name("objects").ok_or_else(|| refuse("it has no objects folder".into()))?;
+        let objects = objects
+            .to_object(self.git)?
+            .peel_to_tree()
+            .map_err(|_| refuse("objects is not a folder".into()))?;
+        let mut present: BTreeMap<ObjectId, git2::Oid> = BTreeMap::new();
+        for fan in objects.iter() {
+            let fan_name = fan.name().unwrap_or("").to_string();
+            let fan_tree = fan
+                .to_object(self.git)?
+                .peel_to_tree()
+                .map_err(|_| refuse(format!("objects/{fan_name} is not a folder")))?;
+            for e in fan_tree.iter() {
+                let path = format!("objects/{fan_name}/{}", e.name().unwrap_or(""));
+                let id = ObjectId::from_hex(&format!("{fan_name}{}", e.name().unwrap_or("")))
+                    .filter(|_| fan_name.len() == 2)
+                    .ok_or_else(|| refuse(format!("{path} is not named by an object id")))?;
+                match self.blobs.get(&e.id()) {
+                    Some(known) if *known == id => {}
+                    Some(known) => {
+                        return Err(refuse(format!("{path} holds object {known}, not {id}")));
+                    }
+                    None => {
+                        let bytes = read_blob_bounded(self.git, e.id(), codec::MAX_OBJECT_BYTES, &|| {
+                            format!("git commit {at}: {path}")
+                        })?;
+                        let actual = codec::id_of(&bytes);
+                        if actual != id {
+                            return Err(refuse(format!(
+                                "{path}: object {id} does not hash to its name (its content hashes to {actual})"
+                            )));
+                        }
+                        codec::decode(&bytes)
+                            .map_err(|e| refuse(format!("{path}: object {id} does not decode: {e}")))?;
+                        if !self.repo.store().contains(&id) {
+                            self.staged.write_bytes(&id, &bytes)?;
+                        }
+                        self.blobs.insert(e.id(), id);
+                    }
+                }
+                present.insert(id, e.id());
+            }
+        }
+        if !present.contains_key(&rj.id.0) {
+            return Err(refuse(format!("relic.json names commit {}, which its objects do not hold", rj.id)));
+        }
+        let c = store::read_commit(&self.overlay(), &rj.id).map_err(|e| refuse(format!("{e}")))?;
+        // relic.json must be what relic writes for that commit object.
+        let expected_json = relic_json(rj.id, &c)?;
+        if expected_json != json_bytes {
+            let got: serde_json::Value = serde_json::from_slice(&json_bytes).unwrap_or_default();
+            let want: serde_json::Value = serde_json::from_slice(&expected_json).unwrap_or_default();
+            let mut fields: Vec<String> = Vec::new();
+            if let (Some(g), Some(w)) = (got.as_object(), want.as_object()) {
+                for k in g.keys().chain(w.keys()) {
+                    if g.get(k) != w.get(k) && !fields.contains(k) {
+                        fields.push(k.clone());
+                    }
+                }
+            }
+            return Err(refuse(format!(
+                "relic.json disagrees with commit object {} in {}",
+                rj.id,
+                if fields.is_empty() { "its layout".to_string() } else { fields.join(", ") }
+            )));
+        }
+        // Exactly the objects the commit reaches, no more.
+        let overlay = Overlay { staged: &self.staged, local: self.repo.store() };
+        let expected = blobs_of(&overlay, self.git, &rj.id, &mut self.written).map_err(|e| match e {
+            RemoteError::Store(StoreError::NotFound { id }) => {
+                let h = id.to_hex();
+                refuse(format!("objects/{}/{} is missing (commit {} needs it)", &h[..2], &h[2..], rj.id))
+            }
+            other => refuse(other.to_string()),
+        })?;
+        let path = |o: &ObjectId| {
+            let h = o.to_hex();
+            format!("objects/{}/{}", &h[..2], &h[2..])
+        };
+        if let Some(missing) = expected.keys().find(|o| !present.contains_key(*o)) {
+            return Err(refuse(format!("{} is missing (commit {} needs it)", path(missing), rj.id)));
+        }
+        if let Some(extra) = present.keys().find(|o| !expected.contains_key(*o)) {
+            return Err(refuse(format!("{} is not part of commit {}", path(extra), rj.id)));
+        }
+        // Its parents: present, verified, and exactly the git commits relic writes for them.
+        let mut parents = Vec::with_capacity(c.parents.len());
+        for p in &c.parents {
+            match self.git_of(*p)? {
+                Some(o) => parents.push(o),
+                None => {
+                    return Err(refuse(format!(
+                        "parent {p} of commit {} is missing (neither fetched nor here)",
+                        rj.id
+                    )));
+                }
+            }
+        }
+        let actual_parents: Vec<git2::Oid> = gc.parent_ids().collect();
+        if actual_parents != parents {
+            let list = |v: &[git2::Oid]| v.iter().map(|o| o.to_string()).collect::<Vec<_>>().join(", ");
+            return Err(refuse(format!(
+                "its git parents are [{}], but commit {} has parents [{}] (git [{}])",
+                list(&actual_parents),
+                rj.id,
+                c.parents.iter().map(|p| p.to_string()).collect::<Vec<_>>().join(", "),
+                list(&parents)
+            )));
+        }
+        // Finally the whole commit (tree, author, time, message) must be relic's own.
+        let store = Overlay { staged: &self.staged, local: self.repo.store() };
+        let expected = write_git_commit(&store, self.git, rj.id, &c, &parents, &mut self.written)?;
+        if expected != at {
+            let want = self.git.find_commit(expected)?;
+            let what = if want.tree_id() != tree.id() {
+                "its tree (a file, mode or name under objects/)"
+            } else if want.message_bytes() != gc.message_bytes() {
+                "its message"
+            } else {
+                "its author, committer or time"
+            };
+            return Err(refuse(format!(
+                "it is not the git commit relic writes for commit {} ({expected}): {what} differs",
+                rj.id
+            )));
+        }
+        self.map.insert(rj.id.to_string(), at.to_string());
+        self.known.insert(at, rj.id);
+        self.new_commits.push(rj.id);
+        Ok(rj.id)
+    }
+}
+
+/// Fetches `url` into the mapping repository under `refs/relic-fetch/*` and verifies what came
+/// before anything is written to the local store: ref names are valid, every git commit is
+/// exactly the one relic writes for its relic commit (every blob hashes to its name and
+/// decodes, the tree holds exactly the objects the commit reaches, relic.json, parents, author,
+/// time and message match), every parent is present, the operation logs check out, and
+/// (unless `no_verify`) every new commit re-evaluates to its result hash. Only then are the
+/// objects written. Refs are left to the caller.
 pub fn fetch(
     repo: &Repo,
     url: &str,
@@ -332,11 +601,15 @@ pub fn fetch(
     let git = mapping_repo(repo)?;
     let mut remote = git.remote_anonymous(url)?;
     // What an earlier fetch left is not what this remote holds.
-    for glob in ["refs/relic-fetch/*", "refs/relic-fetch-oplog/*"] {
-        for r in git.references_glob(glob)? {
-            r?.delete()?;
+    let clear = |git: &git2::Repository| -> RemoteResult<()> {
+        for glob in ["refs/relic-fetch/*", "refs/relic-fetch-oplog/*"] {
+            for r in git.references_glob(glob)? {
+                r?.delete()?;
+            }
         }
-    }
+        Ok(())
+    };
+    clear(&git)?;
     let mut opts = git2::FetchOptions::new();
     opts.remote_callbacks(callbacks(progress));
     remote.fetch(
@@ -348,84 +621,71 @@ pub fn fetch(
         Some(&mut opts),
         None,
     )?;
-    let mut oplogs = Vec::new();
-    for r in git.references_glob("refs/relic-fetch-oplog/*")? {
-        let r = r?;
-        let who = r.name().unwrap_or("").trim_start_matches("refs/relic-fetch-oplog/").to_string();
-        oplogs.push((who, check_oplog(&git, &r.peel_to_commit()?)?));
-    }
-    let staged = MemStore::new();
-    let mut map = read_map(repo);
+    drop(remote);
+    let result = verify_fetched(repo, &git, no_verify);
+    clear(&git)?;
+    result
+}
+
+fn verify_fetched(repo: &Repo, git: &git2::Repository, no_verify: bool) -> RemoteResult<Fetched> {
+    // Names first: nothing below depends on a name relic would refuse.
     let mut tips = Vec::new();
-    let mut new_commits: Vec<CommitId> = Vec::new();
-    for reference in git.references_glob("refs/relic-fetch/*")? {
-        let reference = reference?;
-        let name = reference.name().unwrap_or("").trim_start_matches("refs/relic-fetch/").to_string();
-        let commit = reference.peel_to_commit()?;
+    let mut logs = Vec::new();
+    for r in git.references_glob("refs/relic-fetch*")? {
+        let r = r?;
+        let full = r
+            .name()
+            .ok_or_else(|| RemoteError::Refused("the remote offers a ref that is not UTF-8".into()))?;
+        if let Some(n) = full.strip_prefix("refs/relic-fetch/") {
+            check_remote_ref(n)?;
+            tips.push((
+                n.to_string(),
+                r.target().ok_or_else(|| RemoteError::Refused(format!("refs/{n} is symbolic")))?,
+            ));
+        } else if let Some(w) = full.strip_prefix("refs/relic-fetch-oplog/") {
+            check_remote_ref(&format!("relic/oplog/{w}"))?;
+            logs.push((w.to_string(), r.peel_to_commit()?));
+        }
+    }
+    let mut oplogs = Vec::new();
+    for (who, commit) in &logs {
+        oplogs.push((who.clone(), check_oplog(git, commit)?));
+    }
+    let map = read_map(repo);
+    let known = map
+        .iter()
+        .filter(|(r, _)| ObjectId::from_hex(r).is_some_and(|id| repo.store().contains(&id)))
+        .filter_map(|(r, g)| Some((git2::Oid::from_str(g).ok()?, CommitId(ObjectId::from_hex(r)?))))
+        .collect();
+    let mut v = Verifier {
+        repo,
+        git,
+        staged: MemStore::new(),
+        map,
+        known,
+        blobs: BTreeMap::new(),
+        written: BTreeMap::new(),
+        new_commits: Vec::new(),
+    };
+    let mut refs = Vec::new();
+    for (name, tip) in tips {
+        let commit = git
+            .find_object(tip, None)?
+            .peel_to_commit()
+            .map_err(|_| RemoteError::Refused(format!("refs/{name} does not point at a commit")))?;
         let mut walk = git.revwalk()?;
         walk.push(commit.id())?;
         walk.set_sorting(git2::Sort::TOPOLOGICAL | git2::Sort::REVERSE)?;
-        let mut tip_id = None;
         for oid in walk {
             let gc = git.find_commit(oid?)?;
-            let tree = gc.tree()?;
-            let json_entry = tree
-                .get_name("relic.json")
-                .ok_or_else(|| RemoteError::Refused(format!("git commit {} has no relic.json", gc.id())))?;
-            let json_blob = git.find_blob(json_entry.id())?;
-            let rj: RelicJson = serde_json::from_slice(json_blob.content()).map_err(|e| {
-                RemoteError::Refused(format!("git commit {}: relic.json is unreadable: {e}", gc.id()))
-            })?;
-            tip_id = Some(rj.id);
-            if map.contains_key(&rj.id.to_string()) && repo.store().contains(&rj.id.0) {
-                continue;
-            }
-            let objects = tree
-                .get_name("objects")
-                .ok_or_else(|| RemoteError::Refused(format!("git commit {} has no objects", gc.id())))?
-                .to_object(&git)?
-                .peel_to_tree()?;
-            for fan in objects.iter() {
-                let fan_tree = fan.to_object(&git)?.peel_to_tree()?;
-                for e in fan_tree.iter() {
-                    let name = format!("{}{}", fan.name().unwrap_or(""), e.name().unwrap_or(""));
-                    let id = ObjectId::from_hex(&name).ok_or_else(|| {
-                        RemoteError::Refused(format!("git commit {}: {name:?} is not an object id", gc.id()))
-                    })?;
-                    if staged.contains(&id) || repo.store().contains(&id) {
-                        continue;
-                    }
-                    let blob = git.find_blob(e.id())?;
-                    let actual = codec::id_of(blob.content());
-                    if actual != id {
-                        return Err(RemoteError::Refused(format!(
-                            "object {id} does not hash to its name (its content hashes to {actual})"
-                        )));
-                    }
-                    staged.write_bytes(&id, blob.content())?;
-                }
-            }
-            // The commit object must be there and say what relic.json says.
-            let overlay = Overlay { staged: &staged, local: repo.store() };
-            let c = store::read_commit(&overlay, &rj.id)
-                .map_err(|e| RemoteError::Refused(format!("commit {}: {e}", rj.id)))?;
-            if c.parents != rj.parents || c.result != rj.result || c.message != rj.message {
-                return Err(RemoteError::Refused(format!(
-                    "commit {}: relic.json disagrees with the commit object",
-                    rj.id
-                )));
-            }
-            map.insert(rj.id.to_string(), gc.id().to_string());
-            new_commits.push(rj.id);
+            v.verify(&gc)?;
         }
-        if let Some(t) = tip_id {
-            tips.push((name, t));
-        }
+        refs.push((name, v.verify(&commit)?));
     }
-    let overlay = Overlay { staged: &staged, local: repo.store() };
+    let overlay = v.overlay();
     if !no_verify {
         let mut ev = crate::ops::Evaluator::new(&overlay);
-        for id in &new_commits {
+        for id in &v.new_commits {
             let c = store::read_commit(&overlay, id)?;
             let state = store::read_state(&overlay, &c.state)
                 .map_err(|e| RemoteError::Refused(format!("commit {id}: {e}")))?;
@@ -439,13 +699,13 @@ pub fn fetch(
             }
         }
     }
-    let ids = staged.list()?;
+    let ids = v.staged.list()?;
     for id in &ids {
-        let bytes = staged.read_bytes(id)?;
+        let bytes = v.staged.read_bytes(id)?;
         repo.store().write_bytes(id, &bytes)?;
     }
-    write_map(repo, &map)?;
-    Ok(Fetched { refs: tips, commits: new_commits.len(), objects: ids.len(), oplogs })
+    write_map(repo, &v.map)?;
+    Ok(Fetched { refs, commits: v.new_commits.len(), objects: ids.len(), oplogs })
 }
 
 /// Reads staged objects first, then the local store.
@@ -573,7 +833,8 @@ fn check_oplog(git: &git2::Repository, commit: &git2::Commit) -> RemoteResult<Ve
     let json = tree
         .get_name("oplog.json")
         .ok_or_else(|| RemoteError::Refused("an operation log without oplog.json".into()))?;
-    let entries: Vec<OplogJson> = serde_json::from_slice(git.find_blob(json.id())?.content())
+    let text = read_blob_bounded(git, json.id(), MAX_JSON_BYTES, &|| "oplog.json".to_string())?;
+    let entries: Vec<OplogJson> = serde_json::from_slice(&text)
         .map_err(|e| RemoteError::Refused(format!("oplog.json is unreadable: {e}")))?;
     let objects = tree
         .get_name("objects")
@@ -588,7 +849,9 @@ fn check_oplog(git: &git2::Repository, commit: &git2::Commit) -> RemoteResult<Ve
         let blob = fan
             .get_name(&h[2..])
             .ok_or_else(|| RemoteError::Refused(format!("operation-log entry {h} is missing")))?;
-        let bytes = git.find_blob(blob.id())?.content().to_vec();
+        let bytes = read_blob_bounded(git, blob.id(), codec::MAX_OBJECT_BYTES, &|| {
+            format!("operation-log entry {h}")
+        })?;
         if codec::id_of(&bytes) != e.id.0 {
             return Err(RemoteError::Refused(format!("operation-log entry {h} does not hash to its name")));
         }

@@ -206,3 +206,258 @@ fn a_rig_of_100000_unparented_segments_imports_in_linear_time() {
     // leaves room for a loaded machine and the unoptimised test build).
     assert!(took < Duration::from_secs(20), "took {took:?}");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Hostile remotes: a history pushed to a bare repository, then rewritten there as an attacker
+// would; every fetch and clone of the forgery is refused, naming the git commit and the path,
+// and leaves the local repository exactly as it was.
+
+fn git(args: &[&str]) -> String {
+    let out = std::process::Command::new("git").args(args).output().expect("git");
+    assert!(out.status.success(), "git {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// A rigged rib with two pose steps in `a`, pushed to `bare`, cloned to `b`, then one more step
+/// pushed: `b` is one commit behind. Returns the good tip's git id.
+fn shared_history(env: &TestEnv) -> (std::path::PathBuf, std::path::PathBuf, std::path::PathBuf, git2::Oid) {
+    let a = env.path().join("a");
+    std::fs::create_dir_all(&a).expect("dir");
+    let f = fixture("blender/rib");
+    let d = |n: &str| f.join(n).display().to_string();
+    env.run_in(&a, &["init", &d("base.obj")]).ok();
+    env.run_in(&a, &["rig", "import", "--format", "blender", &d("rig.json")]).ok();
+    env.run_in(&a, &["weights", "import", "--format", "blender", &d("weights.json")]).ok();
+    env.run_in(&a, &["pose", "seg2", "--translate", "0,1,0", "-m", "translate 2"]).ok();
+    let bare = env.path().join("bare.git");
+    git(&["init", "-q", "--bare", bare.to_str().expect("p")]);
+    env.run_in(&a, &["remote", "add", "origin", bare.to_str().expect("p")]).ok();
+    env.run_in(&a, &["push"]).ok();
+    env.run(&["clone", bare.to_str().expect("p"), "b"]).ok();
+    env.run_in(&a, &["pose", "seg4", "--rotate", "Z:8", "-m", "rotate 4"]).ok();
+    env.run_in(&a, &["push"]).ok();
+    let repo = git2::Repository::open_bare(&bare).expect("bare");
+    let tip = repo.refname_to_id("refs/heads/main").expect("main");
+    (a, env.path().join("b"), bare, tip)
+}
+
+/// A blob of `tree` at `path` (`a/b/c`).
+fn blob_at(repo: &git2::Repository, tree: &git2::Tree, path: &str) -> Vec<u8> {
+    let e = tree.get_path(Path::new(path)).expect("path");
+    repo.find_blob(e.id()).expect("blob").content().to_vec()
+}
+
+/// `tree` with the file at `path` (two folders deep at most) set to `blob` (or removed).
+fn with_file(repo: &git2::Repository, tree: &git2::Tree, path: &str, blob: Option<git2::Oid>) -> git2::Oid {
+    let parts: Vec<&str> = path.splitn(2, '/').collect();
+    let mut tb = repo.treebuilder(Some(tree)).expect("tb");
+    if parts.len() == 1 {
+        match blob {
+            Some(b) => tb.insert(parts[0], b, 0o100644).map(|_| ()).expect("insert"),
+            None => tb.remove(parts[0]).expect("remove"),
+        }
+    } else {
+        let sub = match tree.get_name(parts[0]) {
+            Some(e) => repo.find_tree(e.id()).expect("tree"),
+            None => repo.find_tree(repo.treebuilder(None).expect("tb").write().expect("w")).expect("t"),
+        };
+        let new = with_file(repo, &sub, parts[1], blob);
+        tb.insert(parts[0], new, 0o040000).expect("insert");
+    }
+    tb.write().expect("write")
+}
+
+/// Points the bare repository's main at a rewrite of `tip` (new tree, parents, message).
+fn forge(
+    bare: &Path,
+    tip: git2::Oid,
+    change: impl FnOnce(&git2::Repository, &git2::Commit) -> (git2::Oid, Vec<git2::Oid>, String),
+) -> git2::Oid {
+    let repo = git2::Repository::open_bare(bare).expect("bare");
+    let c = repo.find_commit(tip).expect("tip");
+    let (tree, parents, message) = change(&repo, &c);
+    let tree = repo.find_tree(tree).expect("tree");
+    let parents: Vec<git2::Commit> = parents.iter().map(|p| repo.find_commit(*p).expect("p")).collect();
+    let refs: Vec<&git2::Commit> = parents.iter().collect();
+    let id = repo.commit(None, &c.author(), &c.committer(), &message, &tree, &refs).expect("commit");
+    repo.reference("refs/heads/main", id, true, "forge").expect("ref");
+    id
+}
+
+fn relic_json(repo: &git2::Repository, c: &git2::Commit) -> serde_json::Value {
+    serde_json::from_slice(&blob_at(repo, &c.tree().expect("t"), "relic.json")).expect("json")
+}
+
+/// Fetch in `b` is refused with `needles` in the message and `b` does not change; a fresh
+/// clone is refused too and leaves nothing behind.
+#[track_caller]
+fn refused(env: &TestEnv, b: &Path, bare: &Path, needles: &[&str]) {
+    let before = snapshot(b);
+    let out = env.run_in(b, &["fetch"]);
+    out.fails(1, "refused");
+    for n in needles {
+        assert!(out.stderr.contains(n), "fetch: stderr lacks {n:?}:\n{}", out.stderr);
+    }
+    assert_unchanged(&before, b);
+    let target = env.path().join("fresh");
+    let out = env.run(&["clone", bare.to_str().expect("p"), "fresh"]);
+    assert_eq!(out.code, 1, "clone: {}", out.stderr);
+    assert!(out.stderr.contains("refused"), "{}", out.stderr);
+    assert!(!target.exists(), "a refused clone leaves nothing behind");
+}
+
+#[test]
+fn forged_histories_are_refused_before_any_ref_moves() {
+    let env = TestEnv::new();
+    let (a, b, bare, tip) = shared_history(&env);
+    let repo = git2::Repository::open_bare(&bare).expect("bare");
+    let good = repo.find_commit(tip).expect("tip");
+    let parent = good.parent_id(0).expect("parent");
+    let rj = relic_json(&repo, &good);
+    let hex = |v: &serde_json::Value| v.as_str().expect("id").to_string();
+    let path_of = |h: &str| format!("objects/{}/{}", &h[..2], &h[2..]);
+
+    // 1. A tampered copy of an object every tree holds (the base mesh), where the older trees
+    //    and the local store have the good copy.
+    let parent_commit = repo.find_commit(parent).expect("p");
+    let rig_path = {
+        // Any object shared by the parent's and the tip's trees.
+        let mut shared = None;
+        let pt = parent_commit.tree().expect("t");
+        let tt = good.tree().expect("t");
+        tt.walk(git2::TreeWalkMode::PreOrder, |root, e| {
+            let p = format!("{root}{}", e.name().unwrap_or(""));
+            if shared.is_none()
+                && p.starts_with("objects/")
+                && p.len() == 8 + 3 + 62
+                && pt.get_path(Path::new(&p)).is_ok()
+            {
+                shared = Some(p);
+            }
+            git2::TreeWalkResult::Ok
+        })
+        .expect("walk");
+        shared.expect("a shared object")
+    };
+    let mut bytes = blob_at(&repo, &good.tree().expect("t"), &rig_path);
+    let last = bytes.len() - 1;
+    bytes[last] ^= 1;
+    let forged_blob = repo.blob(&bytes).expect("blob");
+    let f = forge(&bare, tip, |r, c| {
+        (
+            with_file(r, &c.tree().expect("t"), &rig_path, Some(forged_blob)),
+            vec![parent],
+            c.message().expect("m").into(),
+        )
+    });
+    refused(&env, &b, &bare, &[&format!("git commit {f}"), &rig_path, "does not hash to its name"]);
+
+    // 2. The tip rewritten without its parent: here the parent is known, so the parents differ;
+    //    a fresh clone lacks it altogether.
+    let f = forge(&bare, tip, |_, c| (c.tree_id(), vec![], c.message().expect("m").into()));
+    refused(&env, &b, &bare, &[&format!("git commit {f}"), "its git parents are []"]);
+    let out = env.run(&["clone", bare.to_str().expect("p"), "fresh"]);
+    out.fails(1, &format!("parent {} of commit {} is missing", hex(&rj["parents"][0]), hex(&rj["id"])));
+
+    // 3. relic.json edited: op, author, state — each is compared with the commit object.
+    for (field, value) in [
+        ("op", serde_json::json!({"kind": "pose", "changes": []})),
+        ("author", serde_json::json!("Someone Else <x@example.org>")),
+        ("state", rj["parents"][0].clone()),
+        ("message", serde_json::json!("a different story")),
+    ] {
+        let mut edited = rj.clone();
+        edited[field] = value;
+        let blob = repo.blob(&serde_json::to_vec_pretty(&edited).expect("json")).expect("blob");
+        let f = forge(&bare, tip, |r, c| {
+            (
+                with_file(r, &c.tree().expect("t"), "relic.json", Some(blob)),
+                vec![parent],
+                c.message().expect("m").into(),
+            )
+        });
+        refused(&env, &b, &bare, &[&format!("git commit {f}"), "relic.json disagrees", field]);
+    }
+
+    // 4. The git message differs from the relic commit's.
+    let f = forge(&bare, tip, |_, c| (c.tree_id(), vec![parent], "rotate 4 (edited)".into()));
+    refused(&env, &b, &bare, &[&format!("git commit {f}"), "its message differs"]);
+
+    // 5. An object that hashes to its name but does not decode.
+    let junk = b"\x81\xa6Commit\x93\x01\x02".to_vec();
+    let junk_id = blake3::hash(&junk).to_hex().to_string();
+    let blob = repo.blob(&junk).expect("blob");
+    let f = forge(&bare, tip, |r, c| {
+        (
+            with_file(r, &c.tree().expect("t"), &path_of(&junk_id), Some(blob)),
+            vec![parent],
+            c.message().expect("m").into(),
+        )
+    });
+    refused(&env, &b, &bare, &[&format!("git commit {f}"), &path_of(&junk_id), "does not decode"]);
+
+    // 6. An object the commit does not reach, and one it needs removed.
+    let f = forge(&bare, tip, |r, c| {
+        (with_file(r, &c.tree().expect("t"), &rig_path, None), vec![parent], c.message().expect("m").into())
+    });
+    refused(&env, &b, &bare, &[&format!("git commit {f}"), &rig_path, "is missing"]);
+
+    // 7. A blob larger than any object relic writes is refused before it is read whole.
+    let huge = vec![0u8; (128 << 20) + 1];
+    let blob = repo.blob(&huge).expect("blob");
+    drop(huge);
+    let name = "ff".repeat(32);
+    let f = forge(&bare, tip, |r, c| {
+        (
+            with_file(r, &c.tree().expect("t"), &path_of(&name), Some(blob)),
+            vec![parent],
+            c.message().expect("m").into(),
+        )
+    });
+    refused(&env, &b, &bare, &[&format!("git commit {f}"), &path_of(&name), "holds 134217729 bytes"]);
+
+    // 8. A nested operation-log ref is refused before anything moves.
+    repo.reference("refs/heads/main", tip, true, "restore").expect("ref");
+    repo.reference("refs/relic/oplog/a/b", tip, true, "nested").expect("ref");
+    refused(&env, &b, &bare, &["refs/relic/oplog/a/b"]);
+    repo.find_reference("refs/relic/oplog/a/b").expect("r").delete().expect("delete");
+
+    // The good history still fetches, and b proves it.
+    env.run_in(&b, &["fetch"]).ok();
+    env.run_in(&b, &["verify", "--all"]).ok();
+    env.run_in(&b, &["fsck"]).ok();
+    drop(a);
+}
+
+#[test]
+fn a_server_that_never_answers_times_out() {
+    let env = TestEnv::new();
+    let dir = tet_repo(&env);
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
+    let port = listener.local_addr().expect("addr").port();
+    // Accept every connection and hold it open, never reading or writing.
+    std::thread::spawn(move || {
+        let mut held = Vec::new();
+        for s in listener.incoming() {
+            match s {
+                Ok(s) => held.push(s),
+                Err(_) => break,
+            }
+        }
+    });
+    let url = format!("git://127.0.0.1:{port}/rib.git");
+    env.run_in(&dir, &["remote", "add", "slow", &url]).ok();
+    let before = snapshot(&dir);
+    let t = Instant::now();
+    let out = env.run_in(&dir, &["fetch", "slow", "--timeout", "2"]);
+    let took = t.elapsed();
+    assert_eq!(out.code, 1, "{}", out.stderr);
+    assert!(out.stderr.contains("timed out"), "{}", out.stderr);
+    assert!(took < Duration::from_secs(30), "took {took:?}");
+    assert_unchanged(&before, &dir);
+    let out = env.run(&["clone", &url, "c", "--timeout", "2"]);
+    assert_eq!(out.code, 1, "{}", out.stderr);
+    assert!(out.stderr.contains("timed out"), "{}", out.stderr);
+    assert!(!env.path().join("c").exists());
+    env.run_in(&dir, &["fetch", "slow", "--timeout", "0"]).fails(2, "--timeout 0");
+}

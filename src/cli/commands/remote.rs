@@ -52,6 +52,9 @@ pub struct PushArgs {
     /// Push every tag too
     #[arg(long)]
     pub tags: bool,
+    /// Give up on a server that does not connect or answer within SECONDS
+    #[arg(long, value_name = "SECONDS", default_value_t = 60)]
+    pub timeout: u64,
 }
 
 /// Arguments of `relic fetch`.
@@ -62,6 +65,9 @@ pub struct FetchArgs {
     /// Check object hashes only, without re-evaluating every commit
     #[arg(long)]
     pub no_verify: bool,
+    /// Give up on a server that does not connect or answer within SECONDS
+    #[arg(long, value_name = "SECONDS", default_value_t = 60)]
+    pub timeout: u64,
 }
 
 /// Arguments of `relic pull`.
@@ -74,6 +80,9 @@ pub struct PullArgs {
     /// Check object hashes only, without re-evaluating every commit
     #[arg(long)]
     pub no_verify: bool,
+    /// Give up on a server that does not connect or answer within SECONDS
+    #[arg(long, value_name = "SECONDS", default_value_t = 60)]
+    pub timeout: u64,
 }
 
 /// Arguments of `relic clone`.
@@ -86,6 +95,21 @@ pub struct CloneArgs {
     /// Check object hashes only, without re-evaluating every commit
     #[arg(long)]
     pub no_verify: bool,
+    /// Give up on a server that does not connect or answer within SECONDS
+    #[arg(long, value_name = "SECONDS", default_value_t = 60)]
+    pub timeout: u64,
+}
+
+/// Sets the network timeout. Called first thing in each network command, while the process
+/// has no other thread (libgit2 keeps the timeout in a process-wide variable).
+fn set_timeout(seconds: u64) -> CliResult<()> {
+    if seconds == 0 {
+        return Err(CliError::usage("--timeout 0: give a positive number of seconds".to_string()));
+    }
+    #[allow(unsafe_code)]
+    // SAFETY: the CLI runs single-threaded until a command starts work; network commands call
+    // this before anything that spawns threads (rayon, progress bars).
+    unsafe { git::set_network_timeout(std::time::Duration::from_secs(seconds)) }.map_err(remote_err)
 }
 
 fn remote_err(e: RemoteError) -> CliError {
@@ -148,6 +172,7 @@ fn branch_or_current(repo: &Repo, given: Option<String>, verb: &str) -> CliResul
 
 /// Runs `relic push`.
 pub fn push(env: &Env, args: PushArgs) -> CliResult<ExitCode> {
+    set_timeout(args.timeout)?;
     let repo = env.repo()?;
     let name = args.remote.unwrap_or_else(|| "origin".into());
     let url = url_of(&repo, &name)?;
@@ -221,6 +246,7 @@ fn fetch_into(
 
 /// Runs `relic fetch`.
 pub fn fetch(env: &Env, args: FetchArgs) -> CliResult<ExitCode> {
+    set_timeout(args.timeout)?;
     let repo = env.repo()?;
     let name = args.remote.unwrap_or_else(|| "origin".into());
     let url = url_of(&repo, &name)?;
@@ -232,6 +258,7 @@ pub fn fetch(env: &Env, args: FetchArgs) -> CliResult<ExitCode> {
 
 /// Runs `relic pull`: fetch, then fast-forward or merge.
 pub fn pull(env: &Env, args: PullArgs) -> CliResult<ExitCode> {
+    set_timeout(args.timeout)?;
     let repo = env.repo()?;
     let name = args.remote.unwrap_or_else(|| "origin".into());
     let url = url_of(&repo, &name)?;
@@ -250,6 +277,7 @@ pub fn pull(env: &Env, args: PullArgs) -> CliResult<ExitCode> {
 
 /// Runs `relic clone`.
 pub fn clone(env: &Env, args: CloneArgs) -> CliResult<ExitCode> {
+    set_timeout(args.timeout)?;
     let dir = match &args.dir {
         Some(d) => d.clone(),
         None => {
