@@ -187,15 +187,19 @@ pub fn vertex_diff(a: &Mesh, b: &Mesh, threshold_mm: f64) -> Option<VertexDiff> 
 }
 
 /// Symmetric Hausdorff and mean surface distance: each mesh's vertices against the other's
-/// triangles (point-to-triangle). Also returns B's per-vertex distances to A, for a heatmap.
+/// triangles (exact point-to-triangle distances, [`crate::mesh::distance`]). The mean is the
+/// average of the two one-sided means, each summed in vertex order. Also returns B's
+/// per-vertex distances to A, for a heatmap. One surface index exists at a time.
 pub fn surface_distances(a: &Mesh, b: &Mesh) -> (f64, f64, Vec<f64>) {
-    let (sa, sb) =
-        rayon::join(|| crate::mesh::distance::Surface::new(a), || crate::mesh::distance::Surface::new(b));
-    let b_to_a = sa.distances(b.positions());
-    let a_to_b = sb.distances(a.positions());
-    let max = |d: &[f64]| d.iter().copied().fold(0.0, f64::max);
-    let mean = |d: &[f64]| d.iter().sum::<f64>() / d.len().max(1) as f64;
-    let h = max(&b_to_a).max(max(&a_to_b));
-    let m = (mean(&b_to_a) + mean(&a_to_b)) / 2.0;
+    use crate::mesh::distance::{Surface, sum_max};
+    let a_to_b = {
+        let sb = Surface::new(b);
+        sum_max(&sb.distances(a.positions()))
+    };
+    let b_to_a = Surface::new(a).distances(b.positions());
+    let ba = sum_max(&b_to_a);
+    let mean = |(sum, _): (f64, f64), n: usize| sum / n.max(1) as f64;
+    let h = ba.1.max(a_to_b.1);
+    let m = (mean(ba, b.vertex_count()) + mean(a_to_b, a.vertex_count())) / 2.0;
     (h, m, b_to_a)
 }
