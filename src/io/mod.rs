@@ -10,7 +10,7 @@ mod stl;
 
 use crate::mesh::{Mesh, MeshError};
 use std::fmt;
-use std::io::Write;
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
@@ -191,6 +191,11 @@ pub fn read_mesh(path: &Path) -> Result<(Mesh, ImportInfo), ReadError> {
         let ext = path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default();
         err(ReadErrorKind::UnknownExtension(ext))
     })?;
+    if format == Format::Stl {
+        if let Some(read) = read_binary_stl(path).map_err(err)? {
+            return Ok(read);
+        }
+    }
     let bytes = std::fs::read(path).map_err(|e| err(ReadErrorKind::Io(e)))?;
     let (mesh, encoding, corners_welded) = parse_mesh(&bytes, format).map_err(err)?;
     let info = ImportInfo {
@@ -201,6 +206,48 @@ pub fn read_mesh(path: &Path) -> Result<(Mesh, ImportInfo), ReadError> {
         file_bytes: bytes.len() as u64,
     };
     Ok((mesh, info))
+}
+
+/// A reader that hashes what passes through it.
+struct Hashing<R> {
+    inner: R,
+    hasher: blake3::Hasher,
+    bytes: u64,
+}
+
+impl<R: Read> Read for Hashing<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        self.hasher.update(&buf[..n]);
+        self.bytes += n as u64;
+        Ok(n)
+    }
+}
+
+/// Streams a binary STL (its size is `84 + 50·n` for the count `n` in its header) block by
+/// block, hashing the bytes as they pass; `None` when the file is not binary STL.
+fn read_binary_stl(path: &Path) -> Result<Option<(Mesh, ImportInfo)>, ReadErrorKind> {
+    let file = std::fs::File::open(path).map_err(ReadErrorKind::Io)?;
+    let len = file.metadata().map_err(ReadErrorKind::Io)?.len();
+    if len < 84 {
+        return Ok(None);
+    }
+    let mut r = Hashing { inner: std::io::BufReader::new(file), hasher: blake3::Hasher::new(), bytes: 0 };
+    let mut head = [0u8; 84];
+    r.read_exact(&mut head).map_err(ReadErrorKind::Io)?;
+    let n = u64::from(u32::from_le_bytes([head[80], head[81], head[82], head[83]]));
+    if 84 + 50 * n != len {
+        return Ok(None);
+    }
+    let (mesh, corners) = stl::read_binary(&mut r, n as usize)?;
+    let info = ImportInfo {
+        format: Format::Stl,
+        encoding: "binary",
+        corners_welded: Some(corners),
+        file_blake3: r.hasher.finalize().to_hex().to_string(),
+        file_bytes: r.bytes,
+    };
+    Ok(Some((mesh, info)))
 }
 
 /// An RGB colour per vertex, for PLY export.

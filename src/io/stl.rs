@@ -37,28 +37,47 @@ pub(super) fn parse(bytes: &[u8]) -> Result<(Mesh, &'static str, Option<u64>), R
 }
 
 fn parse_binary(bytes: &[u8], n: usize) -> Result<(Mesh, u64), ReadErrorKind> {
+    let mut records = &bytes[84..];
+    read_binary(&mut records, n)
+}
+
+/// Triangles read per block when streaming.
+const BLOCK: usize = 4096;
+
+/// Reads the `n` 50-byte triangle records of a binary STL from `r` (the header already read),
+/// a block at a time: the file is never held whole.
+pub(super) fn read_binary(r: &mut dyn std::io::Read, n: usize) -> Result<(Mesh, u64), ReadErrorKind> {
     let mut welder = Welder::with_capacity(n / 2 + 16);
     let mut triangles = Vec::with_capacity(n);
-    for t in 0..n {
-        let rec = &bytes[84 + 50 * t..84 + 50 * t + 50];
-        let mut tri = [0u32; 3];
-        for (k, slot) in tri.iter_mut().enumerate() {
-            let mut p = [0f32; 3];
-            for (c, v) in p.iter_mut().enumerate() {
-                let o = 12 + 12 * k + 4 * c;
-                *v = f32::from_le_bytes([rec[o], rec[o + 1], rec[o + 2], rec[o + 3]]);
-                if !v.is_finite() {
-                    return Err(ReadErrorKind::NonFinite {
-                        at: Location::Element { what: "triangle", index: t as u64 },
-                        value: f64::from(*v),
-                    });
+    let mut block = vec![0u8; 50 * BLOCK.min(n.max(1))];
+    let mut t = 0;
+    while t < n {
+        let m = BLOCK.min(n - t);
+        let buf = &mut block[..50 * m];
+        r.read_exact(buf).map_err(ReadErrorKind::Io)?;
+        for rec in buf.chunks_exact(50) {
+            let mut tri = [0u32; 3];
+            for (k, slot) in tri.iter_mut().enumerate() {
+                let mut p = [0f32; 3];
+                for (c, v) in p.iter_mut().enumerate() {
+                    let o = 12 + 12 * k + 4 * c;
+                    *v = f32::from_le_bytes([rec[o], rec[o + 1], rec[o + 2], rec[o + 3]]);
+                    if !v.is_finite() {
+                        return Err(ReadErrorKind::NonFinite {
+                            at: Location::Element { what: "triangle", index: t as u64 },
+                            value: f64::from(*v),
+                        });
+                    }
                 }
+                *slot = welder.index(p);
             }
-            *slot = welder.index(p);
+            triangles.push(tri);
+            t += 1;
         }
-        triangles.push(tri);
     }
-    let mesh = Mesh::new(welder.positions, triangles)?;
+    let Welder { map, positions } = welder;
+    drop(map);
+    let mesh = Mesh::new(positions, triangles)?;
     Ok((mesh, 3 * n as u64))
 }
 

@@ -7,6 +7,7 @@ mod test_distance;
 mod test_history;
 mod test_hostile;
 mod test_io;
+mod test_memory;
 mod test_newcomer;
 mod test_recon;
 mod test_remote;

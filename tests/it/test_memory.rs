@@ -1,0 +1,90 @@
+//! Peak memory: `relic init` of a ~250,000-vertex STL stays within 3× the mesh (12 bytes per
+//! vertex and per triangle) above what the binary needs to start (measured with
+//! `/usr/bin/time -v`, Debian package `time`; skipped without it unless `CI=true`).
+
+use crate::common::TestEnv;
+use relic::io::{Format, write_mesh};
+use relic::mesh::Mesh;
+use std::path::Path;
+use std::process::Command;
+
+/// A torus of `n × n` vertices, every vertex used (`2·n²` triangles).
+fn torus(n: u32) -> Mesh {
+    let mut pos = Vec::new();
+    for i in 0..n {
+        for j in 0..n {
+            let (u, v) =
+                (i as f32 / n as f32 * std::f32::consts::TAU, j as f32 / n as f32 * std::f32::consts::TAU);
+            let r = 40.0 + 12.0 * v.cos();
+            pos.push([r * u.cos(), r * u.sin(), 12.0 * v.sin()]);
+        }
+    }
+    let mut tris = Vec::new();
+    for i in 0..n {
+        for j in 0..n {
+            let at = |a: u32, b: u32| (a % n) * n + (b % n);
+            tris.push([at(i, j), at(i + 1, j), at(i, j + 1)]);
+            tris.push([at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)]);
+        }
+    }
+    Mesh::new(pos, tris).expect("torus")
+}
+
+/// Peak resident memory (bytes) of `relic ARGS` in `cwd`.
+fn peak_rss(env: &TestEnv, cwd: &Path, args: &[&str]) -> u64 {
+    let out = Command::new("/usr/bin/time")
+        .arg("-v")
+        .arg(env!("CARGO_BIN_EXE_relic"))
+        .args(args)
+        .current_dir(cwd)
+        .env_clear()
+        .env("PATH", std::env::var("PATH").unwrap_or_default())
+        .env("HOME", env.path())
+        .env("RELIC_AUTHOR", "Test <t@example.org>")
+        .env("RELIC_TIMESTAMP", "1700000000")
+        .stdin(std::process::Stdio::null())
+        .output()
+        .expect("run /usr/bin/time");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "relic {args:?} failed: {err}");
+    let kb = err
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("Maximum resident set size (kbytes):"))
+        .and_then(|v| v.trim().parse::<u64>().ok())
+        .unwrap_or_else(|| panic!("no peak memory in the output of /usr/bin/time: {err}"));
+    kb * 1024
+}
+
+#[test]
+fn init_of_a_quarter_million_vertices_stays_within_three_times_the_mesh() {
+    if !Path::new("/usr/bin/time").exists() {
+        if std::env::var("CI").as_deref() == Ok("true") {
+            panic!("/usr/bin/time is missing and CI=true: install it (apt-get install time)");
+        }
+        eprintln!("skipped: /usr/bin/time is missing; install it with `apt-get install time`");
+        return;
+    }
+    let env = TestEnv::new();
+    let mesh = torus(500);
+    let file = env.path().join("torus.stl");
+    let mut out = std::io::BufWriter::new(std::fs::File::create(&file).expect("create"));
+    write_mesh(&mut out, &mesh, Format::Stl, None).expect("write");
+    drop(out);
+    let mesh_bytes = 12 * (mesh.vertex_count() + mesh.triangle_count()) as u64;
+    drop(mesh);
+    // What the binary needs to start and print its version.
+    let base = peak_rss(&env, env.path(), &["--version"]);
+    let dir = env.path().join("specimen");
+    std::fs::create_dir(&dir).expect("mkdir");
+    let peak = peak_rss(&env, &dir, &["init", "../torus.stl", "-q"]);
+    // Slack for thread stacks and per-thread buffers, which grow with the number of cores.
+    let allowance = base + 8 * 1024 * 1024;
+    let mib = |b: u64| b as f64 / 1048576.0;
+    assert!(
+        peak <= 3 * mesh_bytes + allowance,
+        "init peaked at {:.1} MiB: above 3 × the {:.1} MiB mesh + {:.1} MiB for the binary",
+        mib(peak),
+        mib(mesh_bytes),
+        mib(allowance)
+    );
+}
