@@ -172,6 +172,22 @@ pub struct FsckReport {
     pub problems: Vec<String>,
 }
 
+/// Names the oldest operation-log entry kept by `relic gc --keep-ops`.
+const OPLOG_CUT: &str = "oplog-cut";
+
+/// What `relic gc` did.
+#[derive(Debug, Default, Clone, PartialEq, Eq)]
+pub struct GcReport {
+    /// Objects removed.
+    pub removed: usize,
+    /// Their size on disk.
+    pub bytes: u64,
+    /// Objects kept (reachable).
+    pub kept: usize,
+    /// Operation-log entries cut off.
+    pub dropped_ops: usize,
+}
+
 /// A relic repository.
 #[derive(Debug, Clone)]
 pub struct Repo {
@@ -223,7 +239,23 @@ impl Repo {
 
     /// Finishes a command a crash interrupted after its commit point, if any (waiting for the
     /// lock only then). Readers call it before reading refs.
+    /// A stale lock (its process is gone) is broken too, and the temporary files of processes
+    /// that are gone are removed.
     pub fn recover(&self) -> RepoResult<()> {
+        if crate::txn::lock_is_stale(&self.dot) {
+            // The killed command's temporary files go with its lock.
+            let g = crate::txn::acquire(&self.dot, &self.hooks, "recover")?;
+            for line in self.fsck_repair()? {
+                self.hooks.note(&line);
+            }
+            drop(g);
+        }
+        self.replay_journal()
+    }
+
+    /// Finishes a command a crash interrupted after its commit point (replays its journal),
+    /// leaving any stale lock for [`Repo::fsck`] to report.
+    pub fn replay_journal(&self) -> RepoResult<()> {
         if self.dot.join(crate::txn::JOURNAL).exists() {
             let _g = crate::txn::acquire(&self.dot, &self.hooks, "recover")?;
             crate::txn::replay(self, &self.hooks)?;
@@ -355,6 +387,13 @@ impl Repo {
     /// Lists refs below a prefix (`refs/heads/`, `refs/tags/`).
     pub fn list_refs(&self, prefix: &str) -> RepoResult<Vec<(String, CommitId)>> {
         self.refs.list(prefix).map_err(io_err("list", &self.dot.join(prefix)))
+    }
+
+    /// The ref files below `refs/` that are not valid refs (a bad name, a truncated id), one
+    /// sentence each; [`Repo::list_refs`] leaves them out.
+    pub fn bad_refs(&self) -> RepoResult<Vec<String>> {
+        let all = self.refs.scan("refs/").map_err(io_err("list", &self.dot.join("refs")))?;
+        Ok(all.into_iter().filter_map(|(_, r)| r.err()).collect())
     }
 
     /// Returns where `HEAD` points.
@@ -588,16 +627,24 @@ impl Repo {
         }
     }
 
-    /// Returns the operation log, newest first.
+    /// Returns the operation log, newest first (back to the oldest entry `relic gc --keep-ops`
+    /// kept).
     pub fn oplog(&self) -> RepoResult<Vec<(OpEntryId, OpEntry)>> {
+        let cut = self.oplog_cut();
         let mut out = Vec::new();
         let mut next = self.oplog_head()?;
         while let Some(id) = next {
             let e = store::read_op_entry(&self.store, &id)?;
-            next = e.parent;
+            next = if Some(id) == cut { None } else { e.parent };
             out.push((id, e));
         }
         Ok(out)
+    }
+
+    /// The oldest operation-log entry `relic gc --keep-ops` kept, if it cut the log.
+    fn oplog_cut(&self) -> Option<OpEntryId> {
+        let text = std::fs::read_to_string(self.dot.join(OPLOG_CUT)).ok()?;
+        ObjectId::from_hex(text.trim()).map(OpEntryId)
     }
 
     /// Evaluates a state.
@@ -653,11 +700,15 @@ impl Repo {
         }
         starts.sort();
         starts.dedup();
+        // A ref at a non-commit is fsck's to report; the walk goes on from the others.
+        starts.retain(|c| matches!(self.store.read(&c.0), Ok(Object::Commit(_))));
         Ok(crate::history::walk::ancestors(&self.store, &starts)?)
     }
 
-    /// Checks every object's hash and encoding, every reference between objects, every ref and
-    /// the operation log.
+    /// Checks every object's hash and encoding, every reference between objects, every ref (its
+    /// file, its name, its target), the operation log and whether the refs are where it says, and
+    /// looks for stale locks and leftovers of interrupted commands. Never stops at the first
+    /// problem: each is one sentence of the report.
     pub fn fsck(&self) -> RepoResult<FsckReport> {
         use rayon::prelude::*;
         let mut report = FsckReport::default();
@@ -675,8 +726,24 @@ impl Repo {
                 Err(e) => report.problems.push(e.to_string()),
             }
         }
+        let cut = self.oplog_cut();
         for (id, o) in &objects {
-            for r in o.references() {
+            let refs = match o {
+                // Entries older than a `gc --keep-ops` cut are gone on purpose.
+                Object::OpEntry(e) if cut.is_some() => {
+                    let mut v = Vec::new();
+                    for u in &e.updates {
+                        for t in [&u.old, &u.new].into_iter().flatten() {
+                            if let RefTarget::Commit(c) = t {
+                                v.push(c.0);
+                            }
+                        }
+                    }
+                    v
+                }
+                _ => o.references(),
+            };
+            for r in refs {
                 if !objects.contains_key(&r) && !self.store.contains(&r) {
                     report.problems.push(format!("{} {id} refers to missing object {r}", o.type_name()));
                 }
@@ -687,19 +754,38 @@ impl Repo {
                 }
             }
         }
-        // Refs.
+        // Refs: every file below refs/, then HEAD.
         let mut roots: Vec<ObjectId> = Vec::new();
         let mut named: Vec<(String, RefTarget)> = Vec::new();
-        for (name, c) in self.list_refs("refs/")? {
-            named.push((name, RefTarget::Commit(c)));
+        match self.refs.scan("refs/") {
+            Ok(all) => {
+                for (name, r) in all {
+                    match r {
+                        Ok(RefTarget::Symbolic(s)) => {
+                            report.refs += 1;
+                            report
+                                .problems
+                                .push(format!("{name} is a symbolic ref (to {s}); only HEAD may be one"));
+                        }
+                        Ok(t) => named.push((name, t)),
+                        Err(e) => {
+                            report.refs += 1;
+                            report.problems.push(e);
+                        }
+                    }
+                }
+            }
+            Err(e) => report.problems.push(format!("cannot list the refs: {e}")),
         }
         match self.read_ref(HEAD) {
             Ok(Some(t)) => named.push((HEAD.into(), t)),
             Ok(None) => report.problems.push("HEAD is missing".into()),
             Err(e) => report.problems.push(e.to_string()),
         }
+        let mut actual = std::collections::BTreeMap::new();
         for (name, t) in &named {
             report.refs += 1;
+            actual.insert(name.clone(), t.clone());
             match t {
                 RefTarget::Commit(c) => {
                     roots.push(c.0);
@@ -718,6 +804,7 @@ impl Repo {
                 }
             }
         }
+        // The operation log, and the refs it says there are.
         match self.oplog_head() {
             Ok(Some(h)) => {
                 if objects.contains_key(&h.0) {
@@ -728,6 +815,47 @@ impl Repo {
             }
             Ok(None) => report.problems.push("the operation log is missing".into()),
             Err(e) => report.problems.push(e.to_string()),
+        }
+        match self.oplog() {
+            Ok(log) => {
+                let mut expected = std::collections::BTreeMap::new();
+                let mut touched = std::collections::BTreeSet::new();
+                for (_, e) in log.iter().rev() {
+                    for u in &e.updates {
+                        touched.insert(u.name.clone());
+                        match &u.new {
+                            Some(t) => expected.insert(u.name.clone(), t.clone()),
+                            None => expected.remove(&u.name),
+                        };
+                    }
+                }
+                let names: std::collections::BTreeSet<&String> =
+                    expected.keys().chain(actual.keys()).collect();
+                for name in names {
+                    // After a cut, refs no kept entry touched have no recorded value to compare.
+                    if cut.is_some() && !touched.contains(name) {
+                        continue;
+                    }
+                    let (want, got) = (expected.get(name), actual.get(name));
+                    if want != got {
+                        let show = |t: Option<&RefTarget>| match t {
+                            Some(RefTarget::Commit(c)) => c.0.short(12),
+                            Some(RefTarget::Symbolic(s)) => format!("ref: {s}"),
+                            None => "absent".into(),
+                        };
+                        report.problems.push(format!(
+                            "{name} is {} but the operation log says {} (a ref moved outside relic, or a crash before this version)",
+                            show(got),
+                            show(want)
+                        ));
+                    }
+                }
+            }
+            Err(e) => report.problems.push(format!("the operation log cannot be read: {e}")),
+        }
+        // Locks, journals and leftovers.
+        for g in self.garbage() {
+            report.problems.push(g.1);
         }
         // Reachability.
         let mut seen = std::collections::BTreeSet::new();
@@ -741,6 +869,195 @@ impl Repo {
             }
         }
         report.unreachable = objects.keys().filter(|id| !seen.contains(id)).count();
+        Ok(report)
+    }
+
+    /// What interrupted commands left that is provably garbage: a stale lock, a lock set aside
+    /// while breaking one, temporary files (objects, refs, state files) and `.relic.init-*`
+    /// folders of processes that are gone. Each with the sentence fsck reports.
+    fn garbage(&self) -> Vec<(PathBuf, String)> {
+        let mut out = Vec::new();
+        let lock = self.dot.join("lock");
+        {
+            if crate::txn::lock_is_stale(&self.dot) {
+                out.push((
+                    lock.clone(),
+                    format!("{} is a stale lock: the command that took it is gone", lock.display()),
+                ));
+            }
+        }
+        let pid_gone = |name: &str, prefix: &str| -> bool {
+            let pid = name
+                .strip_prefix(prefix)
+                .and_then(|r| r.split('-').next())
+                .and_then(|p| p.parse::<u32>().ok());
+            match pid {
+                Some(p) if Path::new("/proc/self").exists() => !Path::new(&format!("/proc/{p}")).exists(),
+                _ => false,
+            }
+        };
+        let mut dirs = vec![self.dot.clone(), self.store.dir().join("tmp")];
+        let mut stack = vec![self.dot.join("refs")];
+        while let Some(d) = stack.pop() {
+            if let Ok(rd) = std::fs::read_dir(&d) {
+                for e in rd.flatten() {
+                    if e.file_type().is_ok_and(|t| t.is_dir()) {
+                        stack.push(e.path());
+                        dirs.push(e.path());
+                    }
+                }
+            }
+        }
+        for d in dirs {
+            let in_tmp = d == self.store.dir().join("tmp");
+            let Ok(rd) = std::fs::read_dir(&d) else { continue };
+            for e in rd.flatten() {
+                let name = e.file_name().to_string_lossy().into_owned();
+                let temp = if in_tmp {
+                    name.rsplit('-').nth(1).and_then(|p| p.parse::<u32>().ok()).is_some_and(|p| {
+                        Path::new("/proc/self").exists() && !Path::new(&format!("/proc/{p}")).exists()
+                    })
+                } else if let Some(rest) = name.strip_prefix('.').and_then(|n| n.split_once(".tmp-")) {
+                    pid_gone(rest.1, "")
+                } else {
+                    name.starts_with("lock.stale-") && pid_gone(&name, "lock.stale-")
+                };
+                if temp {
+                    out.push((
+                        e.path(),
+                        format!(
+                            "{} is a leftover temporary file of an interrupted command",
+                            e.path().display()
+                        ),
+                    ));
+                }
+            }
+        }
+        if let Ok(rd) = std::fs::read_dir(&self.root) {
+            for e in rd.flatten() {
+                let name = e.file_name().to_string_lossy().into_owned();
+                if name.starts_with(".relic.init-") && pid_gone(&name, ".relic.init-") {
+                    out.push((
+                        e.path(),
+                        format!("{} is the leftover folder of an interrupted relic init", e.path().display()),
+                    ));
+                }
+            }
+        }
+        out
+    }
+
+    /// Removes what [`Repo::fsck`] reports as provably garbage (stale locks, temporary files and
+    /// folders of processes that are gone); returns the sentences of what was removed.
+    pub fn fsck_repair(&self) -> RepoResult<Vec<String>> {
+        let mut done = Vec::new();
+        for (path, why) in self.garbage() {
+            let r = if path.is_dir() { std::fs::remove_dir_all(&path) } else { std::fs::remove_file(&path) };
+            match r {
+                Ok(()) => done.push(format!("removed {}", why)),
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => return Err(io_err("remove", &path)(e)),
+            }
+        }
+        Ok(done)
+    }
+
+    /// Removes the objects nothing reaches: not the refs (branches, tags, remote-tracking refs,
+    /// HEAD), nor the operation log's newest `keep_ops` entries (all when `None`) with every commit
+    /// they moved a ref from or to, so `undo` still works for what is kept. Runs under the lock;
+    /// an entry older than the kept ones is cut from the log (`.relic/oplog-cut` names the oldest
+    /// kept entry) before any object is removed, so a crash leaves only more garbage.
+    pub fn gc(&self, keep_ops: Option<usize>, ctx: &CommandContext) -> RepoResult<GcReport> {
+        let _lock = crate::txn::acquire(&self.dot, &self.hooks, &ctx.command)?;
+        crate::txn::replay(self, &self.hooks)?;
+        let fp = &self.hooks.failpoints;
+        let log = self.oplog()?;
+        let kept = keep_ops.map_or(log.len(), |n| n.max(1).min(log.len()));
+        let mut roots: Vec<ObjectId> = Vec::new();
+        for (_, t) in self.refs.scan("refs/").map_err(io_err("list", &self.dot.join("refs")))? {
+            if let Ok(RefTarget::Commit(c)) = t {
+                roots.push(c.0);
+            }
+        }
+        if let Ok(Some(RefTarget::Commit(c))) = self.read_ref(HEAD) {
+            roots.push(c.0);
+        }
+        let mut entries = std::collections::BTreeSet::new();
+        for (id, e) in log.iter().take(kept) {
+            entries.insert(id.0);
+            for u in &e.updates {
+                for t in [&u.old, &u.new].into_iter().flatten() {
+                    if let RefTarget::Commit(c) = t {
+                        roots.push(c.0);
+                    }
+                }
+            }
+        }
+        // Everything reachable from the roots (entries are not followed to their parents).
+        let mut seen: std::collections::BTreeSet<ObjectId> = entries.clone();
+        let mut stack = roots;
+        while let Some(id) = stack.pop() {
+            if !seen.insert(id) {
+                continue;
+            }
+            match self.store.read(&id) {
+                Ok(o) => stack.extend(o.references()),
+                Err(StoreError::NotFound { .. }) => {}
+                Err(e) => return Err(e.into()),
+            }
+        }
+        if kept < log.len() {
+            if let Some((oldest, _)) = log.get(kept.max(1) - 1) {
+                let cut = self.dot.join(OPLOG_CUT);
+                crate::io::atomic_write(&cut, |w| writeln!(w, "{oldest}")).map_err(io_err("write", &cut))?;
+            }
+        }
+        let mut report = GcReport { kept: seen.len(), dropped_ops: log.len() - kept, ..Default::default() };
+        // Referrers go before what they refer to, so a crash never leaves an object naming a
+        // removed one.
+        let garbage: Vec<ObjectId> = self.store.list()?.into_iter().filter(|id| !seen.contains(id)).collect();
+        let set: std::collections::BTreeSet<ObjectId> = garbage.iter().copied().collect();
+        let mut out_edges: std::collections::BTreeMap<ObjectId, Vec<ObjectId>> = Default::default();
+        let mut referrers: std::collections::BTreeMap<ObjectId, usize> =
+            garbage.iter().map(|g| (*g, 0)).collect();
+        for g in &garbage {
+            let refs: Vec<ObjectId> = match self.store.read(g) {
+                Ok(o) => o.references().into_iter().filter(|r| set.contains(r) && r != g).collect(),
+                Err(_) => Vec::new(),
+            };
+            for r in &refs {
+                *referrers.entry(*r).or_default() += 1;
+            }
+            out_edges.insert(*g, refs);
+        }
+        let mut ready: Vec<ObjectId> =
+            referrers.iter().filter(|(_, n)| **n == 0).map(|(id, _)| *id).collect();
+        let mut order = Vec::with_capacity(garbage.len());
+        while let Some(id) = ready.pop() {
+            order.push(id);
+            for r in out_edges.get(&id).into_iter().flatten() {
+                if let Some(n) = referrers.get_mut(r) {
+                    *n -= 1;
+                    if *n == 0 {
+                        ready.push(*r);
+                    }
+                }
+            }
+        }
+        for id in order {
+            let path = self.store.path_of(&id);
+            let bytes = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+            match std::fs::remove_file(&path) {
+                Ok(()) => {
+                    report.removed += 1;
+                    report.bytes += bytes;
+                    fp.hit("gc");
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => return Err(io_err("remove", &path)(e)),
+            }
+        }
+        crate::io::sync_dir(self.store.dir());
         Ok(report)
     }
 }

@@ -193,6 +193,18 @@ fn process_start(pid: u32) -> Option<String> {
     after.split_whitespace().nth(19).map(str::to_string)
 }
 
+/// Whether `.relic/lock` exists and its owner is provably gone.
+pub(crate) fn lock_is_stale(dot: &Path) -> bool {
+    let path = dot.join("lock");
+    let Ok(bytes) = std::fs::read(&path) else { return false };
+    match serde_json::from_slice::<LockOwner>(&bytes) {
+        Ok(o) => o.is_gone(),
+        Err(_) => std::fs::metadata(&path)
+            .and_then(|m| m.modified())
+            .is_ok_and(|t| t.elapsed().is_ok_and(|d| d > Duration::from_secs(5))),
+    }
+}
+
 /// The held `.relic/lock`; removed when the last holder in this process drops it.
 #[derive(Debug)]
 pub struct LockGuard {

@@ -59,7 +59,9 @@ enum Command {
     /// Re-evaluate commits and compare with their recorded result hashes
     Verify(commands::check::VerifyArgs),
     /// Check every object's hash, every reference and every ref
-    Fsck,
+    Fsck(commands::check::FsckArgs),
+    /// Remove objects no ref, tag, remote ref or kept operation-log entry reaches
+    Gc(commands::check::GcArgs),
     /// List, create or delete branches
     Branch(commands::refs::BranchArgs),
     /// Make a branch current
@@ -146,6 +148,18 @@ impl Env {
     /// waits (with a message) rather than recording on top of what it read before; a reader only
     /// finishes a command a crash interrupted.
     pub fn repo(&self) -> CliResult<Repo> {
+        let repo = self.repo_unlocked()?;
+        if self.writes {
+            repo.lock(&self.command_line)?;
+        } else {
+            repo.recover()?;
+        }
+        Ok(repo)
+    }
+
+    /// Opens the repository without taking or breaking its lock (for `relic fsck`, which
+    /// reports a stale lock); an interrupted command is still finished first.
+    pub fn repo_unlocked(&self) -> CliResult<Repo> {
         let quiet = self.quiet;
         let hooks = relic::txn::Hooks {
             failpoints: self.failpoints.clone(),
@@ -162,13 +176,7 @@ impl Env {
                 }
             })),
         };
-        let repo = Repo::discover(&self.cwd)?.with_hooks(hooks);
-        if self.writes {
-            repo.lock(&self.command_line)?;
-        } else {
-            repo.recover()?;
-        }
-        Ok(repo)
+        Ok(Repo::discover(&self.cwd)?.with_hooks(hooks))
     }
 
     /// Returns the author, time and command line of this invocation.
@@ -294,7 +302,7 @@ pub fn main() -> ExitCode {
             | Command::Export(_)
             | Command::Hash(_)
             | Command::Verify(_)
-            | Command::Fsck
+            | Command::Fsck(commands::check::FsckArgs { repair: false })
             | Command::Oplog
             | Command::Diff(_)
             | Command::Blame(_)
@@ -320,7 +328,8 @@ fn run(env: &Env, command: Command) -> CliResult<ExitCode> {
         Command::Export(a) => commands::export::export(env, a),
         Command::Hash(a) => commands::export::hash(env, a),
         Command::Verify(a) => commands::check::verify(env, a),
-        Command::Fsck => commands::check::fsck(env),
+        Command::Fsck(a) => commands::check::fsck(env, a),
+        Command::Gc(a) => commands::check::gc(env, a),
         Command::Branch(a) => commands::refs::branch(env, a),
         Command::Switch(a) => commands::refs::switch(env, a),
         Command::Checkout(a) => commands::refs::checkout(env, a),

@@ -169,3 +169,341 @@ fn undo_passes_over_a_bisection() {
     assert_ne!(env.run(&["rev-parse", "HEAD"]).ok().trim(), tip);
     env.run(&["fsck"]).ok();
 }
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).expect("mkdir");
+    for e in std::fs::read_dir(from).expect("read dir") {
+        let e = e.expect("entry");
+        let dst = to.join(e.file_name());
+        if e.file_type().expect("type").is_dir() {
+            copy_dir(&e.path(), &dst);
+        } else {
+            std::fs::copy(e.path(), &dst).expect("copy");
+        }
+    }
+}
+
+/// The operation-log head and every ref, as files.
+fn ref_table(repo: &Path) -> BTreeMap<PathBuf, Option<Vec<u8>>> {
+    let dot = repo.join(".relic");
+    let mut t = snapshot(&dot.join("refs"));
+    t.retain(|_, v| v.is_some());
+    for f in ["HEAD", "oplog"] {
+        t.insert(dot.join(f), std::fs::read(dot.join(f)).ok());
+    }
+    t.into_iter().map(|(k, v)| (k.strip_prefix(repo).expect("inside").to_path_buf(), v)).collect()
+}
+
+fn git(args: &[&str]) {
+    let out = std::process::Command::new("git").args(args).output().expect("git");
+    assert!(out.status.success(), "git {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// `ROOT/base/repo`: the rib rigged and weighted, a branch `team-b` one pose step ahead, a pose
+/// step that was undone and a tag after it (garbage for `gc --keep-ops 1`), and `ROOT/base/remote.git`
+/// holding main.
+fn sweep_base(env: &TestEnv) -> PathBuf {
+    let base = env.path().join("base");
+    let repo = base.join("repo");
+    std::fs::create_dir_all(&repo).expect("mkdir");
+    let dir = fixture("blender/rib");
+    let d = |f: &str| dir.join(f).display().to_string();
+    env.run_in(&repo, &["init", &d("base.obj")]).ok();
+    env.run_in(&repo, &["rig", "import", "--format", "blender", &d("rig.json")]).ok();
+    env.run_in(&repo, &["weights", "import", "--format", "blender", &d("weights.json")]).ok();
+    env.run_in(&repo, &["branch", "team-b"]).ok();
+    env.run_in(&repo, &["switch", "team-b"]).ok();
+    env.run_in(&repo, &["pose", "seg4", "--rotate", "Z:3", "-m", "b"]).ok();
+    env.run_in(&repo, &["switch", "main"]).ok();
+    env.run_in(&repo, &["pose", "seg6", "--rotate", "Z:4", "-m", "undone"]).ok();
+    env.run_in(&repo, &["undo"]).ok();
+    env.run_in(&repo, &["tag", "t"]).ok();
+    let bare = base.join("remote.git");
+    git(&["init", "-q", "--bare", bare.to_str().expect("p")]);
+    env.run_in(&repo, &["remote", "add", "origin", bare.to_str().expect("p")]).ok();
+    env.run_in(&repo, &["push"]).ok();
+    env.run_in(&repo, &["pose", "seg2", "--translate", "0,0.5,0", "-m", "to push"]).ok();
+    env.run_in(&repo, &["fsck"]).ok();
+    base
+}
+
+/// A copy of the base in `ROOT/NAME`, its remote pointing at its own copy of the bare repository.
+fn trial_copy(env: &TestEnv, base: &Path, name: &str) -> PathBuf {
+    let t = env.path().join(name);
+    let _ = std::fs::remove_dir_all(&t);
+    copy_dir(base, &t);
+    let remotes = serde_json::json!({ "origin": t.join("remote.git").display().to_string() });
+    std::fs::write(t.join("repo/.relic/remotes.json"), remotes.to_string()).expect("remotes");
+    t.join("repo")
+}
+
+/// After an interrupted command: the next command finishes or forgets it, fsck is clean, the
+/// refs and the log are those before or after the command, and undo works.
+#[track_caller]
+fn check_recovered(
+    env: &TestEnv,
+    repo: &Path,
+    old: &BTreeMap<PathBuf, Option<Vec<u8>>>,
+    new: &BTreeMap<PathBuf, Option<Vec<u8>>>,
+    what: &str,
+) -> bool {
+    env.run_in(repo, &["status"]).ok();
+    let fsck = env.run_in(repo, &["fsck"]);
+    assert_eq!(fsck.code, 0, "{what}: fsck after the crash:\n{}{}", fsck.stdout, fsck.stderr);
+    let now = ref_table(repo);
+    let at_new = &now == new;
+    assert!(at_new || &now == old, "{what}: the refs are neither the old nor the new operation:\n{now:?}");
+    if at_new && old != new {
+        env.run_in(repo, &["undo"]).ok();
+        env.run_in(repo, &["fsck"]).ok();
+    }
+    at_new
+}
+
+/// Every failpoint of every command: the process aborts at the k-th hit of each write point, for
+/// every k the command reaches.
+#[test]
+fn every_failpoint_of_every_command_leaves_the_old_or_the_new_operation() {
+    let env = TestEnv::new();
+    let base = sweep_base(&env);
+    let dir = fixture("blender/rib");
+    let steps = dir.join("steps.json").display().to_string();
+    let commands: Vec<Vec<&str>> = vec![
+        vec!["pose", "seg3", "--translate", "0.1,0,0", "-m", "commit"],
+        vec!["pose", "import", "--format", "blender", &steps],
+        vec!["merge", "team-b"],
+        vec!["branch", "x"],
+        vec!["push"],
+        vec!["fetch"],
+        vec!["gc", "--keep-ops", "1"],
+    ];
+    let (mut trials, mut at_new) = (0, 0);
+    for cmd in &commands {
+        let reference = trial_copy(&env, &base, "reference");
+        let old = ref_table(&reference);
+        env.run_in(&reference, cmd).ok();
+        let new = ref_table(&reference);
+        for point in relic::txn::FAILPOINTS {
+            // Every hit up to 4, then every half again as far (1, 2, 3, 4, 6, 9, 13, …).
+            let mut k = 1;
+            while k < 500 {
+                let repo = trial_copy(&env, &base, "trial");
+                let spec = format!("{point}:{k}");
+                let out = env.run_with(&repo, cmd, &[("RELIC_FAILPOINT", &spec)]);
+                if out.code == 0 {
+                    assert_eq!(ref_table(&repo), new, "{cmd:?} with {spec} did not abort and differs");
+                    break;
+                }
+                assert_eq!(out.code, -1, "{cmd:?} with {spec}: expected an abort:\n{}", out.stderr);
+                trials += 1;
+                at_new +=
+                    usize::from(check_recovered(&env, &repo, &old, &new, &format!("{cmd:?} at {spec}")));
+                k = if k < 4 { k + 1 } else { k * 3 / 2 };
+            }
+        }
+    }
+    eprintln!("failpoint sweep: {trials} aborted runs, {at_new} recovered at the new operation, 0 failures");
+    assert!(trials >= 50, "only {trials} failpoints reached");
+}
+
+fn lcg(seed: &mut u64) -> u64 {
+    *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    *seed >> 33
+}
+
+/// Kills a commit with SIGKILL after a pseudo-random delay, `n` times.
+fn kill_trials(n: usize) {
+    let env = TestEnv::new();
+    let base = sweep_base(&env);
+    let reference = trial_copy(&env, &base, "reference");
+    let old = ref_table(&reference);
+    let cmd = ["pose", "seg3", "--translate", "0.1,0,0", "-m", "commit"];
+    let start = std::time::Instant::now();
+    env.run_in(&reference, &cmd).ok();
+    let full = start.elapsed().as_micros() as u64;
+    let new = ref_table(&reference);
+    let mut seed = 42;
+    let (mut killed, mut at_new) = (0, 0);
+    for trial in 0..n {
+        let repo = trial_copy(&env, &base, "trial");
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_relic"))
+            .args(cmd)
+            .current_dir(&repo)
+            .env_clear()
+            .env("PATH", std::env::var("PATH").unwrap_or_default())
+            .env("HOME", env.path())
+            .env("RELIC_AUTHOR", crate::common::AUTHOR)
+            .env("RELIC_TIMESTAMP", crate::common::TIME)
+            .stdin(std::process::Stdio::null())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("spawn");
+        std::thread::sleep(std::time::Duration::from_micros(lcg(&mut seed) % (full + 1)));
+        let _ = child.kill();
+        let status = child.wait().expect("wait");
+        killed += usize::from(status.code().is_none());
+        at_new += usize::from(check_recovered(&env, &repo, &old, &new, &format!("kill trial {trial}")));
+    }
+    eprintln!("kill -9: {n} trials, {killed} killed mid-command, {at_new} at the new operation, 0 failures");
+}
+
+#[test]
+fn kill_9_leaves_the_old_or_the_new_operation() {
+    kill_trials(12);
+}
+
+/// The long run: `cargo test --test it kill_9_many -- --ignored` (RELIC_KILL_TRIALS, default 200).
+#[test]
+#[ignore]
+fn kill_9_many() {
+    kill_trials(std::env::var("RELIC_KILL_TRIALS").ok().and_then(|n| n.parse().ok()).unwrap_or(200));
+}
+
+#[test]
+fn two_writers_lose_no_commit() {
+    let env = TestEnv::new();
+    let cube = fixture("small/cube_binary.stl").display().to_string();
+    env.run(&["init", &cube]).ok();
+    let n = 100;
+    let start = std::time::Instant::now();
+    let failed: usize = std::thread::scope(|s| {
+        let writers: Vec<_> = ["a", "b"]
+            .into_iter()
+            .map(|w| {
+                let env = &env;
+                s.spawn(move || {
+                    (0..n)
+                        .filter(|k| {
+                            let out = env.run(&["tag", &format!("{w}{k}")]);
+                            let tagged = out.code == 0;
+                            let commit = env.run(&["smooth", "--iterations", "1", "-m", &format!("{w} {k}")]);
+                            !(tagged && commit.code == 0)
+                        })
+                        .count()
+                })
+            })
+            .collect();
+        writers.into_iter().map(|h| h.join().expect("writer")).sum()
+    });
+    let secs = start.elapsed().as_secs_f64();
+    assert_eq!(failed, 0, "failed commands");
+    let log: serde_json::Value = serde_json::from_str(env.run(&["log", "--json"]).ok()).expect("json");
+    let messages: Vec<&str> =
+        log.as_array().expect("log").iter().filter_map(|c| c["message"].as_str()).collect();
+    for w in ["a", "b"] {
+        for k in 0..n {
+            assert!(messages.contains(&format!("{w} {k}").as_str()), "commit {w} {k} lost");
+            env.run(&["rev-parse", &format!("{w}{k}")]).ok();
+        }
+    }
+    assert_eq!(messages.len(), 2 * n + 1);
+    env.run(&["fsck"]).ok();
+    eprintln!(
+        "two writers: {} commits and {} tags in {secs:.1} s ({:.1} commits/s, busy machine)",
+        2 * n,
+        2 * n,
+        2.0 * n as f64 / secs
+    );
+}
+
+#[test]
+fn fsck_reports_every_damage_and_repair_removes_the_garbage() {
+    let env = TestEnv::new();
+    let repo = setup(&env);
+    env.run_in(&repo, &["smooth", "--iterations", "1", "-m", "s"]).ok();
+    let dot = repo.join(".relic");
+    let first = env.run_in(&repo, &["rev-parse", "HEAD~1"]).ok().trim().to_string();
+    let state = {
+        let show: serde_json::Value =
+            serde_json::from_str(env.run_in(&repo, &["show", "--json"]).ok()).expect("j");
+        show["state"].as_str().expect("state id").to_string()
+    };
+    std::fs::write(dot.join("refs/heads/truncated"), &first[..20]).expect("w");
+    std::fs::create_dir_all(dot.join("refs/other")).expect("mkdir");
+    std::fs::write(dot.join("refs/other/x"), format!("{first}\n")).expect("w");
+    std::fs::write(dot.join("refs/heads/state"), format!("{state}\n")).expect("w");
+    std::fs::write(dot.join("refs/tags/moved"), format!("{first}\n")).expect("w");
+    std::fs::write(dot.join("lock"), r#"{"pid":4000000000,"host":"x","start":"","since":0}"#).expect("w");
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap_or_default();
+    std::fs::write(
+        dot.join("lock"),
+        format!(r#"{{"pid":4000000000,"host":{:?},"start":"","since":0}}"#, host.trim()),
+    )
+    .expect("w");
+    std::fs::write(dot.join("objects/tmp/abcd-4000000000-1"), b"x").expect("w");
+    std::fs::write(dot.join(".HEAD.tmp-4000000000-7"), b"x").expect("w");
+    std::fs::create_dir_all(repo.join(".relic.init-4000000000-3/refs")).expect("mkdir");
+    // log and verify go on, naming the bad ref.
+    env.run_in(&repo, &["log"]).ok();
+    let verify = env.run_in(&repo, &["verify", "--all"]);
+    verify.ok();
+    assert!(verify.stderr.contains("truncated"), "{}", verify.stderr);
+    // fsck lists each problem and exits 1.
+    std::fs::write(
+        dot.join("lock"),
+        format!(r#"{{"pid":4000000000,"host":{:?},"start":"","since":0}}"#, host.trim()),
+    )
+    .expect("w");
+    let out = env.run_in(&repo, &["fsck"]);
+    assert_eq!(out.code, 1, "{}{}", out.stdout, out.stderr);
+    for needle in [
+        "refs/heads/truncated",
+        "refs/other/x is not a valid ref",
+        "refs/heads/state points at a state, not a commit",
+        "refs/tags/moved is",
+        "the operation log says absent",
+        "is a stale lock",
+        "abcd-4000000000-1 is a leftover temporary file",
+        ".HEAD.tmp-4000000000-7 is a leftover temporary file",
+        ".relic.init-4000000000-3 is the leftover folder of an interrupted relic init",
+    ] {
+        assert!(out.stdout.contains(needle), "fsck lacks {needle:?}:\n{}", out.stdout);
+    }
+    // --repair removes the garbage, and only the garbage.
+    env.run_in(&repo, &["fsck", "--repair"]).fails(1, "problem(s)");
+    assert!(!dot.join("lock").exists() && !dot.join("objects/tmp/abcd-4000000000-1").exists());
+    assert!(!repo.join(".relic.init-4000000000-3").exists() && !dot.join(".HEAD.tmp-4000000000-7").exists());
+    assert!(dot.join("refs/heads/truncated").exists() && dot.join("refs/other/x").exists());
+    for f in ["refs/heads/truncated", "refs/other/x", "refs/heads/state", "refs/tags/moved"] {
+        std::fs::remove_file(dot.join(f)).expect("rm");
+    }
+    std::fs::remove_dir(dot.join("refs/other")).expect("rm");
+    env.run_in(&repo, &["fsck"]).ok();
+}
+
+#[test]
+fn gc_removes_what_nothing_reaches_and_keeps_undo_working() {
+    let env = TestEnv::new();
+    let repo = setup(&env);
+    // An interrupted commit leaves objects nothing names.
+    let out = env.run_with(
+        &repo,
+        &["smooth", "--iterations", "1", "-m", "lost"],
+        &[("RELIC_FAILPOINT", "entry:1")],
+    );
+    assert_eq!(out.code, -1, "{}", out.stderr);
+    env.run_in(&repo, &["status"]).ok();
+    let fsck = env.run_in(&repo, &["fsck"]).ok().to_string();
+    assert!(fsck.contains("unreachable object(s)"), "{fsck}");
+    for k in 0..3 {
+        env.run_in(&repo, &["smooth", "--iterations", "1", "-m", &format!("s{k}")]).ok();
+    }
+    let gc = env.run_in(&repo, &["gc"]).ok().to_string();
+    assert!(!gc.starts_with("removed 0 "), "{gc}");
+    let fsck = env.run_in(&repo, &["fsck"]).ok().to_string();
+    assert!(!fsck.contains("unreachable"), "{fsck}");
+    assert!(env.run_in(&repo, &["gc"]).ok().starts_with("removed 0 "));
+    // Keeping one operation: the log is cut, undo takes back the newest step only.
+    env.run_in(&repo, &["undo"]).ok();
+    env.run_in(&repo, &["tag", "after"]).ok();
+    let gc = env.run_in(&repo, &["gc", "--keep-ops", "1"]).ok().to_string();
+    assert!(!gc.starts_with("removed 0 "), "the undone step's objects go: {gc}");
+    env.run_in(&repo, &["fsck"]).ok();
+    env.run_in(&repo, &["verify", "--all"]).ok();
+    env.run_in(&repo, &["undo"]).ok();
+    env.run_in(&repo, &["rev-parse", "after"]).fails(2, "unknown revision");
+    env.run_in(&repo, &["undo"]).fails(2, "nothing to undo");
+    env.run_in(&repo, &["gc", "--keep-ops", "0"]).fails(2, "0");
+    env.run_in(&repo, &["fsck"]).ok();
+}

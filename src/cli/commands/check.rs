@@ -22,6 +22,9 @@ pub struct VerifyArgs {
 /// Runs `relic verify`: exit 1 naming the first commit whose re-evaluated result differs.
 pub fn verify(env: &Env, args: VerifyArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
+    for p in repo.bad_refs()? {
+        env.note(format!("warning: {p} (skipped; `relic fsck` lists every problem)"));
+    }
     let ids: Vec<_> = if args.all {
         let mut all = repo.all_commits()?;
         all.reverse(); // oldest first, so the first mismatch named is the earliest
@@ -61,9 +64,48 @@ pub fn verify(env: &Env, args: VerifyArgs) -> CliResult<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Runs `relic fsck`: exit 1 listing what is wrong.
-pub fn fsck(env: &Env) -> CliResult<ExitCode> {
+/// Arguments of `relic fsck`.
+#[derive(Debug, Args)]
+pub struct FsckArgs {
+    /// Remove what is provably garbage: stale locks, temporary files and folders of interrupted commands
+    #[arg(long)]
+    pub repair: bool,
+}
+
+/// Arguments of `relic gc`.
+#[derive(Debug, Args)]
+pub struct GcArgs {
+    /// Keep only the newest N operation-log entries (and what they reach); default all
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    pub keep_ops: Option<u64>,
+}
+
+/// Runs `relic gc`: removes objects nothing reaches.
+pub fn gc(env: &Env, args: GcArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
+    let keep = args.keep_ops.map(|n| usize::try_from(n).unwrap_or(usize::MAX));
+    let r = repo.gc(keep, &env.context()?)?;
+    out!("removed {} unreachable object(s) ({} bytes); {} kept", r.removed, r.bytes, r.kept);
+    if r.dropped_ops > 0 {
+        env.note(format!(
+            "{} older operation-log entr(y/ies) cut; `relic undo` reaches the rest",
+            r.dropped_ops
+        ));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `relic fsck`: exit 1 listing what is wrong.
+pub fn fsck(env: &Env, args: FsckArgs) -> CliResult<ExitCode> {
+    let repo = if args.repair { env.repo()? } else { env.repo_unlocked()? };
+    if !args.repair {
+        repo.replay_journal()?;
+    }
+    if args.repair {
+        for line in repo.fsck_repair()? {
+            env.note(line);
+        }
+    }
     let r = repo.fsck()?;
     if env.json {
         env.print_json(&FsckOutput {

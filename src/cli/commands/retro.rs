@@ -249,6 +249,21 @@ pub fn import_rig(
     format: FileFormat,
     message: Option<String>,
 ) -> CliResult<(CommitId, State)> {
+    let (op, next, msg) = plan_rig(env, repo, state, file, format, message)?;
+    Ok((record(env, repo, op, &next, &msg)?, next))
+}
+
+/// A step to record: its operation, the state it leads to and its message.
+type Planned = (Operation, State, String);
+
+fn plan_rig(
+    env: &Env,
+    repo: &Repo,
+    state: &State,
+    file: &Path,
+    format: FileFormat,
+    message: Option<String>,
+) -> CliResult<Planned> {
     let (path, text, source) = read_file(env, file)?;
     let rig = match format {
         FileFormat::Blender => blender::read_rig(&text),
@@ -265,7 +280,7 @@ pub fn import_rig(
         kept_pose: kept,
     });
     let msg = message.unwrap_or_else(|| format!("rig import {}", source.file));
-    Ok((record(env, repo, op, &next, &msg)?, next))
+    Ok((op, next, msg))
 }
 
 fn import_weights(
@@ -276,6 +291,18 @@ fn import_weights(
     format: FileFormat,
     message: Option<String>,
 ) -> CliResult<(CommitId, State)> {
+    let (op, next, msg) = plan_weights(env, repo, state, file, format, message)?;
+    Ok((record(env, repo, op, &next, &msg)?, next))
+}
+
+fn plan_weights(
+    env: &Env,
+    repo: &Repo,
+    state: &State,
+    file: &Path,
+    format: FileFormat,
+    message: Option<String>,
+) -> CliResult<Planned> {
     let (path, text, source) = read_file(env, file)?;
     let (weights, stated) = match format {
         FileFormat::Blender => blender::read_weights(&text),
@@ -315,7 +342,7 @@ fn import_weights(
         unused_groups: unused,
     });
     let msg = message.unwrap_or_else(|| format!("weights import {}", source.file));
-    Ok((record(env, repo, op, &next, &msg)?, next))
+    Ok((op, next, msg))
 }
 
 fn parse_vec<const N: usize>(s: &str, what: &str) -> CliResult<[f64; N]> {
@@ -515,7 +542,11 @@ fn pose_import(env: &Env, file: &Path, format: FileFormat) -> CliResult<ExitCode
     let repo = env.repo()?;
     let (path, text, source) = read_file(env, file)?;
     let folder = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    let mut ids = Vec::new();
+    super::history::refuse_during_merge(&repo)?;
+    // Every step is planned (files parsed, names and values checked, states built) first, then
+    // all are recorded in one transaction: a bad step records nothing, and one `relic undo`
+    // takes the whole import back.
+    let mut plans: Vec<Planned> = Vec::new();
     let (_, mut state) = head_state(&repo)?;
     match format {
         FileFormat::Blender => {
@@ -545,9 +576,9 @@ fn pose_import(env: &Env, file: &Path, format: FileFormat) -> CliResult<ExitCode
                     if current.as_ref().and_then(|a| a.source.as_ref()).map(|s| s.blake3.as_str())
                         != Some(digest.as_str())
                     {
-                        let (id, next) =
-                            import_rig(env, &repo, &state, &folder.join(rf), FileFormat::Blender, None)?;
-                        ids.push(id);
+                        let (op, next, msg) =
+                            plan_rig(env, &repo, &state, &folder.join(rf), FileFormat::Blender, None)?;
+                        plans.push((op, next.clone(), msg));
                         state = next;
                     }
                 }
@@ -562,9 +593,9 @@ fn pose_import(env: &Env, file: &Path, format: FileFormat) -> CliResult<ExitCode
                         None => None,
                     };
                     if cur.as_deref() != Some(digest.as_str()) {
-                        let (id, next) =
-                            import_weights(env, &repo, &state, &folder.join(wf), FileFormat::Blender, None)?;
-                        ids.push(id);
+                        let (op, next, msg) =
+                            plan_weights(env, &repo, &state, &folder.join(wf), FileFormat::Blender, None)?;
+                        plans.push((op, next.clone(), msg));
                         state = next;
                     }
                 }
@@ -599,7 +630,7 @@ fn pose_import(env: &Env, file: &Path, format: FileFormat) -> CliResult<ExitCode
                     description: step.description.clone(),
                     segments: moved,
                 });
-                ids.push(record(env, &repo, op, &next, &step.name)?);
+                plans.push((op, next.clone(), step.name.clone()));
                 state = next;
             }
         }
@@ -642,9 +673,27 @@ fn pose_import(env: &Env, file: &Path, format: FileFormat) -> CliResult<ExitCode
                     description: None,
                     segments: moved,
                 });
-                ids.push(record(env, &repo, op, &next, &name)?);
+                plans.push((op, next.clone(), name));
                 state = next;
             }
+        }
+    }
+    let mut tx = repo.begin(&env.context()?)?;
+    let mut ids = Vec::new();
+    for (op, next, msg) in plans {
+        ids.push(tx.record(op, &next, &msg, None).map_err(|e| match e {
+            relic::repo::RepoError::Mesh(m) => CliError::input(anyhow::anyhow!(
+                "{}: step {} gives an invalid result: {m}",
+                path.display(),
+                ids.len() + 1
+            )),
+            other => CliError::from(other),
+        })?);
+    }
+    tx.commit()?;
+    if !env.json {
+        for id in &ids {
+            out!("{} {}", id.0.short(12), repo.commit(id)?.op.summary());
         }
     }
     print_json_commit(env, &repo, &ids)?;
