@@ -833,7 +833,8 @@ impl Repo {
                     expected.keys().chain(actual.keys()).collect();
                 for name in names {
                     // After a cut, refs no kept entry touched have no recorded value to compare.
-                    if cut.is_some() && !touched.contains(name) {
+                    // HEAD is set by `init`/`clone` to refs/heads/main before any entry.
+                    if (cut.is_some() || name == HEAD) && !touched.contains(name) {
                         continue;
                     }
                     let (want, got) = (expected.get(name), actual.get(name));

@@ -431,9 +431,6 @@ fn fsck_reports_every_damage_and_repair_removes_the_garbage() {
         format!(r#"{{"pid":4000000000,"host":{:?},"start":"","since":0}}"#, host.trim()),
     )
     .expect("w");
-    std::fs::write(dot.join("objects/tmp/abcd-4000000000-1"), b"x").expect("w");
-    std::fs::write(dot.join(".HEAD.tmp-4000000000-7"), b"x").expect("w");
-    std::fs::create_dir_all(repo.join(".relic.init-4000000000-3/refs")).expect("mkdir");
     // log and verify go on, naming the bad ref.
     env.run_in(&repo, &["log"]).ok();
     let verify = env.run_in(&repo, &["verify", "--all"]);
@@ -445,6 +442,9 @@ fn fsck_reports_every_damage_and_repair_removes_the_garbage() {
         format!(r#"{{"pid":4000000000,"host":{:?},"start":"","since":0}}"#, host.trim()),
     )
     .expect("w");
+    std::fs::write(dot.join("objects/tmp/abcd-4000000000-1"), b"x").expect("w");
+    std::fs::write(dot.join(".HEAD.tmp-4000000000-7"), b"x").expect("w");
+    std::fs::create_dir_all(repo.join(".relic.init-4000000000-3/refs")).expect("mkdir");
     let out = env.run_in(&repo, &["fsck"]);
     assert_eq!(out.code, 1, "{}{}", out.stdout, out.stderr);
     for needle in [
