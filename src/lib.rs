@@ -12,6 +12,7 @@
 #![warn(clippy::print_stdout, clippy::print_stderr)]
 
 pub mod demo;
+pub mod fuzz;
 pub mod history;
 pub mod io;
 pub mod json;

@@ -139,7 +139,7 @@ fn signature(c: &Commit) -> RemoteResult<git2::Signature<'static>> {
 }
 
 /// The `relic.json` relic writes for commit `cid`: the exact bytes, so they can be compared.
-fn relic_json(cid: CommitId, c: &Commit) -> RemoteResult<Vec<u8>> {
+pub fn relic_json(cid: CommitId, c: &Commit) -> RemoteResult<Vec<u8>> {
     let json = RelicJson {
         format: "relic-commit".into(),
         version: 1,

@@ -4,6 +4,7 @@ mod common;
 mod test_blender;
 mod test_cli;
 mod test_distance;
+mod test_fuzz;
 mod test_history;
 mod test_hostile;
 mod test_io;
