@@ -200,6 +200,29 @@ pub struct HashOutput {
     pub triangles: u64,
 }
 
+/// What `relic render --json` writes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct RenderOutput {
+    /// The rendered commit.
+    pub commit: CommitId,
+    /// The PNG files written, in order (one, or a turntable's).
+    pub files: Vec<String>,
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// The view (`anterior`, …, `iso` or `AZ,EL`).
+    pub view: String,
+    /// Which axes name the view: `anatomical` (`relic axes`) or `armature` (no axes set).
+    pub axes: String,
+    /// Pixels per millimetre.
+    pub pixels_per_mm: f64,
+    /// Vertices of the rendered result.
+    pub vertices: u64,
+    /// Triangles of the rendered result.
+    pub triangles: u64,
+}
+
 /// What `relic fsck --json` writes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct FsckOutput {
@@ -222,6 +245,7 @@ pub fn schemas() -> Vec<(&'static str, schemars::Schema)> {
         ("verify.schema.json", schemars::schema_for!(Vec<VerifyEntry>)),
         ("hash.schema.json", schemars::schema_for!(HashOutput)),
         ("fsck.schema.json", schemars::schema_for!(FsckOutput)),
+        ("render.schema.json", schemars::schema_for!(RenderOutput)),
         ("demo-truth.schema.json", schemars::schema_for!(crate::demo::GroundTruth)),
         ("rig.schema.json", schemars::schema_for!(crate::rig::formats::RigFile)),
         ("weights.schema.json", schemars::schema_for!(crate::rig::formats::WeightsFile)),

@@ -19,6 +19,7 @@ pub mod mesh;
 pub mod ops;
 pub mod progress;
 pub mod remote;
+pub mod render;
 pub mod repo;
 pub mod report;
 pub mod rig;

@@ -119,6 +119,8 @@ enum Command {
     Clone(commands::remote::CloneArgs),
     /// Write the audit report of a restoration (HTML, Markdown or RO-Crate)
     Report(commands::report::ReportArgs),
+    /// Draw a result as a PNG (software rasterizer): views, colour maps, scale bar, legend
+    Render(commands::render::RenderArgs),
     /// Build a synthetic fragmented rib and record the restoration workflow on it
     Demo(commands::demo::DemoArgs),
 }
@@ -349,6 +351,7 @@ fn run(env: &Env, command: Command) -> CliResult<ExitCode> {
         Command::Pull(a) => commands::remote::pull(env, a),
         Command::Clone(a) => commands::remote::clone(env, a),
         Command::Report(a) => commands::report::run(env, a),
+        Command::Render(a) => commands::render::render(env, a),
         Command::Demo(a) => commands::demo::run(env, a),
     }
 }

@@ -4,6 +4,7 @@
 //! swaps under `.relic/lock` and appends one operation-log entry per command.
 
 pub mod bisect;
+pub mod blame;
 pub mod diff;
 pub mod merge;
 pub mod refname;

@@ -11,6 +11,7 @@ mod test_memory;
 mod test_newcomer;
 mod test_recon;
 mod test_remote;
+mod test_render;
 mod test_repo;
 mod test_report;
 mod test_retro;

@@ -34,13 +34,6 @@ fn state_of(repo: &Repo, id: &CommitId) -> CliResult<State> {
     Ok(store::read_state(repo.store(), &repo.commit(id)?.state)?)
 }
 
-/// A distance as a colour: blue at 0, red at `scale` and beyond.
-fn heat(d: f64, scale: f64) -> relic::io::Rgb {
-    let t = if scale > 0.0 { (d / scale).clamp(0.0, 1.0) } else { 0.0 };
-    let r = (255.0 * t).round() as u8;
-    [r, 0, 255 - r]
-}
-
 /// Runs `relic diff`.
 pub fn diff(env: &Env, args: DiffArgs) -> CliResult<ExitCode> {
     if let Some(f) = args.fail_over {
@@ -84,7 +77,7 @@ pub fn diff(env: &Env, args: DiffArgs) -> CliResult<ExitCode> {
             return Err(CliError::usage(format!("--heatmap {}: the heatmap is a .ply file", path.display())));
         }
         let scale = hausdorff_mm.max(1e-9);
-        let colors: Vec<_> = b_to_a.iter().map(|&x| heat(x, scale)).collect();
+        let colors: Vec<_> = b_to_a.iter().map(|&x| relic::render::colors::heat_color(x, scale)).collect();
         relic::io::atomic_write(&path, |w| {
             relic::io::write_mesh(w, &mb, relic::io::Format::Ply, Some(&colors))
         })?;
@@ -277,25 +270,6 @@ pub struct BlameArgs {
     pub output: PathBuf,
 }
 
-/// A colour per step: a fixed, well-separated palette, repeated.
-fn palette(k: usize) -> relic::io::Rgb {
-    const P: [[u8; 3]; 12] = [
-        [230, 25, 75],
-        [60, 180, 75],
-        [255, 225, 25],
-        [0, 130, 200],
-        [245, 130, 48],
-        [145, 30, 180],
-        [70, 240, 240],
-        [240, 50, 230],
-        [210, 245, 60],
-        [250, 190, 212],
-        [0, 128, 128],
-        [170, 110, 40],
-    ];
-    P[k % P.len()]
-}
-
 /// Runs `relic blame`: every vertex coloured by the step (first-parent chain) that last moved it.
 pub fn blame(env: &Env, args: BlameArgs) -> CliResult<ExitCode> {
     let out_path = if args.output.is_absolute() { args.output.clone() } else { env.cwd.join(&args.output) };
@@ -304,44 +278,18 @@ pub fn blame(env: &Env, args: BlameArgs) -> CliResult<ExitCode> {
     }
     let repo = env.repo()?;
     let tip = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
-    let mut chain = relic::history::walk::first_parents(repo.store(), tip)?;
-    chain.reverse();
-    let mut ev = relic::ops::Evaluator::new(repo.store());
-    let mut last: Vec<usize> = Vec::new();
-    let mut prev: Option<relic::mesh::Mesh> = None;
-    for (k, (_, c)) in chain.iter().enumerate() {
-        let st = store::read_state(repo.store(), &c.state)?;
-        let mesh = ev.evaluate(&st)?;
-        match &prev {
-            None => last = vec![0; mesh.vertex_count()],
-            Some(p) => {
-                let mut next = vec![k; mesh.vertex_count()];
-                for (v, slot) in next.iter_mut().enumerate() {
-                    if v < p.vertex_count() && p.positions()[v] == mesh.positions()[v] {
-                        *slot = last[v];
-                    }
-                }
-                last = next;
-            }
-        }
-        prev = Some(mesh);
-    }
-    let mesh = prev.ok_or_else(|| CliError::internal(anyhow::anyhow!("an empty history")))?;
-    let colors: Vec<_> = last.iter().map(|&k| palette(k)).collect();
+    let b = relic::history::blame::blame(repo.store(), tip)?;
+    let colors: Vec<_> = b.step_of_vertex.iter().map(|&k| relic::render::colors::step_color(k)).collect();
     relic::io::atomic_write(&out_path, |w| {
-        relic::io::write_mesh(w, &mesh, relic::io::Format::Ply, Some(&colors))
+        relic::io::write_mesh(w, &b.mesh, relic::io::Format::Ply, Some(&colors))
     })?;
-    let mut counts = vec![0u64; chain.len()];
-    for &k in &last {
-        counts[k] += 1;
-    }
     out!("legend (colour, vertices, step):");
-    for (k, (id, c)) in chain.iter().enumerate() {
-        if counts[k] > 0 {
-            let [r, g, b] = palette(k);
+    for (k, (id, c)) in b.steps.iter().enumerate() {
+        if b.counts[k] > 0 {
+            let [r, g, bl] = relic::render::colors::step_color(k);
             out!(
-                "  #{r:02x}{g:02x}{b:02x} {:>9}  {} {}",
-                counts[k],
+                "  #{r:02x}{g:02x}{bl:02x} {:>9}  {} {}",
+                b.counts[k],
                 id.0.short(12),
                 c.message.lines().next().unwrap_or("")
             );

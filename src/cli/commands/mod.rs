@@ -11,6 +11,7 @@ pub mod merge;
 pub mod recon;
 pub mod refs;
 pub mod remote;
+pub mod render;
 pub mod report;
 pub mod retro;
 

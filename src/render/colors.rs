@@ -1,0 +1,325 @@
+//! Colour maps of a result: the tension map, provenance, a segment's weights, blame and the
+//! distance to another revision, each with the legend that states its mapping.
+//!
+//! `relic export --color`, `relic blame`, `relic diff --heatmap` and `relic render --color` all
+//! colour through this module, so a vertex has the same colour in a PLY, a picture and a glTF.
+
+use crate::history::blame::Blame;
+use crate::mesh::Mesh;
+use crate::mesh::tension::{SATURATION, UNCHANGED, tension_color, tension_color_or_gray};
+use crate::ops::recon::Provenance;
+use crate::repo::{Repo, RepoError};
+use crate::store::{self, Axes, CommitId, StoreError};
+use thiserror::Error;
+
+/// An RGB colour, 8 bits per channel.
+pub type Rgb = [u8; 3];
+
+/// Which colour map to use.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ColorSpec {
+    /// The tension map: stretched yellow, shrunk blue, unchanged black.
+    Tension,
+    /// Reconstructed gray, retrodeformed tan, original ivory.
+    Provenance,
+    /// A segment's normalised weight: blue (0) to red (1).
+    Weights(String),
+    /// Each vertex by the step that last changed it (a fixed palette, repeated).
+    Blame,
+    /// Each vertex by its distance to the surface of another revision: blue 0 → red at the
+    /// largest distance (the one-sided Hausdorff distance).
+    Diff(String),
+}
+
+impl ColorSpec {
+    /// Parses `tension`, `provenance`, `weights:SEGMENT`, `blame` or `diff:REV`.
+    pub fn parse(s: &str) -> Result<ColorSpec, String> {
+        match s {
+            "tension" => Ok(ColorSpec::Tension),
+            "provenance" => Ok(ColorSpec::Provenance),
+            "blame" => Ok(ColorSpec::Blame),
+            _ => {
+                if let Some(seg) = s.strip_prefix("weights:").filter(|x| !x.is_empty()) {
+                    Ok(ColorSpec::Weights(seg.to_string()))
+                } else if let Some(rev) = s.strip_prefix("diff:").filter(|x| !x.is_empty()) {
+                    Ok(ColorSpec::Diff(rev.to_string()))
+                } else {
+                    Err(format!(
+                        "{s:?} is not a colour map; use tension, provenance, weights:SEGMENT, blame or diff:REV"
+                    ))
+                }
+            }
+        }
+    }
+}
+
+/// A legend: what the colours of a picture mean.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Legend {
+    /// One line naming the map.
+    pub title: String,
+    /// The mapping.
+    pub body: LegendBody,
+}
+
+/// The mapping a legend shows.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LegendBody {
+    /// A continuous map: colours sampled evenly from the low end to the high end, and labels
+    /// at positions between 0 (low end) and 1 (high end).
+    Ramp {
+        /// The map's colours from low to high (at least two).
+        samples: Vec<Rgb>,
+        /// Labelled positions, 0 ≤ position ≤ 1.
+        labels: Vec<(f64, String)>,
+    },
+    /// Discrete colours, one line each.
+    Swatches(Vec<(Rgb, String)>),
+}
+
+/// An evaluated result with its colours.
+#[derive(Debug, Clone)]
+pub struct Colored {
+    /// The result mesh.
+    pub mesh: Mesh,
+    /// One colour per vertex of `mesh`, or none for the plain bone.
+    pub colors: Option<Vec<Rgb>>,
+    /// The legend of the colours.
+    pub legend: Option<Legend>,
+    /// The state's anatomical frame (`relic axes`), if set.
+    pub axes: Option<Axes>,
+    /// What a user should know about the map (e.g. vertices it does not cover).
+    pub notes: Vec<String>,
+}
+
+/// Why a colour map cannot be made.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum ColorError {
+    /// The map does not apply to this result (bad input): no armature, no such segment, …
+    #[error("{0}")]
+    Input(String),
+    /// Resolving a revision or reading the repository failed.
+    #[error(transparent)]
+    Repo(#[from] RepoError),
+    /// The store failed.
+    #[error(transparent)]
+    Store(#[from] StoreError),
+}
+
+/// Provenance colours: reconstructed gray (as the paper marks reconstructed bone), moved
+/// (retrodeformed) tan, original ivory.
+pub fn provenance_color(p: Provenance) -> Rgb {
+    match p {
+        Provenance::Original => [235, 225, 200],
+        Provenance::Moved => [205, 160, 100],
+        Provenance::Reconstructed => [128, 128, 128],
+    }
+}
+
+/// A weight as a colour: blue at 0, red at 1, linear in between.
+pub fn weight_color(w: f32) -> Rgb {
+    let t = (w.clamp(0.0, 1.0) * 255.0).round() as u8;
+    [t, 0, 255 - t]
+}
+
+/// A distance as a colour: blue at 0, red at `scale` and beyond.
+pub fn heat_color(d: f64, scale: f64) -> Rgb {
+    let t = if scale > 0.0 { (d / scale).clamp(0.0, 1.0) } else { 0.0 };
+    let r = (255.0 * t).round() as u8;
+    [r, 0, 255 - r]
+}
+
+/// The colour of step `k` of a blame: a fixed, well-separated palette, repeated.
+pub fn step_color(k: usize) -> Rgb {
+    const P: [Rgb; 12] = [
+        [230, 25, 75],
+        [60, 180, 75],
+        [255, 225, 25],
+        [0, 130, 200],
+        [245, 130, 48],
+        [145, 30, 180],
+        [70, 240, 240],
+        [240, 50, 230],
+        [210, 245, 60],
+        [250, 190, 212],
+        [0, 128, 128],
+        [170, 110, 40],
+    ];
+    P[k % P.len()]
+}
+
+/// The tension map's legend: the colours of edge-length ratios from −5 % to +5 %.
+pub fn tension_legend() -> Legend {
+    let n = 101;
+    let samples = (0..n)
+        .map(|i| tension_color(1.0 - SATURATION + 2.0 * SATURATION * i as f64 / (n - 1) as f64))
+        .collect();
+    let pct = |x: f64| format!("{}", x * 100.0);
+    Legend {
+        title: "tension: edge length / delineated".into(),
+        body: LegendBody::Ramp {
+            samples,
+            labels: vec![
+                (0.0, format!("-{} % shrunk", pct(SATURATION))),
+                (0.5, format!("unchanged (+-{} %)", pct(UNCHANGED))),
+                (1.0, format!("+{} % stretched", pct(SATURATION))),
+            ],
+        },
+    }
+}
+
+fn ramp(from: Rgb, to: Rgb) -> Vec<Rgb> {
+    let n = 101;
+    (0..n)
+        .map(|i| {
+            let t = i as f64 / (n - 1) as f64;
+            let mix = |a: u8, b: u8| (f64::from(a) + (f64::from(b) - f64::from(a)) * t).round() as u8;
+            [mix(from[0], to[0]), mix(from[1], to[1]), mix(from[2], to[2])]
+        })
+        .collect()
+}
+
+/// Formats a length in millimetres with four significant digits at most.
+pub fn format_mm(x: f64) -> String {
+    let digits = if x >= 100.0 {
+        1
+    } else if x >= 10.0 {
+        2
+    } else if x >= 1.0 {
+        3
+    } else {
+        4
+    };
+    format!("{x:.digits$} mm")
+}
+
+/// Evaluates commit `id` and colours its result by `spec` (none: the plain result).
+///
+/// A map that does not apply — tension or weights on a result with new topology, weights without
+/// an armature or of an unknown segment, `diff:` of an unknown revision — is a
+/// [`ColorError::Input`] (or a [`RepoError::UnknownRevision`]).
+pub fn colored(repo: &Repo, id: &CommitId, spec: Option<&ColorSpec>) -> Result<Colored, ColorError> {
+    let commit = repo.commit(id)?;
+    let state = store::read_state(repo.store(), &commit.state)?;
+    let axes = state.axes;
+    let Some(spec) = spec else {
+        let mesh = crate::ops::evaluate(repo.store(), &state)?;
+        return Ok(Colored { mesh, colors: None, legend: None, axes, notes: Vec::new() });
+    };
+    match spec {
+        ColorSpec::Blame => {
+            let b = crate::history::blame::blame(repo.store(), *id)?;
+            let legend = blame_legend(&b);
+            let colors = b.step_of_vertex.iter().map(|&k| step_color(k)).collect();
+            Ok(Colored { mesh: b.mesh, colors: Some(colors), legend: Some(legend), axes, notes: Vec::new() })
+        }
+        ColorSpec::Diff(rev) => {
+            let other = repo.resolve(rev)?;
+            let other_state = store::read_state(repo.store(), &repo.commit(&other)?.state)?;
+            let a = crate::ops::evaluate(repo.store(), &other_state)?;
+            let mesh = crate::ops::evaluate(repo.store(), &state)?;
+            let (_, _, to_a) = crate::history::diff::surface_distances(&a, &mesh);
+            let scale = to_a.iter().copied().fold(0.0f64, f64::max);
+            let colors = to_a.iter().map(|&d| heat_color(d, scale)).collect();
+            let legend = Legend {
+                title: format!("distance to {} ({})", other.0.short(12), rev),
+                body: LegendBody::Ramp {
+                    samples: ramp(heat_color(0.0, 1.0), heat_color(1.0, 1.0)),
+                    labels: vec![(0.0, "0 mm".into()), (1.0, format_mm(scale))],
+                },
+            };
+            Ok(Colored { mesh, colors: Some(colors), legend: Some(legend), axes, notes: Vec::new() })
+        }
+        ColorSpec::Provenance => {
+            let (mesh, prov, _) = crate::ops::evaluate_with_provenance(repo.store(), &state)?;
+            let mut counts = [0u64; 3];
+            for p in &prov {
+                counts[*p as usize] += 1;
+            }
+            let colors = prov.iter().map(|&p| provenance_color(p)).collect();
+            let legend = Legend {
+                title: "provenance (vertices)".into(),
+                body: LegendBody::Swatches(vec![
+                    (
+                        provenance_color(Provenance::Original),
+                        format!("original ({})", counts[Provenance::Original as usize]),
+                    ),
+                    (
+                        provenance_color(Provenance::Moved),
+                        format!("retrodeformed ({})", counts[Provenance::Moved as usize]),
+                    ),
+                    (
+                        provenance_color(Provenance::Reconstructed),
+                        format!("reconstructed ({})", counts[Provenance::Reconstructed as usize]),
+                    ),
+                ]),
+            };
+            Ok(Colored { mesh, colors: Some(colors), legend: Some(legend), axes, notes: Vec::new() })
+        }
+        ColorSpec::Tension => {
+            let traced = crate::ops::evaluate_traced(repo.store(), &state)?;
+            let (per_vertex, st) = traced.tension();
+            let colors = per_vertex.iter().map(|&r| tension_color_or_gray(r)).collect();
+            let mut legend = tension_legend();
+            let mut notes = Vec::new();
+            if st.covered_vertices < st.vertices {
+                let added = st.vertices - st.covered_vertices;
+                notes.push(format!(
+                    "tension covers {} of {} vertices; the {added} with no original edge to compare \
+                     (added by reconstruction) are gray",
+                    st.covered_vertices, st.vertices
+                ));
+                legend.title = format!("{} (gray: added, {added})", legend.title);
+            }
+            Ok(Colored { mesh: traced.result, colors: Some(colors), legend: Some(legend), axes, notes })
+        }
+        ColorSpec::Weights(seg) => {
+            let (mesh, _, base) = crate::ops::evaluate_with_provenance(repo.store(), &state)?;
+            let arm = crate::ops::retro::armature(repo.store(), &state)
+                .map_err(|e| ColorError::Input(e.to_string()))?
+                .ok_or_else(|| ColorError::Input("--color weights:SEGMENT needs an armature".into()))?;
+            let s = arm.rig.index_of(seg).ok_or_else(|| {
+                let names: Vec<&str> = arm.rig.segments.iter().map(|s| s.name.as_str()).collect();
+                ColorError::Input(format!("no segment named {seg:?} (segments: {})", names.join(", ")))
+            })?;
+            let w = match state.weights {
+                Some(w) => store::read_weights(repo.store(), &w)?.0,
+                None => return Err(ColorError::Input("--color weights:SEGMENT needs weights".into())),
+            };
+            if mesh.vertex_count() != base.vertex_count() {
+                return Err(ColorError::Input(
+                            "--color weights: this result has a new topology; weights belong to the delineated mesh's vertices"
+                                .into(),
+                        ));
+            }
+            let vw = crate::rig::weights::VertexWeights::build(&arm.rig, &w, mesh.vertex_count());
+            let colors = vw.normalized_for(s as u32).iter().map(|&x| weight_color(x)).collect();
+            let legend = Legend {
+                title: format!("weight of {seg}"),
+                body: LegendBody::Ramp {
+                    samples: ramp(weight_color(0.0), weight_color(1.0)),
+                    labels: vec![(0.0, "0".into()), (0.5, "0.5".into()), (1.0, "1".into())],
+                },
+            };
+            Ok(Colored { mesh, colors: Some(colors), legend: Some(legend), axes, notes: Vec::new() })
+        }
+    }
+}
+
+/// The legend of a blame: one swatch per step that last changed some vertex.
+pub fn blame_legend(b: &Blame) -> Legend {
+    let items = b
+        .steps
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| b.counts[*k] > 0)
+        .map(|(k, (id, c))| {
+            (
+                step_color(k),
+                format!("{} {} ({})", id.0.short(8), c.message.lines().next().unwrap_or(""), b.counts[k]),
+            )
+        })
+        .collect();
+    Legend { title: "blame: the step that last moved each vertex".into(), body: LegendBody::Swatches(items) }
+}
