@@ -213,6 +213,59 @@ pub struct FsckOutput {
     pub problems: Vec<String>,
 }
 
+/// One segment in `relic rig show --json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct RigSegmentOutput {
+    /// Name.
+    pub name: String,
+    /// Head (armature space, mm).
+    pub head: [f32; 3],
+    /// Tail (armature space, mm).
+    pub tail: [f32; 3],
+    /// Roll in degrees.
+    pub roll_deg: f32,
+    /// Roll in radians, as stored.
+    pub roll: f32,
+    /// The parent segment.
+    pub parent: Option<String>,
+    /// Head attached to the parent's tail.
+    pub connect: bool,
+    /// Follows the parent's rotation.
+    pub inherit_rotation: bool,
+    /// How it follows the parent's scale.
+    pub inherit_scale: crate::rig::InheritScale,
+    /// Location channel in the segment's own axes.
+    pub local_location: bool,
+    /// Deforms the mesh.
+    pub deform: bool,
+    /// Its pose channel at this commit.
+    pub channel: crate::rig::Channel,
+}
+
+/// What `relic rig show --json` writes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct RigShowOutput {
+    /// The commit shown.
+    pub commit: CommitId,
+    /// Segments in rig order (depth-first, parents first).
+    pub segments: Vec<RigSegmentOutput>,
+    /// Armature object to world, rows.
+    pub armature_matrix: [[f32; 4]; 4],
+    /// Mesh object to world, rows.
+    pub mesh_matrix: [[f32; 4]; 4],
+    /// The file the rig was imported from, if any.
+    pub source: Option<String>,
+}
+
+/// What `relic fragments --json` writes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct FragmentsOutput {
+    /// The commit.
+    pub commit: CommitId,
+    /// The connected components of its delineated mesh.
+    pub fragments: Vec<crate::rig::fragments::Fragment>,
+}
+
 /// Every schema relic publishes: `(file name in schema/, schema)`.
 pub fn schemas() -> Vec<(&'static str, schemars::Schema)> {
     vec![
@@ -228,5 +281,7 @@ pub fn schemas() -> Vec<(&'static str, schemars::Schema)> {
         ("pose.schema.json", schemars::schema_for!(crate::rig::formats::PoseFile)),
         ("diff.schema.json", schemars::schema_for!(crate::history::diff::Diff)),
         ("relic-commit.schema.json", schemars::schema_for!(crate::remote::git::RelicJson)),
+        ("rig-show.schema.json", schemars::schema_for!(RigShowOutput)),
+        ("fragments.schema.json", schemars::schema_for!(FragmentsOutput)),
     ]
 }

@@ -119,6 +119,11 @@ enum Command {
     Clone(commands::remote::CloneArgs),
     /// Write the audit report of a restoration (HTML, Markdown or RO-Crate)
     Report(commands::report::ReportArgs),
+    /// List the fragments (connected components) of the delineated mesh and their segments
+    Fragments(commands::retro::FragmentsArgs),
+    /// The Blender bridge: import a .blend, export for Blender, open in Blender, the add-on
+    #[command(subcommand)]
+    Blender(commands::blender::BlenderCommand),
     /// Build a synthetic fragmented rib and record the restoration workflow on it
     Demo(commands::demo::DemoArgs),
 }
@@ -349,6 +354,8 @@ fn run(env: &Env, command: Command) -> CliResult<ExitCode> {
         Command::Pull(a) => commands::remote::pull(env, a),
         Command::Clone(a) => commands::remote::clone(env, a),
         Command::Report(a) => commands::report::run(env, a),
+        Command::Fragments(a) => commands::retro::fragments(env, a),
+        Command::Blender(c) => commands::blender::run(env, c),
         Command::Demo(a) => commands::demo::run(env, a),
     }
 }

@@ -16,6 +16,10 @@ struct BlenderObject {
     rotation_mode: String,
     rotation_quaternion: [f32; 4],
     scale: [f32; 3],
+    /// The world matrix Blender evaluated (rows); when present it is used as it is, since it is
+    /// exactly what the Armature modifier reads, whatever the parent or rotation mode.
+    #[serde(default)]
+    matrix_world: Option<[[f32; 4]; 4]>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -47,9 +51,18 @@ struct BlenderRig {
     armature_modifier: Option<serde_json::Value>,
 }
 
-/// An unparented object's world matrix `[R(q/|q|) · diag(scale) | location]` (B.3, B.6).
+/// An object's world matrix: `matrix_world` as Blender evaluated it, else, for an unparented
+/// object, `[R(q/|q|) · diag(scale) | location]` (B.3, B.6).
 fn object_matrix(o: &BlenderObject) -> Result<M4, RigError> {
     let name = o.name.as_deref().unwrap_or("?");
+    if let Some(rows) = &o.matrix_world {
+        if rows.iter().flatten().any(|v| !v.is_finite()) || rows[3] != [0.0, 0.0, 0.0, 1.0] {
+            return Err(RigError::Invalid(format!(
+                "object {name:?} has a matrix_world that is not an affine transform"
+            )));
+        }
+        return Ok(math::m4_from_rows(rows));
+    }
     if o.rotation_mode != "QUATERNION" {
         return Err(RigError::Invalid(format!(
             "object {name:?} uses rotation mode {}; relic reads QUATERNION object rotations",

@@ -14,6 +14,7 @@ pub mod armature;
 pub mod auto;
 pub mod blender;
 pub mod formats;
+pub mod fragments;
 pub mod math;
 pub mod measure;
 pub mod pose;

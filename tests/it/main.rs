@@ -2,6 +2,7 @@
 
 mod common;
 mod test_blender;
+mod test_bridge;
 mod test_cli;
 mod test_history;
 mod test_hostile;

@@ -1,6 +1,7 @@
 //! One module per group of subcommands.
 
 pub mod bisect;
+pub mod blender;
 pub mod check;
 pub mod demo;
 pub mod export;

@@ -48,6 +48,19 @@ pub enum RigCommand {
     },
     /// Add a segment to the armature
     Add(RigAddArgs),
+    /// Show the segments (head, tail, roll, parent, flags) and their pose channels
+    Show {
+        /// The revision (default HEAD)
+        rev: Option<String>,
+    },
+    /// Write the armature as a relic rig file (schema/rig.schema.json)
+    Export {
+        /// The revision (default HEAD)
+        rev: Option<String>,
+        /// The file to write
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// Plastic step: split a segment, revise its weights near the new joint(s); the mesh stays put
     Subdivide {
         /// The segment
@@ -334,15 +347,183 @@ fn parse_vec<const N: usize>(s: &str, what: &str) -> CliResult<[f64; N]> {
     Ok(out)
 }
 
+/// Reads the armature of a revision; a revision without one is exit 2.
+fn armature_at(repo: &Repo, rev: Option<&str>) -> CliResult<(CommitId, State, retro::Armature)> {
+    let id = repo.resolve(rev.unwrap_or("HEAD"))?;
+    let state = store::read_state(repo.store(), &repo.commit(&id)?.state)?;
+    let a = retro::armature(repo.store(), &state).map_err(step_err)?.ok_or_else(|| {
+        CliError::usage(format!(
+            "{}: no armature at this commit; `relic rig import` or `relic rig add` first",
+            rev.unwrap_or("HEAD")
+        ))
+    })?;
+    Ok((id, state, a))
+}
+
+fn rig_show(env: &Env, repo: &Repo, rev: Option<&str>) -> CliResult<ExitCode> {
+    let (id, _, a) = armature_at(repo, rev)?;
+    let file = formats::write_rig(&a.rig);
+    let out = relic::json::RigShowOutput {
+        commit: id,
+        segments: a
+            .rig
+            .segments
+            .iter()
+            .zip(&file.segments)
+            .zip(&a.pose.channels)
+            .map(|((s, f), c)| relic::json::RigSegmentOutput {
+                name: s.name.clone(),
+                head: s.head,
+                tail: s.tail,
+                roll_deg: f.roll_deg,
+                roll: s.roll,
+                parent: s.parent.clone(),
+                connect: s.connect,
+                inherit_rotation: s.inherit_rotation,
+                inherit_scale: s.inherit_scale,
+                local_location: s.local_location,
+                deform: s.deform,
+                channel: c.clone(),
+            })
+            .collect(),
+        armature_matrix: relic::rig::math::m4_to_rows(&a.rig.armature_world),
+        mesh_matrix: relic::rig::math::m4_to_rows(&a.rig.mesh_world),
+        source: a.source.as_ref().map(|s| s.file.clone()),
+    };
+    if env.json {
+        env.print_json(&out)?;
+        return Ok(ExitCode::SUCCESS);
+    }
+    out!("commit {}", id.0.short(12));
+    if let Some(s) = &out.source {
+        out!("imported from {s}");
+    }
+    out!("{} segment(s):", out.segments.len());
+    let v = |p: [f32; 3]| format!("{:.3},{:.3},{:.3}", p[0], p[1], p[2]);
+    for s in &out.segments {
+        let mut flags = Vec::new();
+        if s.connect {
+            flags.push("connected".to_string());
+        }
+        if !s.inherit_rotation {
+            flags.push("no inherited rotation".into());
+        }
+        if s.inherit_scale != relic::rig::InheritScale::Full {
+            flags.push(format!("inherit scale {:?}", s.inherit_scale));
+        }
+        if !s.local_location {
+            flags.push("armature-space location".into());
+        }
+        if !s.deform {
+            flags.push("no deform".into());
+        }
+        out!(
+            "  {}  head {}  tail {}  roll {:.3}°{}{}",
+            s.name,
+            v(s.head),
+            v(s.tail),
+            s.roll_deg,
+            s.parent.as_ref().map(|p| format!("  parent {p}")).unwrap_or_default(),
+            if flags.is_empty() { String::new() } else { format!("  ({})", flags.join(", ")) }
+        );
+        let c = &s.channel;
+        let rot = match c.rotation_mode {
+            relic::rig::RotationMode::Quaternion => format!(
+                "quaternion {:.6},{:.6},{:.6},{:.6}",
+                c.quaternion[0], c.quaternion[1], c.quaternion[2], c.quaternion[3]
+            ),
+            relic::rig::RotationMode::AxisAngle => format!(
+                "axis-angle {:.4}° about {:.4},{:.4},{:.4}",
+                c.axis_angle[0].to_degrees(),
+                c.axis_angle[1],
+                c.axis_angle[2],
+                c.axis_angle[3]
+            ),
+            m => format!(
+                "euler {:?} {:.4}°,{:.4}°,{:.4}°",
+                m,
+                c.euler[0].to_degrees(),
+                c.euler[1].to_degrees(),
+                c.euler[2].to_degrees()
+            ),
+        };
+        out!("      location {}  {}  scale {}", v(c.location), rot, v(c.scale));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn rig_export(env: &Env, repo: &Repo, rev: Option<&str>, output: &Path) -> CliResult<ExitCode> {
+    let (_, _, a) = armature_at(repo, rev)?;
+    let file = formats::write_rig(&a.rig);
+    let path = if output.is_absolute() { output.to_path_buf() } else { env.cwd.join(output) };
+    let mut text = serde_json::to_vec_pretty(&file).map_err(|e| CliError::internal(e.into()))?;
+    text.push(b'\n');
+    relic::io::atomic_write(&path, |w| w.write_all(&text))
+        .map_err(|e| CliError::internal(anyhow::anyhow!("{}: {e}", path.display())))?;
+    env.note(format!("wrote {} ({} segments)", path.display(), file.segments.len()));
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Arguments of `relic fragments`.
+#[derive(Debug, Args)]
+pub struct FragmentsArgs {
+    /// The revision (default HEAD)
+    pub rev: Option<String>,
+}
+
+/// Runs `relic fragments`.
+pub fn fragments(env: &Env, args: FragmentsArgs) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    let id = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
+    let state = store::read_state(repo.store(), &repo.commit(&id)?.state)?;
+    let base = store::read_mesh(repo.store(), &state.base)?;
+    let arm = retro::armature(repo.store(), &state).map_err(step_err)?;
+    let weights = match state.weights {
+        Some(w) => Some(store::read_weights(repo.store(), &w)?.0),
+        None => None,
+    };
+    let list = relic::rig::fragments::fragments(&base, arm.as_ref().map(|a| &a.rig), weights.as_ref());
+    if env.json {
+        env.print_json(&relic::json::FragmentsOutput { commit: id, fragments: list })?;
+        return Ok(ExitCode::SUCCESS);
+    }
+    out!("{} fragment(s) in the delineated mesh of {}:", list.len(), id.0.short(12));
+    for f in &list {
+        out!(
+            "  {:>3}  {} vertices, {} triangles  centroid {:.3},{:.3},{:.3}  bbox {:.3},{:.3},{:.3} .. {:.3},{:.3},{:.3}{}",
+            f.index,
+            f.vertices,
+            f.triangles,
+            f.centroid[0],
+            f.centroid[1],
+            f.centroid[2],
+            f.bbox[0][0],
+            f.bbox[0][1],
+            f.bbox[0][2],
+            f.bbox[1][0],
+            f.bbox[1][1],
+            f.bbox[1][2],
+            match (&f.segment, f.segment_share) {
+                (Some(s), Some(x)) => format!("  segment {s} ({:.0}%)", x * 100.0),
+                _ => String::new(),
+            }
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 /// Runs `relic rig …`.
 pub fn rig(env: &Env, cmd: RigCommand) -> CliResult<ExitCode> {
     let repo = env.repo()?;
-    let (_, state) = head_state(&repo)?;
     let id = match cmd {
+        RigCommand::Show { rev } => return rig_show(env, &repo, rev.as_deref()),
+        RigCommand::Export { rev, output } => return rig_export(env, &repo, rev.as_deref(), &output),
         RigCommand::Import { file, format, message } => {
+            let (_, state) = head_state(&repo)?;
             import_rig(env, &repo, &state, &file, format, message)?.0
         }
         RigCommand::Add(a) => {
+            let (_, state) = head_state(&repo)?;
             let head = parse_vec::<3>(&a.head, "--head")?.map(|x| x as f32);
             let tail = parse_vec::<3>(&a.tail, "--tail")?.map(|x| x as f32);
             if !a.roll.is_finite() {
@@ -380,6 +561,7 @@ pub fn rig(env: &Env, cmd: RigCommand) -> CliResult<ExitCode> {
             if !(2..=64).contains(&parts) {
                 return Err(CliError::usage(format!("--parts {parts}: give 2 to 64 parts")));
             }
+            let (_, state) = head_state(&repo)?;
             let (next, names) =
                 retro::subdivide(repo.store(), &state, &segment, parts, blend).map_err(step_err)?;
             let op = Operation::RigSubdivide(RigSubdivide {

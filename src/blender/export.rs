@@ -1,0 +1,415 @@
+//! `relic blender export` and the inputs of `relic blender open`: a history's delineated mesh,
+//! rigs, weights and pose steps in the Blender layout that `rig::blender` reads, so that
+//! `init base.obj` + `pose import --format blender steps.json` gives the same result hashes.
+
+use super::BridgeError;
+use crate::history::walk;
+use crate::io::{Format, Rgb};
+use crate::mesh::Mesh;
+use crate::ops::recon::Provenance;
+use crate::rig::math::{self, M4};
+use crate::rig::{Channel, Rig, Weights};
+use crate::store::{self, CommitId, ObjectStore, PoseId, RigId, WeightsId};
+use serde_json::{Value, json};
+
+/// Files to write, by name, and what they hold.
+#[derive(Debug, Clone)]
+pub struct Exported {
+    /// `(file name, bytes)`, in writing order.
+    pub files: Vec<(String, Vec<u8>)>,
+    /// Pose steps in `steps.json`.
+    pub steps: usize,
+    /// Distinct rigs (`rig.json`, `rig_2.json`, …).
+    pub rigs: usize,
+    /// Reconstruction steps on the stack at the revision, which the files do not carry.
+    pub recon_steps: usize,
+}
+
+fn f(v: f32) -> Value {
+    json!(f64::from(v))
+}
+
+fn fv(v: &[f32]) -> Value {
+    Value::Array(v.iter().map(|&x| f(x)).collect())
+}
+
+fn rows(m: &M4) -> Value {
+    Value::Array(math::m4_to_rows(m).iter().map(|r| fv(r)).collect())
+}
+
+/// Location, unit quaternion (w, x, y, z) and scale of an affine matrix without shear: what
+/// Blender's object properties hold. Only + − × ÷ √.
+fn decompose(m: &M4) -> ([f32; 3], [f32; 4], [f32; 3]) {
+    let r = math::m4_to_rows(m);
+    let loc = [r[0][3], r[1][3], r[2][3]];
+    let mut s = [0f32; 3];
+    let mut q3 = [[0f64; 3]; 3];
+    for c in 0..3 {
+        let n = (0..3).map(|i| f64::from(r[i][c]).powi(2)).sum::<f64>().sqrt();
+        s[c] = n as f32;
+        for i in 0..3 {
+            q3[i][c] = if n > 0.0 {
+                f64::from(r[i][c]) / n
+            } else if i == c {
+                1.0
+            } else {
+                0.0
+            };
+        }
+    }
+    let t = q3[0][0] + q3[1][1] + q3[2][2];
+    let q = if t > 0.0 {
+        let k = (t + 1.0).sqrt() * 2.0;
+        [k / 4.0, (q3[2][1] - q3[1][2]) / k, (q3[0][2] - q3[2][0]) / k, (q3[1][0] - q3[0][1]) / k]
+    } else if q3[0][0] > q3[1][1] && q3[0][0] > q3[2][2] {
+        let k = (1.0 + q3[0][0] - q3[1][1] - q3[2][2]).sqrt() * 2.0;
+        [(q3[2][1] - q3[1][2]) / k, k / 4.0, (q3[0][1] + q3[1][0]) / k, (q3[0][2] + q3[2][0]) / k]
+    } else if q3[1][1] > q3[2][2] {
+        let k = (1.0 + q3[1][1] - q3[0][0] - q3[2][2]).sqrt() * 2.0;
+        [(q3[0][2] - q3[2][0]) / k, (q3[0][1] + q3[1][0]) / k, k / 4.0, (q3[1][2] + q3[2][1]) / k]
+    } else {
+        let k = (1.0 + q3[2][2] - q3[0][0] - q3[1][1]).sqrt() * 2.0;
+        [(q3[1][0] - q3[0][1]) / k, (q3[0][2] + q3[2][0]) / k, (q3[1][2] + q3[2][1]) / k, k / 4.0]
+    };
+    (loc, q.map(|x| x as f32), s)
+}
+
+fn object(name: &str, m: &M4) -> Value {
+    let (loc, q, s) = decompose(m);
+    json!({
+        "name": name,
+        "parent": null,
+        "location": fv(&loc),
+        "rotation_mode": "QUATERNION",
+        "rotation_quaternion": fv(&q),
+        "scale": fv(&s),
+        "matrix_world": rows(m),
+    })
+}
+
+fn name_of<T: serde::Serialize>(v: &T) -> Value {
+    serde_json::to_value(v).unwrap_or(Value::Null)
+}
+
+/// A rig in the layout of `rig.json`.
+pub fn rig_json(rig: &Rig, mesh_name: &str) -> Value {
+    let bones: Vec<Value> = rig
+        .segments
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            json!({
+                "index": i,
+                "name": s.name,
+                "parent": s.parent,
+                "children": rig.segments.iter().filter(|c| c.parent.as_deref() == Some(&s.name)).map(|c| c.name.clone()).collect::<Vec<_>>(),
+                "head_local": fv(&s.head),
+                "tail_local": fv(&s.tail),
+                "roll": f(s.roll),
+                "matrix_local": rows(&rig.rest[i].arm_mat),
+                "use_connect": s.connect,
+                "use_inherit_rotation": s.inherit_rotation,
+                "inherit_scale": name_of(&s.inherit_scale),
+                "use_local_location": s.local_location,
+                "use_deform": s.deform,
+                "edit_head": fv(&s.head),
+                "edit_tail": fv(&s.tail),
+                "use_envelope_multiply": false,
+                "bbone_segments": 1,
+            })
+        })
+        .collect();
+    json!({
+        "format": "blender-armature-oracle-v1",
+        "units": "1 Blender unit = 1 mm",
+        "matrix_convention": "row-major M[row][col], column vectors (p' = M @ p), translation in column 3",
+        "generator": "relic blender export",
+        "armature_object": object("Armature", &rig.armature_world),
+        "mesh_object": object(mesh_name, &rig.mesh_world),
+        "armature_modifier": {
+            "name": "Armature", "type": "ARMATURE", "object": "Armature", "use_vertex_groups": true,
+            "use_bone_envelopes": false, "use_deform_preserve_volume": false, "use_multi_modifier": false,
+            "vertex_group": "", "invert_vertex_group": false, "stack_position": 0, "other_modifiers": []
+        },
+        "pose_position": "POSE",
+        "pose_bone_order": rig.segments.iter().map(|s| s.name.clone()).collect::<Vec<_>>(),
+        "bones": bones,
+    })
+}
+
+/// Weights in the layout of `weights.json`.
+pub fn weights_json(w: &Weights, vertex_count: usize) -> Value {
+    let groups: Vec<Value> = w
+        .groups
+        .iter()
+        .enumerate()
+        .map(|(i, g)| {
+            json!({
+                "index": i,
+                "name": g.name,
+                "weights": g.weights.iter().map(|&(v, x)| json!([v, f64::from(x)])).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    json!({ "format": "blender-armature-oracle-v1", "vertex_count": vertex_count, "groups": groups })
+}
+
+/// A pose channel in the layout of `steps.json`.
+pub fn channel_json(c: &Channel) -> Value {
+    json!({
+        "rotation_mode": name_of(&c.rotation_mode),
+        "location": fv(&c.location),
+        "rotation_quaternion": fv(&c.quaternion),
+        "rotation_euler": fv(&c.euler),
+        "rotation_axis_angle": fv(&c.axis_angle),
+        "scale": fv(&c.scale),
+    })
+}
+
+fn pretty(v: &Value) -> Vec<u8> {
+    let mut b = serde_json::to_vec_pretty(v).unwrap_or_default();
+    b.push(b'\n');
+    b
+}
+
+/// Whether a channel moves nothing (any rotation mode).
+fn at_rest(c: &Channel) -> bool {
+    use crate::rig::RotationMode as M;
+    c.location == [0.0; 3]
+        && c.scale == [1.0; 3]
+        && match c.rotation_mode {
+            M::Quaternion => c.quaternion == [1.0, 0.0, 0.0, 0.0],
+            M::AxisAngle => c.axis_angle[0] == 0.0,
+            _ => c.euler == [0.0; 3],
+        }
+}
+
+/// One pose step of a history: its commit, message and the objects it evaluates.
+#[derive(Debug, Clone)]
+pub struct HistoryStep {
+    /// The commit.
+    pub commit: CommitId,
+    /// Its message.
+    pub message: String,
+    /// Rig, weights and pose.
+    pub rig: RigId,
+    /// The weights.
+    pub weights: WeightsId,
+    /// The pose.
+    pub pose: PoseId,
+}
+
+/// The first-parent history up to `rev`, oldest first, reduced to the commits that changed the
+/// armature, weights or pose of a state that has all three.
+pub fn pose_history(store: &dyn ObjectStore, rev: CommitId) -> Result<Vec<HistoryStep>, BridgeError> {
+    let mut chain = walk::first_parents(store, rev)?;
+    chain.reverse();
+    let mut out: Vec<HistoryStep> = Vec::new();
+    for (id, c) in chain {
+        let s = store::read_state(store, &c.state)?;
+        let (Some(rig), Some(weights), Some(pose)) = (s.rig, s.weights, s.pose) else { continue };
+        if out.last().is_some_and(|l| l.rig == rig && l.weights == weights && l.pose == pose) {
+            continue;
+        }
+        out.push(HistoryStep { commit: id, message: c.message.clone(), rig, weights, pose });
+    }
+    Ok(out)
+}
+
+/// Builds the files of `relic blender export REV`: `base.obj` (the delineated mesh, vertex
+/// order kept), `rig.json` (+ `rig_N.json` when the rig changed), `weights.json` (+
+/// `weights_N.json`) and `steps.json` (one step per pose commit, message as the name).
+pub fn export(store: &dyn ObjectStore, rev: CommitId) -> Result<Exported, BridgeError> {
+    let c = store::read_commit(store, &rev)?;
+    let state = store::read_state(store, &c.state)?;
+    let history = pose_history(store, rev)?;
+    if history.is_empty() {
+        return Err(BridgeError::Input(format!(
+            "{}: no armature with weights in this history; nothing to export for Blender",
+            rev.0.short(12)
+        )));
+    }
+    let base = store::read_mesh(store, &state.base)?;
+    let mut files = Vec::new();
+    let mut obj = Vec::new();
+    crate::io::write_mesh(&mut obj, &base, Format::Obj, None)
+        .map_err(|e| BridgeError::Input(format!("base.obj: {e}")))?;
+    files.push(("base.obj".to_string(), obj));
+    let mut rig_files: Vec<(RigId, String)> = Vec::new();
+    let mut weight_files: Vec<(WeightsId, String)> = Vec::new();
+    let mut steps = Vec::new();
+    // The first state with an armature and weights is step 0 when it is at rest (as in the
+    // oracle files, whose step 0 `pose import` skips); every later one is a step.
+    let first_at_rest = store::read_pose(store, &history[0].pose)?.channels.iter().all(at_rest);
+    let offset = if first_at_rest { 0 } else { 1 };
+    for (k, h) in history.iter().enumerate() {
+        let rig = store::read_rig(store, &h.rig)?.rig;
+        let rig_file = match rig_files.iter().find(|(id, _)| *id == h.rig) {
+            Some((_, n)) => n.clone(),
+            None => {
+                let n = if rig_files.is_empty() {
+                    "rig.json".into()
+                } else {
+                    format!("rig_{}.json", rig_files.len() + 1)
+                };
+                files.push((n.clone(), pretty(&rig_json(&rig, "delineation"))));
+                rig_files.push((h.rig, n.clone()));
+                n
+            }
+        };
+        let weights_file = match weight_files.iter().find(|(id, _)| *id == h.weights) {
+            Some((_, n)) => n.clone(),
+            None => {
+                let (w, _) = store::read_weights(store, &h.weights)?;
+                let n = if weight_files.is_empty() {
+                    "weights.json".into()
+                } else {
+                    format!("weights_{}.json", weight_files.len() + 1)
+                };
+                files.push((n.clone(), pretty(&weights_json(&w, base.vertex_count()))));
+                weight_files.push((h.weights, n.clone()));
+                n
+            }
+        };
+        let pose = store::read_pose(store, &h.pose)?;
+        let mut p = serde_json::Map::new();
+        for ch in &pose.channels {
+            p.insert(ch.segment.clone(), channel_json(ch));
+        }
+        steps.push(json!({
+            "index": k + offset,
+            "name": h.message,
+            "description": format!("relic commit {}", h.commit.0),
+            "stage": "A",
+            "rig_file": rig_file,
+            "weights_file": weights_file,
+            "pose": Value::Object(p),
+        }));
+    }
+    let n = steps.len() - (1 - offset);
+    files.push((
+        "steps.json".into(),
+        pretty(&json!({
+            "format": "blender-armature-oracle-v1",
+            "note": "poses are cumulative; 'pose' is the full channel state of every bone after the step",
+            "steps": steps,
+        })),
+    ));
+    Ok(Exported { files, steps: n, rigs: rig_files.len(), recon_steps: state.recon.len() })
+}
+
+/// The colour relic gives a vertex's provenance (README: reconstructed gray, retrodeformed
+/// tan, original ivory).
+pub fn provenance_color(p: Provenance) -> Rgb {
+    match p {
+        Provenance::Original => [235, 225, 200],
+        Provenance::Moved => [205, 160, 100],
+        Provenance::Reconstructed => [128, 128, 128],
+    }
+}
+
+/// What `relic blender open` hands to Blender.
+#[derive(Debug, Clone)]
+pub struct OpenInputs {
+    /// `base.obj`, `rig.json`, `weights.json`, `steps.json`, `result.obj` (when the
+    /// reconstruction stack is not empty) and `colors.bin`.
+    pub files: Vec<(String, Vec<u8>)>,
+    /// Pose steps keyed (those with the revision's rig).
+    pub steps: usize,
+    /// Pose steps left out because they use another rig.
+    pub other_rig_steps: usize,
+    /// Reconstruction steps at the revision.
+    pub recon_steps: usize,
+}
+
+/// Builds the inputs of `relic blender open REV`: the revision's rig and weights, the history's
+/// pose steps that use that rig (the last is the revision's pose), the evaluated result when
+/// reconstruction changed it, and per result vertex the tension and provenance colours
+/// (`colors.bin`: u32 LE count, then count × RGB tension, then count × RGB provenance; tension
+/// is black where the topology changed).
+pub fn open_inputs(store: &dyn ObjectStore, rev: CommitId) -> Result<OpenInputs, BridgeError> {
+    let c = store::read_commit(store, &rev)?;
+    let state = store::read_state(store, &c.state)?;
+    let (Some(rig_id), Some(w_id), Some(_)) = (state.rig, state.weights, state.pose) else {
+        return Err(BridgeError::Input(format!(
+            "{}: this state has no armature with weights; `relic blender open` needs both",
+            rev.0.short(12)
+        )));
+    };
+    let history = pose_history(store, rev)?;
+    let base = store::read_mesh(store, &state.base)?;
+    let rig = store::read_rig(store, &rig_id)?.rig;
+    let (w, _) = store::read_weights(store, &w_id)?;
+    let mut files = Vec::new();
+    let mut obj = Vec::new();
+    crate::io::write_mesh(&mut obj, &base, Format::Obj, None)
+        .map_err(|e| BridgeError::Input(format!("base.obj: {e}")))?;
+    files.push(("base.obj".to_string(), obj));
+    files.push(("rig.json".into(), pretty(&rig_json(&rig, "delineation"))));
+    files.push(("weights.json".into(), pretty(&weights_json(&w, base.vertex_count()))));
+    let mut steps = Vec::new();
+    let mut other = 0;
+    for h in history.iter() {
+        if h.rig != rig_id {
+            other += 1;
+            continue;
+        }
+        let pose = store::read_pose(store, &h.pose)?;
+        let mut p = serde_json::Map::new();
+        for ch in &pose.channels {
+            p.insert(ch.segment.clone(), channel_json(ch));
+        }
+        steps.push(json!({"index": steps.len() + 1, "name": h.message, "pose": Value::Object(p)}));
+    }
+    let n = steps.len();
+    files.push(("steps.json".into(), pretty(&json!({"steps": steps}))));
+    let (result, prov, _) = crate::ops::evaluate_with_provenance(store, &state)?;
+    if !state.recon.is_empty() {
+        let mut obj = Vec::new();
+        crate::io::write_mesh(&mut obj, &result, Format::Obj, None)
+            .map_err(|e| BridgeError::Input(format!("result.obj: {e}")))?;
+        files.push(("result.obj".into(), obj));
+    }
+    files.push(("colors.bin".into(), colors(&base, &result, &prov)));
+    Ok(OpenInputs { files, steps: n, other_rig_steps: other, recon_steps: state.recon.len() })
+}
+
+fn colors(base: &Mesh, result: &Mesh, prov: &[Provenance]) -> Vec<u8> {
+    let n = result.vertex_count();
+    let mut b = Vec::with_capacity(4 + 6 * n);
+    b.extend((n as u32).to_le_bytes());
+    if base.vertex_count() == n && base.triangles() == result.triangles() {
+        let (per_vertex, _) = crate::mesh::tension::tension(base, result);
+        for r in per_vertex {
+            b.extend(crate::mesh::tension::tension_color(r));
+        }
+    } else {
+        b.extend(std::iter::repeat_n(0u8, 3 * n));
+    }
+    for i in 0..n {
+        b.extend(provenance_color(prov.get(i).copied().unwrap_or(Provenance::Original)));
+    }
+    b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn decompose_recovers_trs() {
+        let m = math::m4_from_rows(&[
+            [0.0, -2.0, 0.0, 1.0],
+            [2.0, 0.0, 0.0, -3.0],
+            [0.0, 0.0, 2.0, 0.5],
+            [0.0, 0.0, 0.0, 1.0],
+        ]);
+        let (loc, q, s) = decompose(&m);
+        assert_eq!(loc, [1.0, -3.0, 0.5]);
+        assert_eq!(s, [2.0, 2.0, 2.0]);
+        let h = std::f32::consts::FRAC_1_SQRT_2;
+        assert!((q[0] - h).abs() < 1e-6 && (q[3] - h).abs() < 1e-6 && q[1].abs() < 1e-6);
+        let (_, q, s) = decompose(&math::I4);
+        assert_eq!((q, s), ([1.0, 0.0, 0.0, 0.0], [1.0, 1.0, 1.0]));
+    }
+}

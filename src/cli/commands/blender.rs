@@ -1,0 +1,250 @@
+//! `relic blender …`: the Blender bridge (import a .blend, export for Blender).
+
+use crate::cli::Env;
+use crate::cli::error::{CliError, CliResult};
+use clap::{Subcommand, ValueEnum};
+use relic::blender::{self, BridgeError};
+use relic::repo::{Repo, RepoError};
+use std::ffi::OsString;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Where a .blend's pose steps come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum StepsSource {
+    /// The armature's legacy Pose Library (Blender ≤ 3.4): pose markers in frame order
+    Poselib,
+    /// The armature's action: one step per keyed frame
+    Action,
+    /// The scene's timeline markers, in frame order
+    Markers,
+    /// Only the current pose
+    Current,
+}
+
+impl StepsSource {
+    fn name(self) -> &'static str {
+        match self {
+            StepsSource::Poselib => "poselib",
+            StepsSource::Action => "action",
+            StepsSource::Markers => "markers",
+            StepsSource::Current => "current",
+        }
+    }
+}
+
+/// `relic blender …`.
+#[derive(Debug, Subcommand)]
+pub enum BlenderCommand {
+    /// Record a restoration made in Blender: mesh, armature, weights and one commit per step
+    Import {
+        /// The .blend file
+        scene: PathBuf,
+        /// The mesh object (default: the one the armature deforms)
+        #[arg(long)]
+        mesh: Option<String>,
+        /// The armature object (default: the only one)
+        #[arg(long)]
+        armature: Option<String>,
+        /// Where the steps come from (default: the first the file has, in this order)
+        #[arg(long, value_enum)]
+        steps: Option<StepsSource>,
+        /// The Blender executable (else RELIC_BLENDER, else `blender` on PATH)
+        #[arg(long, value_name = "PATH")]
+        blender: Option<PathBuf>,
+    },
+    /// Write base.obj, rig.json, weights.json and steps.json in the Blender layout
+    Export {
+        /// The revision (default HEAD)
+        rev: Option<String>,
+        /// The folder to write into (created when missing)
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+}
+
+/// Finds Blender: `--blender`, then `RELIC_BLENDER`, then `blender` on `PATH`.
+pub fn find_blender(given: Option<&Path>) -> CliResult<PathBuf> {
+    let how = "install Blender (Debian/Ubuntu: `apt-get install blender`; other systems: the \
+               download from the Blender Foundation), then put `blender` on PATH, set RELIC_BLENDER \
+               or give --blender PATH";
+    if let Some(p) = given {
+        if p.is_file() {
+            return Ok(p.to_path_buf());
+        }
+        return Err(CliError::usage(format!("--blender {}: no such file; {how}", p.display())));
+    }
+    if let Some(p) = std::env::var_os("RELIC_BLENDER").filter(|p| !p.is_empty()) {
+        let p = PathBuf::from(p);
+        if p.is_file() {
+            return Ok(p);
+        }
+        return Err(CliError::usage(format!("RELIC_BLENDER={}: no such file; {how}", p.display())));
+    }
+    if let Some(path) = std::env::var_os("PATH") {
+        for dir in std::env::split_paths(&path) {
+            let p = dir.join(if cfg!(windows) { "blender.exe" } else { "blender" });
+            if p.is_file() {
+                return Ok(p);
+            }
+        }
+    }
+    Err(CliError::usage(format!("Blender was not found; {how}")))
+}
+
+fn bridge_err(e: BridgeError) -> CliError {
+    match e {
+        BridgeError::Input(m) | BridgeError::Blender(m) => CliError::usage(m),
+        BridgeError::Repo(r) => CliError::from(r),
+        BridgeError::Store(s) => CliError::from(s),
+        other => CliError::internal(other.into()),
+    }
+}
+
+/// A scratch folder that is removed when dropped.
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new(parent: &Path, tag: &str) -> CliResult<Scratch> {
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.subsec_nanos())
+            .unwrap_or(0);
+        let p = parent.join(format!("{tag}-{}-{nanos}", std::process::id()));
+        std::fs::create_dir(&p)
+            .map_err(|e| CliError::internal(anyhow::anyhow!("{}: cannot create: {e}", p.display())))?;
+        Ok(Scratch(p))
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn abs(env: &Env, p: &Path) -> PathBuf {
+    if p.is_absolute() { p.to_path_buf() } else { env.cwd.join(p) }
+}
+
+/// Runs `relic blender …`.
+pub fn run(env: &Env, cmd: BlenderCommand) -> CliResult<ExitCode> {
+    match cmd {
+        BlenderCommand::Import { scene, mesh, armature, steps, blender } => {
+            import(env, &scene, mesh, armature, steps, blender.as_deref())
+        }
+        BlenderCommand::Export { rev, output } => export(env, rev.as_deref(), &output),
+    }
+}
+
+fn import(
+    env: &Env,
+    scene: &Path,
+    mesh: Option<String>,
+    armature: Option<String>,
+    steps: Option<StepsSource>,
+    exe: Option<&Path>,
+) -> CliResult<ExitCode> {
+    let scene = abs(env, scene);
+    let bytes = std::fs::read(&scene)
+        .map_err(|e| CliError::usage(format!("{}: cannot read: {e}", scene.display())))?;
+    if !bytes.starts_with(b"BLENDER")
+        && !bytes.starts_with(&[0x1f, 0x8b])
+        && !bytes.starts_with(&[0x28, 0xb5])
+    {
+        return Err(CliError::usage(format!("{}: not a .blend file", scene.display())));
+    }
+    let exe = find_blender(exe)?;
+    let repo = match Repo::discover(&env.cwd) {
+        Ok(r) => Some(r),
+        Err(RepoError::NotARepository(_)) => None,
+        Err(e) => return Err(e.into()),
+    };
+    let scratch_parent = match &repo {
+        Some(r) => r.dot_dir().to_path_buf(),
+        None => env.cwd.clone(),
+    };
+    let scratch = Scratch::new(&scratch_parent, ".relic-blender")?;
+    let name = scene.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    env.note(format!("reading {} with {}", scene.display(), exe.display()));
+    let args: Vec<OsString> = vec![
+        scratch.0.clone().into_os_string(),
+        mesh.unwrap_or_default().into(),
+        armature.unwrap_or_default().into(),
+        steps.map(|s| s.name()).unwrap_or_default().into(),
+    ];
+    blender::run_blender(&exe, Some(&scene), &scratch.0, "extract.py", blender::EXTRACT_SCRIPT, &args)
+        .map_err(bridge_err)?;
+    let plan = blender::import::plan(&scratch.0, &name, &bytes).map_err(bridge_err)?;
+    let r = &plan.report;
+    env.note(format!("found ({}): {}", r.blender_version, r.found));
+    env.note(format!(
+        "mesh {:?}: {} vertices, {} polygons ({} triangles); {} vertex groups, {} vertices weighted",
+        r.mesh,
+        r.vertices,
+        r.polygons,
+        plan.mesh.triangle_count(),
+        r.vertex_groups.len(),
+        r.vertices_in_any_group
+    ));
+    env.note(format!("armature {:?}: {} bones ({})", r.armature, r.bones.len(), r.bones.join(", ")));
+    env.note(format!(
+        "steps: {} from {} (the file has: {})",
+        plan.steps.len(),
+        r.steps_source,
+        r.steps_available.join(", ")
+    ));
+    for w in &r.ignored {
+        let _ = writeln!(std::io::stderr(), "warning: ignored {w}");
+    }
+    for w in &r.warnings {
+        let _ = writeln!(std::io::stderr(), "warning: {w}");
+    }
+    let ctx = env.context()?;
+    let (repo, ids) = plan.record(repo, &env.cwd, &ctx).map_err(bridge_err)?;
+    drop(scratch);
+    if env.json {
+        let entries: Vec<_> = ids
+            .iter()
+            .map(|id| repo.commit(id).map(|c| relic::json::LogEntry::new(*id, &c)))
+            .collect::<Result<_, _>>()?;
+        env.print_json(&entries)?;
+    } else {
+        for id in &ids {
+            let c = repo.commit(id)?;
+            out!("{} {}  {}", id.0.short(12), c.message, c.result);
+        }
+    }
+    env.note(format!("{} commit(s) recorded in {}", ids.len(), repo.root().display()));
+    Ok(ExitCode::SUCCESS)
+}
+
+fn export(env: &Env, rev: Option<&str>, output: &Path) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    let id = repo.resolve(rev.unwrap_or("HEAD"))?;
+    let ex = blender::export::export(repo.store(), id).map_err(bridge_err)?;
+    let dir = abs(env, output);
+    if dir.exists() && !dir.is_dir() {
+        return Err(CliError::usage(format!("-o {}: not a folder", dir.display())));
+    }
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| CliError::internal(anyhow::anyhow!("{}: cannot create: {e}", dir.display())))?;
+    for (name, bytes) in &ex.files {
+        let p = dir.join(name);
+        relic::io::atomic_write(&p, |w| w.write_all(bytes))
+            .map_err(|e| CliError::internal(anyhow::anyhow!("{}: {e}", p.display())))?;
+        if !env.json {
+            out!("{}", p.display());
+        }
+    }
+    env.note(format!("{} pose step(s), {} rig(s) written to {}", ex.steps, ex.rigs, dir.display()));
+    if ex.recon_steps > 0 {
+        let _ = writeln!(
+            std::io::stderr(),
+            "warning: {} reconstruction step(s) are not in these files (they hold poses); `relic export` writes the result",
+            ex.recon_steps
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}

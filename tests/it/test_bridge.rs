@@ -1,0 +1,330 @@
+//! The Blender bridge against a real Blender: `.blend` files built in Blender from the rib
+//! fixture (legacy Pose Library, keyed action), imported step by step bit-exactly against
+//! Blender's own evaluated meshes; the export round trip; the error cases; `rig show`,
+//! `rig export` and `fragments`.
+//!
+//! Blender is found through `RELIC_TEST_BLENDER`, `RELIC_BLENDER` or `blender` on `PATH`.
+//! Without it these tests print that they are skipped and pass, except under `CI=true`,
+//! where a missing Blender fails them (`.ci/run` installs Debian's `blender`).
+
+use crate::common::{TestEnv, fixture};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Finds Blender, or says how to install it (and fails under `CI=true`).
+pub fn blender() -> Option<PathBuf> {
+    let from_env = ["RELIC_TEST_BLENDER", "RELIC_BLENDER"]
+        .iter()
+        .filter_map(std::env::var_os)
+        .map(PathBuf::from)
+        .find(|p| p.is_file());
+    let found = from_env.or_else(|| {
+        std::env::var_os("PATH")
+            .and_then(|p| std::env::split_paths(&p).map(|d| d.join("blender")).find(|p| p.is_file()))
+    });
+    if found.is_none() {
+        let msg = "Blender is not installed: `apt-get install blender` (Debian's Blender 3.4), \
+                   or set RELIC_TEST_BLENDER to its path";
+        assert!(std::env::var("CI").as_deref() != Ok("true"), "CI=true: {msg}");
+        eprintln!("skipped: {msg}");
+    }
+    found
+}
+
+fn script(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/blender").join(name)
+}
+
+/// Runs a helper script in Blender; panics with its output on failure.
+pub fn run_blender_script(exe: &Path, script_name: &str, args: &[&str]) -> String {
+    let out = Command::new(exe)
+        .args(["-b", "--factory-startup", "--python-exit-code", "1", "--python"])
+        .arg(script(script_name))
+        .arg("--")
+        .args(args)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .expect("run blender");
+    let text = format!("{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "blender {script_name} failed:\n{text}");
+    text
+}
+
+/// Builds `<dir>/<mode>.blend` from a case folder; Blender's evaluated steps go to `<dir>/<mode>_eval/`.
+pub fn build_scene(exe: &Path, case: &Path, mode: &str, dir: &Path) -> (PathBuf, PathBuf) {
+    let blend = dir.join(format!("{mode}.blend"));
+    let eval = dir.join(format!("{mode}_eval"));
+    run_blender_script(
+        exe,
+        "build_scene.py",
+        &[case.to_str().expect("utf-8"), mode, blend.to_str().expect("utf-8"), eval.to_str().expect("utf-8")],
+    );
+    (blend, eval)
+}
+
+fn hash_file(p: &Path) -> String {
+    let (m, _) = relic::io::read_mesh(p).expect("mesh");
+    relic::mesh::result_hash(&m).to_string()
+}
+
+/// `relic log --json` of a folder, oldest first: (message, result hash, op kind).
+pub fn log(env: &TestEnv, dir: &Path) -> Vec<(String, String, String)> {
+    let out = env.run_in(dir, &["log", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(out.ok()).expect("log json");
+    let mut rows: Vec<_> = v
+        .as_array()
+        .expect("array")
+        .iter()
+        .map(|e| {
+            (
+                e["message"].as_str().expect("message").to_string(),
+                e["result"].as_str().expect("result").to_string(),
+                e["op"]["kind"].as_str().expect("kind").to_string(),
+            )
+        })
+        .collect();
+    rows.reverse();
+    rows
+}
+
+/// Blender's evaluated step hashes, step 1 first.
+fn eval_hashes(eval: &Path, n: usize) -> Vec<String> {
+    (1..=n).map(|k| hash_file(&eval.join(format!("step_{k:02}.obj")))).collect()
+}
+
+fn rib_step_names() -> Vec<String> {
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(fixture("blender/rib/steps.json")).expect("steps"))
+            .expect("json");
+    v["steps"].as_array().expect("steps")[1..]
+        .iter()
+        .map(|s| s["name"].as_str().expect("name").into())
+        .collect()
+}
+
+fn blend_import(
+    env: &TestEnv,
+    dir: &Path,
+    blend: &Path,
+    exe: &Path,
+    extra: &[&str],
+) -> crate::common::Output {
+    let mut args =
+        vec!["blender", "import", blend.to_str().expect("utf-8"), "--blender", exe.to_str().expect("utf-8")];
+    args.extend_from_slice(extra);
+    env.run_in(dir, &args)
+}
+
+#[test]
+fn poselib_and_action_imports_equal_blender_bit_for_bit_and_round_trip() {
+    let Some(exe) = blender() else { return };
+    let env = TestEnv::new();
+    let case = fixture("blender/rib");
+    let names = rib_step_names();
+    for (mode, source) in [("poselib", "poselib"), ("action", "action")] {
+        let (blend, eval) = build_scene(&exe, &case, mode, env.path());
+        let want = eval_hashes(&eval, names.len());
+        let repo = env.path().join(format!("repo_{mode}"));
+        std::fs::create_dir(&repo).expect("mkdir");
+        let out = blend_import(&env, &repo, &blend, &exe, &[]);
+        out.ok();
+        assert!(out.stderr.contains(&format!("steps: 6 from {source}")), "{}", out.stderr);
+        assert!(out.stderr.contains("'rib' (mesh), 'rib_rig' (armature)"), "{}", out.stderr);
+        let rows = log(&env, &repo);
+        let kinds: Vec<&str> = rows.iter().map(|r| r.2.as_str()).collect();
+        assert_eq!(&kinds[..3], &["delineation", "rig-import", "weights-import"]);
+        let steps = &rows[3..];
+        assert_eq!(steps.len(), names.len(), "{rows:?}");
+        for (k, (row, want)) in steps.iter().zip(&want).enumerate() {
+            assert_eq!(
+                &row.1,
+                want,
+                "{mode} step {} ({}) differs from Blender's evaluated mesh",
+                k + 1,
+                row.0
+            );
+            if mode == "poselib" {
+                assert_eq!(row.0, names[k], "poselib step names are the pose markers");
+            } else {
+                assert_eq!(row.0, format!("frame {}", k + 1));
+            }
+        }
+        // The same as init + rig import + weights import of the oracle files: same results.
+        let oracle: Vec<String> = (1..=names.len())
+            .map(|k| hash_file(&fixture(&format!("blender/rib/deformed_{k:02}.obj"))))
+            .collect();
+        assert_eq!(want, oracle, "this Blender evaluates the rib as the oracle's Blender did");
+        env.run_in(&repo, &["verify", "--all"]).ok();
+
+        // Export → --format blender import: the same result hashes.
+        let exp = env.path().join(format!("export_{mode}"));
+        env.run_in(&repo, &["blender", "export", "-o", exp.to_str().expect("utf-8")]).ok();
+        let rt = env.path().join(format!("roundtrip_{mode}"));
+        std::fs::create_dir(&rt).expect("mkdir");
+        env.run_in(&rt, &["init", exp.join("base.obj").to_str().expect("utf-8")]).ok();
+        env.run_in(
+            &rt,
+            &["pose", "import", "--format", "blender", exp.join("steps.json").to_str().expect("utf-8")],
+        )
+        .ok();
+        let back = log(&env, &rt);
+        let back_steps: Vec<&(String, String, String)> =
+            back.iter().filter(|r| r.2 == "pose-import").collect();
+        assert_eq!(back_steps.len(), steps.len());
+        for (a, b) in back_steps.iter().zip(steps) {
+            assert_eq!((&a.0, &a.1), (&b.0, &b.1), "round trip of {mode}");
+        }
+    }
+}
+
+#[test]
+fn explicit_steps_source_and_current_pose() {
+    let Some(exe) = blender() else { return };
+    let env = TestEnv::new();
+    let (blend, eval) = build_scene(&exe, &fixture("blender/rib"), "action", env.path());
+    let repo = env.path().join("r");
+    std::fs::create_dir(&repo).expect("mkdir");
+    // The file has no Pose Library: asking for one is exit 2, nothing written.
+    blend_import(&env, &repo, &blend, &exe, &["--steps", "poselib"]).fails(2, "no Pose Library steps");
+    assert_eq!(std::fs::read_dir(&repo).expect("dir").count(), 0);
+    // The current pose (frame 1 of the action): one step.
+    blend_import(&env, &repo, &blend, &exe, &["--steps", "current"]).ok();
+    let rows = log(&env, &repo);
+    assert_eq!(rows.len(), 4);
+    assert_eq!(rows[3].0, "current pose");
+    assert_eq!(rows[3].1, hash_file(&eval.join("step_01.obj")));
+    // A second import into the same repository adds to it (same delineated mesh).
+    blend_import(&env, &repo, &blend, &exe, &[]).ok();
+    assert_eq!(log(&env, &repo).len(), 4 + 2 + 6);
+}
+
+#[test]
+fn bad_scenes_are_exit_2_naming_the_objects_and_write_nothing() {
+    let Some(exe) = blender() else { return };
+    let env = TestEnv::new();
+    let case = fixture("blender/rib");
+    for (mode, needle) in [
+        ("no-armature", "no armature object (objects: 'specimen' (mesh))"),
+        ("two-armatures", "2 armature objects ('rib_rig', 'second_rig'); choose one with --armature"),
+        ("no-weights", "mesh 'rib' has no vertex weights for the bones of 'rib_rig' (vertex groups: none"),
+    ] {
+        let (blend, _) = build_scene(&exe, &case, mode, env.path());
+        let dir = env.path().join(format!("d_{mode}"));
+        std::fs::create_dir(&dir).expect("mkdir");
+        blend_import(&env, &dir, &blend, &exe, &[]).fails(2, needle);
+        assert_eq!(std::fs::read_dir(&dir).expect("dir").count(), 0, "{mode}: something was written");
+    }
+    // Two armatures: naming one works.
+    let dir = env.path().join("chosen");
+    std::fs::create_dir(&dir).expect("mkdir");
+    let blend = env.path().join("two-armatures.blend");
+    blend_import(&env, &dir, &blend, &exe, &["--armature", "rib_rig"]).ok();
+    blend_import(&env, &dir, &blend, &exe, &["--armature", "nope"])
+        .fails(2, "no armature object named 'nope'");
+    // A repository holding another mesh refuses, and keeps its commits.
+    let other = env.path().join("other");
+    std::fs::create_dir(&other).expect("mkdir");
+    env.run_in(&other, &["init", fixture("blender/edge/base.obj").to_str().expect("utf-8")]).ok();
+    blend_import(&env, &other, &blend, &exe, &["--armature", "rib_rig"])
+        .fails(2, "holds another delineated mesh");
+    assert_eq!(log(&env, &other).len(), 1);
+}
+
+#[test]
+fn missing_blender_is_exit_2_with_how_to_install() {
+    let env = TestEnv::new();
+    let blend = env.path().join("x.blend");
+    std::fs::write(&blend, b"BLENDER-v304 not really").expect("write");
+    env.run(&["blender", "import", "x.blend", "--blender", "/nonexistent/blender"])
+        .fails(2, "apt-get install blender");
+    env.run_with(env.path(), &["blender", "import", "x.blend"], &[("RELIC_BLENDER", "/nonexistent/b")])
+        .fails(2, "RELIC_BLENDER=/nonexistent/b: no such file");
+    env.run_with(env.path(), &["blender", "import", "x.blend"], &[("PATH", "/nonexistent")])
+        .fails(2, "Blender was not found");
+    std::fs::write(&blend, b"not a blend").expect("write");
+    env.run(&["blender", "import", "x.blend"]).fails(2, "not a .blend file");
+    assert_eq!(std::fs::read_dir(env.path()).expect("dir").count(), 1);
+}
+
+fn rib_repo(env: &TestEnv) {
+    env.run(&["init", fixture("blender/rib/base.obj").to_str().expect("utf-8")]).ok();
+    env.run(&[
+        "rig",
+        "import",
+        "--format",
+        "blender",
+        fixture("blender/rib/rig.json").to_str().expect("utf-8"),
+    ])
+    .ok();
+    env.run(&[
+        "weights",
+        "import",
+        "--format",
+        "blender",
+        fixture("blender/rib/weights.json").to_str().expect("utf-8"),
+    ])
+    .ok();
+    env.run(&["pose", "seg2", "--translate", "0.5,0,0"]).ok();
+}
+
+#[test]
+fn rig_show_export_and_fragments() {
+    let env = TestEnv::new();
+    env.run(&["rig", "show"]).fails(2, "not a relic repository");
+    rib_repo(&env);
+    let v: serde_json::Value = serde_json::from_str(env.run(&["rig", "show", "--json"]).ok()).expect("json");
+    let segs = v["segments"].as_array().expect("segments");
+    assert_eq!(segs.len(), 6);
+    assert_eq!(segs[1]["name"], "seg2");
+    assert_eq!(segs[1]["parent"], "seg1");
+    assert_eq!(segs[1]["channel"]["location"][0].as_f64(), Some(0.5));
+    assert!((segs[1]["roll"].as_f64().expect("roll") - 0.35).abs() < 1e-6);
+    // HEAD~1 is before the pose step.
+    let v1: serde_json::Value =
+        serde_json::from_str(env.run(&["rig", "show", "HEAD~1", "--json"]).ok()).expect("json");
+    assert_eq!(v1["segments"][1]["channel"]["location"][0].as_f64(), Some(0.0));
+    let text = env.run(&["rig", "show"]).ok().to_string();
+    assert!(text.contains("seg4") && text.contains("euler"), "{text}");
+    env.run(&["rig", "show", "HEAD~3"]).fails(2, "no armature at this commit");
+
+    // rig export → import in a fresh repository: the same segments and rest matrices.
+    env.run(&["rig", "export", "-o", "rig_out.json"]).ok();
+    let other = env.path().join("other");
+    std::fs::create_dir(&other).expect("mkdir");
+    env.run_in(&other, &["init", fixture("blender/rib/base.obj").to_str().expect("utf-8")]).ok();
+    env.run_in(&other, &["rig", "import", env.path().join("rig_out.json").to_str().expect("utf-8")]).ok();
+    let w: serde_json::Value =
+        serde_json::from_str(env.run_in(&other, &["rig", "show", "--json"]).ok()).expect("json");
+    for (a, b) in segs.iter().zip(w["segments"].as_array().expect("segments")) {
+        for k in ["name", "head", "tail", "parent", "connect", "inherit_scale", "deform"] {
+            assert_eq!(a[k], b[k], "{k}");
+        }
+        assert!((a["roll"].as_f64().expect("roll") - b["roll"].as_f64().expect("roll")).abs() < 1e-6);
+    }
+
+    // Fragments: the rib is one closed mesh; the edge case an ellipsoid, seg-weighted.
+    let f: serde_json::Value = serde_json::from_str(env.run(&["fragments", "--json"]).ok()).expect("json");
+    let list = f["fragments"].as_array().expect("fragments");
+    assert_eq!(list.len(), 1);
+    assert_eq!(list[0]["vertices"], 8202);
+    assert_eq!(list[0]["triangles"], 16400);
+    assert!(list[0]["segment"].as_str().is_some_and(|s| s.starts_with("seg")));
+    let text = env.run(&["fragments"]).ok().to_string();
+    assert!(text.contains("1 fragment(s)") && text.contains("8202 vertices"), "{text}");
+}
+
+#[test]
+fn fragments_of_a_demo_are_its_pieces() {
+    let env = TestEnv::new();
+    env.run(&["demo", "d", "--vertices", "3000"]).ok();
+    let d = env.path().join("d");
+    let f: serde_json::Value =
+        serde_json::from_str(env.run_in(&d, &["fragments", "--json"]).ok()).expect("json");
+    let list = f["fragments"].as_array().expect("fragments");
+    assert!(list.len() >= 2, "{f}");
+    let total: u64 = list.iter().map(|x| x["vertices"].as_u64().expect("n")).sum();
+    // Every fragment is weighed by one segment, and the segments differ between fragments.
+    let segs: std::collections::BTreeSet<&str> = list.iter().filter_map(|x| x["segment"].as_str()).collect();
+    assert!(segs.len() >= 2, "{f}");
+    assert!(total > 0);
+}
