@@ -284,7 +284,7 @@ fn rig_show_export_and_fragments() {
         serde_json::from_str(env.run(&["rig", "show", "HEAD~1", "--json"]).ok()).expect("json");
     assert_eq!(v1["segments"][1]["channel"]["location"][0].as_f64(), Some(0.0));
     let text = env.run(&["rig", "show"]).ok().to_string();
-    assert!(text.contains("seg4") && text.contains("euler"), "{text}");
+    assert!(text.contains("seg4") && text.contains("quaternion 1.000000"), "{text}");
     env.run(&["rig", "show", "HEAD~3"]).fails(2, "no armature at this commit");
 
     // rig export → import in a fresh repository: the same segments and rest matrices.

@@ -242,8 +242,24 @@ def pose_steps(arm_ob, source, warnings):
     return source, available, out
 
 
+def write_obj(path, co, polygons):
+    """An OBJ of coordinates (flat, float32 values) and polygons (vertex tuples), exact floats."""
+    with open(path, "w", encoding="ascii") as fh:
+        fh.write("# written by relic's Blender script\n")
+        for i in range(len(co) // 3):
+            fh.write("v %r %r %r\n" % (co[3 * i], co[3 * i + 1], co[3 * i + 2]))
+        for p in polygons:
+            fh.write("f " + " ".join(str(v + 1) for v in p) + "\n")
+
+
 def run():
     out_dir, mesh_name, arm_name, source = args()
+    export_scene(out_dir, mesh_name, arm_name, source)
+
+
+def export_scene(out_dir, mesh_name, arm_name, source, base_obj=False):
+    """Writes the base mesh (base.bin, or base.obj), rig.json, weights.json, steps.json and
+    report.json for the chosen objects; raises Fail when they cannot be read. Returns the report."""
     warnings = []
     ignored = []
     arm_ob, mesh_ob, mod, found = choose(mesh_name, arm_name)
@@ -314,13 +330,27 @@ def run():
     me.polygons.foreach_get("loop_start", starts)
     me.polygons.foreach_get("loop_total", totals)
     me.loops.foreach_get("vertex_index", loops)
-    with open(os.path.join(out_dir, "base.bin"), "wb") as fh:
+    if base_obj:
+        polys = [tuple(loops[starts[p]:starts[p] + totals[p]]) for p in range(npoly)]
+        write_obj(os.path.join(out_dir, "base.obj"), co, polys)
+    else:
+        write_base_bin(os.path.join(out_dir, "base.bin"), nv, npoly, nl, (co, starts, totals, loops))
+    return finish_export(out_dir, arm_ob, mesh_ob, modrec, groups, in_groups, nv, npoly, bone_names,
+                         source, found, ignored, warnings)
+
+
+def write_base_bin(path, nv, npoly, nl, arrays):
+    with open(path, "wb") as fh:
         fh.write(b"RELICMSH")
         fh.write(struct.pack("<III", nv, npoly, nl))
-        for a in (co, starts, totals, loops):
+        for a in arrays:
             if sys.byteorder != "little":
                 a.byteswap()
             fh.write(a.tobytes())
+
+
+def finish_export(out_dir, arm_ob, mesh_ob, modrec, groups, in_groups, nv, npoly, bone_names,
+                  source, found, ignored, warnings):
     # The rig, as the oracle's rig.json records it.
     edit = edit_rolls(arm_ob, warnings)
     bpy.context.view_layer.update()
@@ -360,13 +390,15 @@ def run():
     used, available, steps = pose_steps(arm_ob, source, warnings)
     write_json(os.path.join(out_dir, "steps.json"), {"format": FORMAT, "case": rig["case"], "steps": steps},
                indent=1)
-    write_json(os.path.join(out_dir, "report.json"), {
+    report = {
         "blender_version": bpy.app.version_string,
         "found": found, "armature": arm_ob.name, "mesh": mesh_ob.name,
         "vertices": nv, "polygons": npoly, "bones": bone_names,
         "vertex_groups": [g["name"] for g in groups], "vertices_in_any_group": in_groups,
         "steps_source": used, "steps_available": available,
-        "ignored": ignored, "warnings": warnings, "error": None}, indent=1)
+        "ignored": ignored, "warnings": warnings, "error": None}
+    write_json(os.path.join(out_dir, "report.json"), report, indent=1)
+    return report
 
 
 def main():
