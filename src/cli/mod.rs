@@ -123,6 +123,11 @@ enum Command {
     Report(commands::report::ReportArgs),
     /// Draw a result as a PNG (software rasterizer): views, colour maps, scale bar, legend
     Render(commands::render::RenderArgs),
+    /// List the fragments (connected components) of the delineated mesh and their segments
+    Fragments(commands::retro::FragmentsArgs),
+    /// The Blender bridge: import a .blend, export for Blender, open in Blender, the add-on
+    #[command(subcommand)]
+    Blender(commands::blender::BlenderCommand),
     /// Build a synthetic fragmented rib and record the restoration workflow on it
     Demo(commands::demo::DemoArgs),
 }
@@ -361,6 +366,8 @@ fn run(env: &Env, command: Command) -> CliResult<ExitCode> {
         Command::Clone(a) => commands::remote::clone(env, a),
         Command::Report(a) => commands::report::run(env, a),
         Command::Render(a) => commands::render::render(env, a),
+        Command::Fragments(a) => commands::retro::fragments(env, a),
+        Command::Blender(c) => commands::blender::run(env, c),
         Command::Demo(a) => commands::demo::run(env, a),
     }
 }
