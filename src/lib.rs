@@ -11,6 +11,7 @@
 #![warn(missing_docs)]
 #![warn(clippy::print_stdout, clippy::print_stderr)]
 
+pub mod animate;
 pub mod demo;
 pub mod history;
 pub mod io;

@@ -119,6 +119,8 @@ enum Command {
     Clone(commands::remote::CloneArgs),
     /// Write the audit report of a restoration (HTML, Markdown or RO-Crate)
     Report(commands::report::ReportArgs),
+    /// Write the retroanimation (glTF 2.0): the mesh skinned to the armature, one keyframe per step
+    Animate(commands::animate::AnimateArgs),
     /// Build a synthetic fragmented rib and record the restoration workflow on it
     Demo(commands::demo::DemoArgs),
 }
@@ -349,6 +351,7 @@ fn run(env: &Env, command: Command) -> CliResult<ExitCode> {
         Command::Pull(a) => commands::remote::pull(env, a),
         Command::Clone(a) => commands::remote::clone(env, a),
         Command::Report(a) => commands::report::run(env, a),
+        Command::Animate(a) => commands::animate::animate(env, a),
         Command::Demo(a) => commands::demo::run(env, a),
     }
 }

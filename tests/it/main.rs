@@ -1,6 +1,7 @@
 //! relic's integration tests: one binary, one module per area.
 
 mod common;
+mod test_animate;
 mod test_blender;
 mod test_cli;
 mod test_distance;

@@ -8,29 +8,10 @@ use relic::json::HashOutput;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// How to colour exported vertices.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum ColorMode {
-    /// No colours.
-    None,
-    /// The tension map: stretched yellow, shrunk blue, unchanged black.
-    Tension,
-    /// A segment's normalised weight: blue (0) to red (1).
-    Weights(String),
-    /// Reconstructed vertices gray, retrodeformed ones tan, original ones ivory.
-    Provenance,
-}
+pub use relic::ops::colors::ColorMode;
 
 fn parse_color(s: &str) -> Result<ColorMode, String> {
-    match s {
-        "none" => Ok(ColorMode::None),
-        "tension" => Ok(ColorMode::Tension),
-        "provenance" => Ok(ColorMode::Provenance),
-        _ => match s.strip_prefix("weights:") {
-            Some(seg) if !seg.is_empty() => Ok(ColorMode::Weights(seg.to_string())),
-            _ => Err(format!("{s:?}: use none, tension, provenance or weights:SEGMENT")),
-        },
-    }
+    ColorMode::parse(s)
 }
 
 /// Arguments of `relic export`.
@@ -63,46 +44,24 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
     let c = repo.commit(&id)?;
     let state = relic::store::read_state(repo.store(), &c.state)?;
     let traced = relic::ops::evaluate_traced(repo.store(), &state)?;
-    let (mesh, prov, base) = (&traced.result, &traced.lineage.provenance, &traced.base);
+    let mesh = &traced.result;
     if args.color != ColorMode::None && format != Format::Ply {
         return Err(CliError::usage(format!("{}: vertex colours need a .ply file", args.output.display())));
     }
-    let colors: Option<Vec<relic::io::Rgb>> = match &args.color {
-        ColorMode::None => None,
-        ColorMode::Provenance => Some(prov.iter().map(|&p| provenance_color(p)).collect()),
-        ColorMode::Tension => {
-            let (per_vertex, st) = traced.tension();
-            if st.covered_vertices < st.vertices {
-                env.note(format!(
-                    "tension covers {} of {} vertices; the {} with no original edge to compare \
-                     (added by reconstruction) are gray",
-                    st.covered_vertices,
-                    st.vertices,
-                    st.vertices - st.covered_vertices
-                ));
-            }
-            Some(per_vertex.iter().map(|&r| relic::mesh::tension::tension_color_or_gray(r)).collect())
+    let colored =
+        relic::ops::colors::vertex_colors(repo.store(), &state, &args.color, &traced).map_err(color_error)?;
+    if let Some(st) = colored.as_ref().and_then(|c| c.tension.as_ref()) {
+        if st.covered_vertices < st.vertices {
+            env.note(format!(
+                "tension covers {} of {} vertices; the {} with no original edge to compare \
+                 (added by reconstruction) are gray",
+                st.covered_vertices,
+                st.vertices,
+                st.vertices - st.covered_vertices
+            ));
         }
-        ColorMode::Weights(seg) => {
-            let internal = |e: relic::ops::retro::StepError| CliError::internal(e.into());
-            let arm = relic::ops::retro::armature(repo.store(), &state)
-                .map_err(internal)?
-                .ok_or_else(|| CliError::usage("--color weights:SEGMENT needs an armature"))?;
-            let s =
-                arm.rig.index_of(seg).ok_or_else(|| CliError::usage(format!("no segment named {seg:?}")))?;
-            let w = match state.weights {
-                Some(w) => relic::store::read_weights(repo.store(), &w)?.0,
-                None => return Err(CliError::usage("--color weights:SEGMENT needs weights")),
-            };
-            if mesh.vertex_count() != base.vertex_count() {
-                return Err(CliError::usage(
-                    "--color weights: this result has a new topology; weights belong to the delineated mesh's vertices",
-                ));
-            }
-            let vw = relic::rig::weights::VertexWeights::build(&arm.rig, &w, mesh.vertex_count());
-            Some(vw.normalized_for(s as u32).iter().map(|&x| weight_color(x)).collect())
-        }
-    };
+    }
+    let colors = colored.map(|c| c.colors);
     let out = if args.output.is_absolute() { args.output.clone() } else { env.cwd.join(&args.output) };
     let welded = (format == Format::Stl).then(|| mesh.stl_round_trip());
     if let Some(w) = welded.as_ref().filter(|w| w.vertex_count() < mesh.vertex_count()) {
@@ -141,20 +100,12 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Provenance colours: reconstructed gray, as the paper marks reconstructed bone; moved tan;
-/// original ivory.
-fn provenance_color(p: relic::ops::recon::Provenance) -> relic::io::Rgb {
-    match p {
-        relic::ops::recon::Provenance::Original => [235, 225, 200],
-        relic::ops::recon::Provenance::Moved => [205, 160, 100],
-        relic::ops::recon::Provenance::Reconstructed => [128, 128, 128],
+/// Maps a colour-map error to its exit code: 2 when the state cannot give the map.
+pub fn color_error(e: relic::ops::colors::ColorError) -> CliError {
+    match e {
+        relic::ops::colors::ColorError::Store(s) => CliError::from(s),
+        other => CliError::usage(other.to_string()),
     }
-}
-
-/// A weight as a colour: blue at 0, red at 1, linear in between.
-fn weight_color(w: f32) -> relic::io::Rgb {
-    let t = (w.clamp(0.0, 1.0) * 255.0).round() as u8;
-    [t, 0, 255 - t]
 }
 
 /// Runs `relic hash`.

@@ -1,5 +1,6 @@
 //! One module per group of subcommands.
 
+pub mod animate;
 pub mod bisect;
 pub mod check;
 pub mod demo;

@@ -1,0 +1,389 @@
+//! `relic animate`: the retroanimation as glTF 2.0.
+//!
+//! The structure tests read the GLB's JSON with serde_json. The external checks — the Khronos
+//! validator (node + npm `gltf-validator`), an independent NumPy skinning of the accessors
+//! (`tests/python/gltf_skin.py`) and Blender's glTF importer — are skipped with a note when the
+//! component is missing, and fail then when `CI=true`.
+
+use crate::common::TestEnv;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Skips (returns `None`) with a note on how to install, or panics under `CI=true`.
+fn missing<T>(what: &str, install: &str) -> Option<T> {
+    if std::env::var("CI").as_deref() == Ok("true") {
+        panic!("{what} is missing and CI=true: {install}");
+    }
+    eprintln!("skipped: {what} is missing; {install}");
+    None
+}
+
+/// A Python 3 that has NumPy: `$RELIC_PYTHON`, `python3` or `/usr/bin/python3`.
+fn python_with_numpy() -> Option<PathBuf> {
+    let mut candidates: Vec<PathBuf> = Vec::new();
+    if let Ok(p) = std::env::var("RELIC_PYTHON") {
+        candidates.push(p.into());
+    }
+    candidates.push("python3".into());
+    candidates.push("/usr/bin/python3".into());
+    for c in candidates {
+        let ok = Command::new(&c)
+            .args(["-c", "import numpy"])
+            .stdin(std::process::Stdio::null())
+            .output()
+            .is_ok_and(|o| o.status.success());
+        if ok {
+            return Some(c);
+        }
+    }
+    missing("python3 with numpy", "install it with `apt-get install python3-numpy` (or pip install numpy)")
+}
+
+/// The gltf-validator module: `$RELIC_GLTF_VALIDATOR` or /opt/relic-node/node_modules/gltf-validator.
+fn validator() -> Option<PathBuf> {
+    let dir = std::env::var("RELIC_GLTF_VALIDATOR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| PathBuf::from("/opt/relic-node/node_modules/gltf-validator"));
+    let node = Command::new("node").arg("--version").output().is_ok_and(|o| o.status.success());
+    if node && dir.join("package.json").is_file() {
+        return Some(dir);
+    }
+    missing(
+        "node with the npm package gltf-validator",
+        "run `npm install --prefix /opt/relic-node gltf-validator` (or set RELIC_GLTF_VALIDATOR)",
+    )
+}
+
+fn blender() -> Option<PathBuf> {
+    let ok = Command::new("blender").arg("--version").output().is_ok_and(|o| o.status.success());
+    if ok { Some("blender".into()) } else { missing("blender", "install it with `apt-get install blender`") }
+}
+
+/// A small demo restoration (armature, weights, brittle steps, scale, infill, a sculpt with new
+/// topology, smoothing) in `env/demo`.
+fn demo(env: &TestEnv) -> PathBuf {
+    env.run(&["demo", "demo", "--vertices", "3000"]).ok();
+    env.path().join("demo")
+}
+
+fn glb_json(path: &Path) -> serde_json::Value {
+    let b = std::fs::read(path).expect("glb");
+    assert_eq!(&b[0..4], b"glTF");
+    assert_eq!(u32::from_le_bytes([b[4], b[5], b[6], b[7]]), 2);
+    assert_eq!(u32::from_le_bytes([b[8], b[9], b[10], b[11]]) as usize, b.len());
+    let n = u32::from_le_bytes([b[12], b[13], b[14], b[15]]) as usize;
+    assert_eq!(&b[16..20], b"JSON");
+    serde_json::from_slice(&b[20..20 + n]).expect("glTF JSON")
+}
+
+/// The first-parent commits, oldest first.
+fn chain(env: &TestEnv, dir: &Path) -> Vec<String> {
+    let log = env.run_in(dir, &["log", "--oneline"]).ok().to_string();
+    let mut ids: Vec<String> =
+        log.lines().map(|l| l.split_whitespace().next().expect("id").to_string()).collect();
+    ids.reverse();
+    ids
+}
+
+#[test]
+fn animate_writes_one_keyframe_per_commit_with_joints_targets_and_colours() {
+    let env = TestEnv::new();
+    let dir = demo(&env);
+    let ids = chain(&env, &dir);
+    let out = env.run_in(&dir, &["animate", "-o", "a.glb", "--seconds-per-step", "0.5"]);
+    out.ok();
+    assert!(out.stderr.contains(&format!("{} keyframes", ids.len())), "{}", out.stderr);
+    let j = glb_json(&dir.join("a.glb"));
+    // One joint per segment, named as the segments, under the root that converts mm, Z-up.
+    let skin = &j["skins"][0];
+    let joints = skin["joints"].as_array().expect("joints");
+    assert_eq!(joints.len(), 6);
+    let names: Vec<&str> = joints
+        .iter()
+        .map(|i| {
+            j["nodes"][i.as_u64().expect("as written by relic") as usize]["name"]
+                .as_str()
+                .expect("as written by relic")
+        })
+        .collect();
+    assert_eq!(names, ["seg1", "seg2", "seg3", "seg4", "seg5", "seg6"]);
+    let root = &j["nodes"][0];
+    assert_eq!(root["scale"], serde_json::json!([0.001, 0.001, 0.001]));
+    let r = root["rotation"].as_array().expect("as written by relic");
+    assert!((r[0].as_f64().expect("as written by relic") + std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-6);
+    assert!((r[3].as_f64().expect("as written by relic") - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-6);
+    // Keyframes at k·S, oldest first, the steps named in extras.
+    let anim = &j["animations"][0];
+    let steps = anim["extras"]["steps"].as_array().expect("steps");
+    assert_eq!(steps.len(), ids.len());
+    for (k, s) in steps.iter().enumerate() {
+        assert_eq!(s["time"].as_f64().expect("as written by relic"), k as f64 * 0.5);
+        assert!(s["commit"].as_str().expect("as written by relic").starts_with(&ids[k]), "{s} vs {}", ids[k]);
+    }
+    assert_eq!(steps[0]["kind"], "delineation");
+    let input = anim["samplers"][0]["input"].as_u64().expect("as written by relic") as usize;
+    assert_eq!(j["accessors"][input]["count"].as_u64().expect("as written by relic") as usize, ids.len());
+    assert_eq!(
+        j["accessors"][input]["max"][0].as_f64().expect("as written by relic"),
+        (ids.len() - 1) as f64 * 0.5
+    );
+    assert!(
+        anim["samplers"]
+            .as_array()
+            .expect("as written by relic")
+            .iter()
+            .all(|s| s["interpolation"] == "LINEAR")
+    );
+    // Reconstruction steps are morph targets named in mesh.extras.targetNames.
+    let mesh = &j["meshes"][0];
+    let targets: Vec<&str> = mesh["extras"]["targetNames"]
+        .as_array()
+        .expect("as written by relic")
+        .iter()
+        .map(|v| v.as_str().expect("as written by relic"))
+        .collect();
+    assert_eq!(
+        targets,
+        ["infill the missing edge pieces", "sculpt the missing edges", "smooth the rebuilt patches"]
+    );
+    let prim = &mesh["primitives"][0];
+    for a in ["POSITION", "COLOR_0", "JOINTS_0", "WEIGHTS_0"] {
+        assert!(prim["attributes"].get(a).is_some(), "{a} missing");
+    }
+    assert_eq!(prim["targets"].as_array().expect("as written by relic").len(), 3);
+    assert!(
+        j["extensionsUsed"]
+            .as_array()
+            .expect("as written by relic")
+            .iter()
+            .any(|e| e == "KHR_materials_unlit")
+    );
+    assert!(j["materials"][0]["extensions"].get("KHR_materials_unlit").is_some());
+    // Later triangles (infill, the sculpt's new topology) are a second primitive.
+    assert_eq!(mesh["primitives"].as_array().expect("as written by relic").len(), 2);
+}
+
+#[test]
+fn animate_is_deterministic_and_writes_gltf_too() {
+    let env = TestEnv::new();
+    let dir = demo(&env);
+    env.run_in(&dir, &["animate", "-o", "a.glb"]).ok();
+    env.run_in(&dir, &["animate", "-o", "b.glb"]).ok();
+    let (a, b) = (
+        std::fs::read(dir.join("a.glb")).expect("as written by relic"),
+        std::fs::read(dir.join("b.glb")).expect("as written by relic"),
+    );
+    assert_eq!(a, b, "two runs give different bytes");
+    env.run_in(&dir, &["animate", "-o", "a.gltf"]).ok();
+    let g: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("a.gltf")).expect("as written by relic"))
+            .expect("as written by relic");
+    let uri = g["buffers"][0]["uri"].as_str().expect("as written by relic");
+    assert!(uri.starts_with("data:application/octet-stream;base64,"));
+    // The JSON of both containers describes the same buffer length.
+    assert_eq!(g["buffers"][0]["byteLength"], glb_json(&dir.join("a.glb"))["buffers"][0]["byteLength"]);
+}
+
+#[test]
+fn animate_from_a_later_commit_starts_there() {
+    let env = TestEnv::new();
+    let dir = demo(&env);
+    let ids = chain(&env, &dir);
+    env.run_in(&dir, &["animate", "HEAD~1", "--from", &ids[3], "-o", "part.glb"]).ok();
+    let j = glb_json(&dir.join("part.glb"));
+    let steps = j["animations"][0]["extras"]["steps"].as_array().expect("as written by relic");
+    assert_eq!(steps.len(), ids.len() - 1 - 3);
+    assert!(steps[0]["commit"].as_str().expect("as written by relic").starts_with(&ids[3]));
+}
+
+#[test]
+fn animate_refuses_bad_input_and_writes_nothing() {
+    let env = TestEnv::new();
+    let dir = demo(&env);
+    env.run_in(&dir, &["animate", "-o", "a.glb", "--seconds-per-step", "0"]).fails(2, "--seconds-per-step");
+    env.run_in(&dir, &["animate", "-o", "a.obj"]).fails(2, "use .glb or .gltf");
+    env.run_in(&dir, &["animate", "HEAD~3", "--from", "HEAD", "-o", "a.glb"])
+        .fails(2, "not on the first-parent history");
+    env.run_in(&dir, &["animate", "-o", "a.glb", "--color", "weights:nope"]).fails(2, "no segment named");
+    assert!(!dir.join("a.glb").exists() && !dir.join("a.obj").exists());
+}
+
+#[test]
+fn animate_gives_a_vertex_of_many_segments_several_influence_sets() {
+    let env = TestEnv::new();
+    let p = env.path();
+    std::fs::write(p.join("tri.obj"), "v 0 0 0\nv 10 0 0\nv 0 10 0\nv 10 10 1\nf 1 2 3\nf 2 4 3\n")
+        .expect("as written by relic");
+    env.run(&["init", "tri.obj"]).ok();
+    let mut groups = Vec::new();
+    for s in 0..6 {
+        let name = format!("s{s}");
+        let mut args = vec![
+            "rig".to_string(),
+            "add".into(),
+            name.clone(),
+            "--head".into(),
+            format!("{},0,0", 2 * s),
+            "--tail".into(),
+            format!("{},0,0", 2 * s + 1),
+        ];
+        if s > 0 {
+            args.push("--parent".into());
+            args.push(format!("s{}", s - 1));
+        }
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        env.run(&args).ok();
+        groups.push(serde_json::json!({"name": name, "weights": [[0, 0.5], [1, 1.0], [2, 0.25 + 0.1 * s as f64], [3, 1.0]]}));
+    }
+    std::fs::write(
+        p.join("w.json"),
+        serde_json::to_vec(&serde_json::json!({"format": "relic-weights", "version": 1, "groups": groups}))
+            .expect("as written by relic"),
+    )
+    .expect("as written by relic");
+    env.run(&["weights", "import", "w.json"]).ok();
+    env.run(&["pose", "s3", "--rotate", "z:20"]).ok();
+    env.run(&["pose", "s5", "--translate", "0,1,0"]).ok();
+    env.run(&["animate", "-o", "a.glb", "--color", "weights:s3"]).ok();
+    let j = glb_json(&p.join("a.glb"));
+    let attrs = &j["meshes"][0]["primitives"][0]["attributes"];
+    assert!(attrs.get("JOINTS_1").is_some() && attrs.get("WEIGHTS_1").is_some(), "{attrs}");
+    assert!(attrs.get("JOINTS_2").is_none());
+    check_externally(&env, p, "a.glb");
+}
+
+/// Runs the validator and the independent skinning on `dir/file` against `relic export` of every
+/// keyframe's commit.
+fn check_externally(env: &TestEnv, dir: &Path, file: &str) {
+    let glb = dir.join(file);
+    if let Some(v) = validator() {
+        let script = format!(
+            "const v=require({:?});const fs=require('fs');const f=process.argv[1];\
+             v.validateBytes(new Uint8Array(fs.readFileSync(f)),{{uri:f}}).then(r=>{{\
+             console.log(JSON.stringify(r.issues));process.exit(r.issues.numErrors===0?0:1)}})\
+             .catch(e=>{{console.error(e);process.exit(3)}})",
+            v.display().to_string()
+        );
+        let o = Command::new("node")
+            .args(["-e", &script, glb.to_str().expect("as written by relic")])
+            .output()
+            .expect("node");
+        assert!(
+            o.status.success(),
+            "validator: {}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    if let Some(py) = python_with_numpy() {
+        let j = glb_json(&glb);
+        let steps = j["animations"][0]["extras"]["steps"].as_array().expect("as written by relic").clone();
+        let mut pairs = Vec::new();
+        for (k, s) in steps.iter().enumerate() {
+            let ply = dir.join(format!("key{k}.ply"));
+            env.run_in(
+                dir,
+                &[
+                    "export",
+                    s["commit"].as_str().expect("as written by relic"),
+                    "-o",
+                    ply.to_str().expect("as written by relic"),
+                ],
+            )
+            .ok();
+            pairs.push(format!("{}={}", s["time"], ply.display()));
+        }
+        let helper = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/gltf_skin.py");
+        let o = Command::new(py).arg(helper).arg(&glb).args(&pairs).output().expect("python");
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            o.status.success(),
+            "independent evaluation differs:\n{text}{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert_eq!(text.lines().count(), steps.len(), "{text}");
+    }
+}
+
+#[test]
+fn animate_passes_the_validator_and_an_independent_skinning_equals_export() {
+    let env = TestEnv::new();
+    let dir = demo(&env);
+    env.run_in(&dir, &["animate", "-o", "a.glb", "--seconds-per-step", "0.75"]).ok();
+    check_externally(&env, &dir, "a.glb");
+}
+
+#[test]
+fn animate_follows_a_reflection_and_removed_islands() {
+    let env = TestEnv::new();
+    let p = env.path();
+    // An octahedron on two segments and a speck (a tetrahedron) that remove-islands drops.
+    std::fs::write(
+        p.join("m.obj"),
+        "v 20 0 0\nv 0 0 0\nv 10 10 0\nv 10 -10 0\nv 10 0 10\nv 10 0 -10\n\
+         v 30 30 30\nv 30.5 30 30\nv 30 30.5 30\nv 30 30 30.5\n\
+         f 1 3 5\nf 3 2 5\nf 2 4 5\nf 4 1 5\nf 3 1 6\nf 2 3 6\nf 4 2 6\nf 1 4 6\n\
+         f 7 9 8\nf 7 8 10\nf 8 9 10\nf 7 10 9\n",
+    )
+    .expect("as written by relic");
+    env.run(&["init", "m.obj"]).ok();
+    env.run(&["rig", "add", "a", "--head", "0,0,0", "--tail", "10,0,0"]).ok();
+    env.run(&["rig", "add", "b", "--head", "10,0,0", "--tail", "20,0,0", "--parent", "a", "--connect"]).ok();
+    env.run(&["weights", "auto", "--blend", "20"]).ok();
+    env.run(&["pose", "b", "--rotate", "z:15"]).ok();
+    env.run(&["pose", "a", "--scale", "1.1,1,0.9"]).ok();
+    env.run(&["remove-islands", "--min-triangles", "5"]).ok();
+    env.run(&["reflect", "--plane", "X=5"]).ok();
+    env.run(&["pose", "a", "--translate", "1,2,3", "--space", "armature"]).ok();
+    env.run(&["animate", "-o", "a.glb"]).ok();
+    check_externally(&env, p, "a.glb");
+}
+
+#[test]
+fn blender_imports_the_armature_and_the_animation() {
+    let Some(blender) = blender() else { return };
+    let env = TestEnv::new();
+    let dir = demo(&env);
+    env.run_in(&dir, &["animate", "-o", "a.glb"]).ok();
+    let script = env.path().join("import.py");
+    std::fs::write(
+        &script,
+        r#"import bpy, sys, json
+f = sys.argv[sys.argv.index("--") + 1]
+for o in list(bpy.data.objects):
+    bpy.data.objects.remove(o)
+bpy.ops.import_scene.gltf(filepath=f, import_shading='SMOOTH')
+arms = [o for o in bpy.data.objects if o.type == 'ARMATURE']
+meshes = [o for o in bpy.data.objects if o.type == 'MESH']
+out = {"bones": [[b.name for b in a.data.bones] for a in arms],
+       "actions": [[a.name, list(a.frame_range), len(a.fcurves)] for a in bpy.data.actions],
+       "shape_keys": [[k.name for k in m.data.shape_keys.key_blocks] if m.data.shape_keys else [] for m in meshes],
+       "fps": bpy.context.scene.render.fps}
+print("RELIC_BLENDER " + json.dumps(out))
+"#,
+    )
+    .expect("as written by relic");
+    let o = Command::new(blender)
+        .args(["-b", "--factory-startup", "--python-exit-code", "1", "--python"])
+        .arg(&script)
+        .arg("--")
+        .arg(dir.join("a.glb"))
+        .output()
+        .expect("blender");
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "blender failed:\n{text}\n{}", String::from_utf8_lossy(&o.stderr));
+    let line = text.lines().find_map(|l| l.strip_prefix("RELIC_BLENDER ")).expect("the script's line");
+    let r: serde_json::Value = serde_json::from_str(line).expect("as written by relic");
+    assert_eq!(r["bones"], serde_json::json!([["seg1", "seg2", "seg3", "seg4", "seg5", "seg6"]]), "{r}");
+    let actions = r["actions"].as_array().expect("as written by relic");
+    assert!(!actions.is_empty(), "{r}");
+    let steps = chain(&env, &dir).len() as f64;
+    let fps = r["fps"].as_f64().expect("as written by relic");
+    let end = actions.iter().map(|a| a[1][1].as_f64().expect("as written by relic")).fold(0.0, f64::max);
+    assert!((end - (steps - 1.0) * fps).abs() < 1.0, "the animation ends at frame {end}: {r}");
+    let keys = &r["shape_keys"][0];
+    assert!(
+        keys.as_array().expect("as written by relic").iter().any(|k| k == "smooth the rebuilt patches"),
+        "{r}"
+    );
+}
