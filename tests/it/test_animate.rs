@@ -175,6 +175,10 @@ fn animate_is_deterministic_and_writes_gltf_too() {
     );
     assert_eq!(a, b, "two runs give different bytes");
     env.run_in(&dir, &["animate", "-o", "a.gltf"]).ok();
+    env.run_in(&dir, &["animate", "-o", "t.glb", "--color", "tension"]).ok();
+    assert!(
+        glb_json(&dir.join("t.glb"))["meshes"][0]["primitives"][0]["attributes"].get("COLOR_0").is_some()
+    );
     let g: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("a.gltf")).expect("as written by relic"))
             .expect("as written by relic");
