@@ -12,6 +12,7 @@
 #![warn(clippy::print_stdout, clippy::print_stderr)]
 
 pub mod blender;
+pub mod animate;
 pub mod demo;
 pub mod fuzz;
 pub mod history;

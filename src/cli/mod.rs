@@ -128,6 +128,8 @@ enum Command {
     /// The Blender bridge: import a .blend, export for Blender, open in Blender, the add-on
     #[command(subcommand)]
     Blender(commands::blender::BlenderCommand),
+    /// Write the retroanimation (glTF 2.0): the mesh skinned to the armature, one keyframe per step
+    Animate(commands::animate::AnimateArgs),
     /// Build a synthetic fragmented rib and record the restoration workflow on it
     Demo(commands::demo::DemoArgs),
 }
@@ -368,6 +370,7 @@ fn run(env: &Env, command: Command) -> CliResult<ExitCode> {
         Command::Render(a) => commands::render::render(env, a),
         Command::Fragments(a) => commands::retro::fragments(env, a),
         Command::Blender(c) => commands::blender::run(env, c),
+        Command::Animate(a) => commands::animate::animate(env, a),
         Command::Demo(a) => commands::demo::run(env, a),
     }
 }
