@@ -11,8 +11,8 @@
 #![warn(missing_docs)]
 #![warn(clippy::print_stdout, clippy::print_stderr)]
 
-pub mod blender;
 pub mod animate;
+pub mod blender;
 pub mod demo;
 pub mod fuzz;
 pub mod history;
