@@ -1,5 +1,5 @@
 //! The armature: segments with Blender's bone semantics and their rest matrices, computed by
-//! Blender's algorithm (`armature_finalize_restpose`, ARMATURE_MATH.md §3 and B.2).
+//! Blender's algorithm (`armature_finalize_restpose`, docs/armature-math.md A.2 and Part B).
 
 use super::RigError;
 use super::math::{self, M3, M4, V3};

@@ -1,4 +1,4 @@
-//! float32 matrix primitives in Blender's operation order (ARMATURE_MATH.md appendix B).
+//! float32 matrix primitives in Blender's operation order (docs/armature-math.md Part B).
 //!
 //! Matrices are held as Blender holds them, column-major: `m[c][r]` is row `r` of column `c`.
 //! Every written operation is one IEEE float32 operation, left to right as parenthesised; Rust
@@ -229,7 +229,7 @@ fn splat(x: f32) -> L4 {
 }
 
 /// Blender's `invert_m4_m4`: Eigen's float32 2×2-block inverse, emulated lane by lane
-/// (ARMATURE_MATH.md B.5). Returns the zero matrix when the determinant is exactly 0.
+/// (docs/armature-math.md Part B). Returns the zero matrix when the determinant is exactly 0.
 pub fn inv4(m: &M4) -> M4 {
     let (l1, l2, l3, l4) = (m[0], m[1], m[2], m[3]);
     let (a, b, c, d) = (lh(l1, l2), hl(l2, l1), lh(l3, l4), hl(l4, l3));
@@ -285,7 +285,7 @@ pub fn axis_angle_normalized(axis: V3, angle: f32) -> M3 {
 }
 
 /// Blender's `vec_roll_to_mat3`: the rest orientation of a segment pointing along `vec` with
-/// `roll` (radians), including the near-−Y series and singular branches (ARMATURE_MATH.md §3).
+/// `roll` (radians), including the near-−Y series and singular branches (docs/armature-math.md A.2).
 pub fn vec_roll_to_mat3(vec: V3, roll: f32) -> M3 {
     let (nor, _) = normalize(vec);
     let [x, y, z] = nor;

@@ -1,5 +1,5 @@
 //! Retrodeformation: the armature (segments), weights, pose channels, and the linear blend
-//! skinning that Blender's Armature modifier computes (ARMATURE_MATH.md, verified against
+//! skinning that Blender's Armature modifier computes (docs/armature-math.md, verified against
 //! Blender 3.4).
 //!
 //! **Invariant:** everything that needs a transcendental function — rest matrices from rolls,

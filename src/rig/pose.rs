@@ -1,5 +1,5 @@
 //! Pose channels and pose matrices, as Blender computes them (`BKE_pchan_to_mat4`,
-//! `BKE_bone_parent_transform_calc_from_matrices`; ARMATURE_MATH.md §4, §5, B.3, B.4).
+//! `BKE_bone_parent_transform_calc_from_matrices`; docs/armature-math.md A.3, A.4 and Part B).
 
 use super::math::{self, M3, M4, V3};
 use super::{InheritScale, Rig, RigError};

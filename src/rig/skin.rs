@@ -1,5 +1,5 @@
 //! Linear blend skinning exactly as Blender's Armature modifier (vertex groups, no envelopes,
-//! no preserve volume): ARMATURE_MATH.md §8 and B.6.
+//! no preserve volume): docs/armature-math.md A.6 and Part B.
 
 use super::math::{self, M4};
 use super::weights::VertexWeights;
