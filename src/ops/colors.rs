@@ -1,7 +1,6 @@
 //! Per-vertex colour maps of a result: the tension map, provenance and a segment's weight.
 //! `relic export --color`, `relic animate --color` and the pictures all colour through here.
 
-use super::recon::Provenance;
 use crate::store::{self, ObjectStore, State, StoreError};
 use thiserror::Error;
 
@@ -48,21 +47,7 @@ pub enum ColorError {
     Store(#[from] StoreError),
 }
 
-/// Provenance colours: reconstructed gray, as the paper marks reconstructed bone; moved tan;
-/// original ivory.
-pub fn provenance_color(p: Provenance) -> Rgb {
-    match p {
-        Provenance::Original => [235, 225, 200],
-        Provenance::Moved => [205, 160, 100],
-        Provenance::Reconstructed => [128, 128, 128],
-    }
-}
-
-/// A weight as a colour: blue at 0, red at 1, linear in between.
-pub fn weight_color(w: f32) -> Rgb {
-    let t = (w.clamp(0.0, 1.0) * 255.0).round() as u8;
-    [t, 0, 255 - t]
-}
+pub use crate::render::colors::{provenance_color, weight_color};
 
 /// Colours of a result, and the tension statistics when they are the tension map.
 #[derive(Debug, Clone)]
