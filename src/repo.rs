@@ -16,7 +16,7 @@ use crate::mesh::{Mesh, MeshError, ResultHash, result_hash};
 use crate::ops::{self, Operation};
 use crate::store::{
     self, Commit, CommitId, FORMAT_VERSION, FsStore, Object, ObjectId, ObjectStore, OpEntry, OpEntryId,
-    RefTarget, Signature, State, StateId, StoreError, Timestamp,
+    RefTarget, RepoStore, Signature, StageHold, State, StateId, StoreError, Timestamp,
 };
 use crate::txn::{Hooks, LockGuard, Transaction};
 use std::path::{Path, PathBuf};
@@ -193,18 +193,50 @@ pub struct GcReport {
 pub struct Repo {
     root: PathBuf,
     dot: PathBuf,
-    store: FsStore,
+    store: RepoStore,
     refs: RefFiles,
     hooks: Arc<Hooks>,
-    /// The lock held for the whole command ([`Repo::lock`]), shared by clones.
-    session: Arc<Mutex<Option<Arc<LockGuard>>>>,
+    /// The lock held for the whole command ([`Repo::lock`]) and its stage, shared by clones.
+    session: Arc<Mutex<Option<Session>>>,
+    /// A reader's pinned picture of the refs ([`Repo::pin_view`]), shared by clones.
+    view: Arc<Mutex<Option<Arc<View>>>>,
+}
+
+/// What a command holds while it runs as one writer: the lock, and the stage of its objects.
+type Session = (Arc<LockGuard>, StageHold);
+
+/// One operation's refs, log head and state files, read consistently ([`Repo::pin_view`]).
+#[derive(Debug, Default)]
+struct View {
+    /// Every file below `refs/` (its target, or why it is not a valid ref) and `HEAD`.
+    refs: std::collections::BTreeMap<String, Result<RefTarget, String>>,
+    /// The text of `.relic/oplog`.
+    oplog: Option<String>,
+    /// `MERGE`, `BISECT`, `remotes.json`.
+    files: std::collections::BTreeMap<&'static str, Option<String>>,
+}
+
+fn read_optional(path: &Path) -> RepoResult<Option<Vec<u8>>> {
+    match std::fs::read(path) {
+        Ok(b) => Ok(Some(b)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(io_err("read", path)(e)),
+    }
 }
 
 impl Repo {
     fn at(root: PathBuf, dot: PathBuf) -> RepoResult<Repo> {
-        let store = FsStore::new(dot.join("objects"))?;
+        let store = RepoStore::new(FsStore::new(dot.join("objects"))?);
         let refs = RefFiles::new(&dot);
-        Ok(Repo { root, dot, store, refs, hooks: Arc::default(), session: Arc::default() })
+        Ok(Repo {
+            root,
+            dot,
+            store,
+            refs,
+            hooks: Arc::default(),
+            session: Arc::default(),
+            view: Arc::default(),
+        })
     }
 
     /// Plugs in failpoints, the lock timeout and the wait reports.
@@ -226,13 +258,16 @@ impl Repo {
     /// Holds `.relic/lock` until this repository value (and its clones) is dropped, so a whole
     /// command — its reads, its computation and its transactions — runs as one writer: a second
     /// writer waits for it instead of recording on top of a state it read before. Finishes an
-    /// interrupted command first (replays its journal).
+    /// interrupted command first (replays its journal). Until then, objects the command writes
+    /// are staged in memory ([`RepoStore`]) and reach the disk only when a transaction commits,
+    /// so a command refused late writes nothing.
     pub fn lock(&self, command: &str) -> RepoResult<()> {
+        self.unpin_view();
         let mut s = self.session.lock().unwrap_or_else(|p| p.into_inner());
         if s.is_none() {
             let g = crate::txn::acquire(&self.dot, &self.hooks, command)?;
             crate::txn::replay(self, &self.hooks)?;
-            *s = Some(g);
+            *s = Some((g, self.store.hold()));
         }
         Ok(())
     }
@@ -254,18 +289,125 @@ impl Repo {
     }
 
     /// Finishes a command a crash interrupted after its commit point (replays its journal),
-    /// leaving any stale lock for [`Repo::fsck`] to report.
+    /// leaving any stale lock for [`Repo::fsck`] to report. A journal under a live lock is
+    /// being applied by its writer right now: a reader does not wait for it ([`Repo::pin_view`]
+    /// reads through it).
     pub fn replay_journal(&self) -> RepoResult<()> {
-        if self.dot.join(crate::txn::JOURNAL).exists() {
+        let live = self.dot.join("lock").exists() && !crate::txn::lock_is_stale(&self.dot);
+        if self.dot.join(crate::txn::JOURNAL).exists() && !live {
             let _g = crate::txn::acquire(&self.dot, &self.hooks, "recover")?;
             crate::txn::replay(self, &self.hooks)?;
         }
         Ok(())
     }
 
+    /// Pins one operation's picture of the refs, the operation-log head and the state files for
+    /// the rest of this repository value's reads (a reader's command: `log`, `status`, `verify`,
+    /// `fsck`), so a writer committing meanwhile is seen entirely or not at all.
+    ///
+    /// The refs are read between two reads of `.relic/journal` and `.relic/oplog`; when either
+    /// changed in between, they are read again. A journal present both times belongs to a writer
+    /// between its commit point and its last ref write: its values are laid over what was read,
+    /// which gives exactly its new operation (every ref it does not name is untouched by it).
+    pub fn pin_view(&self) -> RepoResult<()> {
+        let journal = self.dot.join(crate::txn::JOURNAL);
+        let oplog = self.dot.join("oplog");
+        let began = std::time::Instant::now();
+        for attempt in 0u64.. {
+            let (j1, o1) = (read_optional(&journal)?, read_optional(&oplog)?);
+            let mut view = View::default();
+            let scanned = self.refs.scan("refs/").map_err(io_err("list", &self.dot.join("refs")))?;
+            view.refs.extend(scanned);
+            match self.refs.read(HEAD) {
+                Ok(Some(t)) => {
+                    view.refs.insert(HEAD.into(), Ok(t));
+                }
+                Ok(None) => {}
+                Err(e) => {
+                    view.refs.insert(HEAD.into(), Err(e.to_string()));
+                }
+            }
+            for f in
+                [crate::txn::StateFile::Merge, crate::txn::StateFile::Bisect, crate::txn::StateFile::Remotes]
+            {
+                let bytes = read_optional(&self.dot.join(f.file_name()))?;
+                view.files.insert(f.file_name(), bytes.map(|b| String::from_utf8_lossy(&b).into_owned()));
+            }
+            let (j2, o2) = (read_optional(&journal)?, read_optional(&oplog)?);
+            if j1 == j2 && o1 == o2 {
+                view.oplog = o1.map(|b| String::from_utf8_lossy(&b).into_owned());
+                if let Some(bytes) = j1 {
+                    let j = crate::txn::parse_journal(&journal, &bytes)?;
+                    for (name, t) in j.refs {
+                        match t {
+                            Some(t) => view.refs.insert(name, Ok(t)),
+                            None => view.refs.remove(&name),
+                        };
+                    }
+                    for (f, content) in j.files {
+                        view.files.insert(f.file_name(), content);
+                    }
+                    if let Some(op) = j.op {
+                        view.oplog = Some(format!("{op}\n"));
+                    }
+                }
+                *self.view.lock().unwrap_or_else(|p| p.into_inner()) = Some(Arc::new(view));
+                return Ok(());
+            }
+            if began.elapsed() > self.hooks.lock_timeout {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(attempt.min(20)));
+        }
+        Err(RepoError::Locked {
+            path: self.dot.join("lock"),
+            owner: "writers that keep committing".into(),
+            waited: began.elapsed().as_secs(),
+        })
+    }
+
+    /// Forgets the pinned view: reads go to the files again.
+    fn unpin_view(&self) {
+        *self.view.lock().unwrap_or_else(|p| p.into_inner()) = None;
+    }
+
+    fn pinned(&self) -> Option<Arc<View>> {
+        self.view.lock().unwrap_or_else(|p| p.into_inner()).clone()
+    }
+
+    /// Every file below `refs/` with its target or why it is not a valid ref (from the pinned
+    /// view when there is one).
+    fn scan_refs(&self, prefix: &str) -> RepoResult<Vec<(String, Result<RefTarget, String>)>> {
+        match self.pinned() {
+            Some(v) => Ok(v
+                .refs
+                .iter()
+                .filter(|(n, _)| n.starts_with(prefix) && n.starts_with("refs/"))
+                .map(|(n, r)| (n.clone(), r.clone()))
+                .collect()),
+            None => self.refs.scan(prefix).map_err(io_err("list", &self.dot.join(prefix))),
+        }
+    }
+
+    /// A state file's text (from the pinned view when there is one).
+    fn read_state_text(&self, name: &str) -> RepoResult<Option<String>> {
+        if let Some(v) = self.pinned() {
+            if let Some(t) = v.files.get(name) {
+                return Ok(t.clone());
+            }
+        }
+        let path = self.dot.join(name);
+        match std::fs::read_to_string(&path) {
+            Ok(t) => Ok(Some(t)),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(io_err("read", &path)(e)),
+        }
+    }
+
     /// Opens a transaction: takes the lock (or shares the command's) and replays an interrupted
     /// journal.
     pub fn begin(&self, ctx: &CommandContext) -> RepoResult<Transaction<'_>> {
+        self.unpin_view();
         let g = crate::txn::acquire(&self.dot, &self.hooks, &ctx.command)?;
         crate::txn::replay(self, &self.hooks)?;
         Ok(Transaction::new(self, g, ctx))
@@ -370,14 +512,21 @@ impl Repo {
         &self.dot
     }
 
-    /// Returns the object store.
-    pub fn store(&self) -> &FsStore {
+    /// Returns the object store (staged objects included).
+    pub fn store(&self) -> &RepoStore {
         &self.store
     }
 
     /// Reads a ref by full name.
     pub fn read_ref(&self, name: &str) -> RepoResult<Option<RefTarget>> {
         let name = refs::RefName::parse(name).map_err(|e| RepoError::BadRef(e.to_string()))?;
+        if let Some(v) = self.pinned() {
+            return match v.refs.get(name.as_str()) {
+                None => Ok(None),
+                Some(Ok(t)) => Ok(Some(t.clone())),
+                Some(Err(e)) => Err(RepoError::Corrupt(e.clone())),
+            };
+        }
         self.refs.read(name.as_str()).map_err(|e| match e.kind() {
             std::io::ErrorKind::InvalidData => RepoError::Corrupt(e.to_string()),
             _ => io_err("read", &self.dot.join(name.as_str()))(e),
@@ -386,13 +535,20 @@ impl Repo {
 
     /// Lists refs below a prefix (`refs/heads/`, `refs/tags/`).
     pub fn list_refs(&self, prefix: &str) -> RepoResult<Vec<(String, CommitId)>> {
-        self.refs.list(prefix).map_err(io_err("list", &self.dot.join(prefix)))
+        Ok(self
+            .scan_refs(prefix)?
+            .into_iter()
+            .filter_map(|(n, r)| match r {
+                Ok(RefTarget::Commit(c)) => Some((n, c)),
+                _ => None,
+            })
+            .collect())
     }
 
     /// The ref files below `refs/` that are not valid refs (a bad name, a truncated id), one
     /// sentence each; [`Repo::list_refs`] leaves them out.
     pub fn bad_refs(&self) -> RepoResult<Vec<String>> {
-        let all = self.refs.scan("refs/").map_err(io_err("list", &self.dot.join("refs")))?;
+        let all = self.scan_refs("refs/")?;
         Ok(all.into_iter().filter_map(|(_, r)| r.err()).collect())
     }
 
@@ -415,11 +571,7 @@ impl Repo {
     /// an error, never read as "no remotes" (the next write would lose them).
     pub fn remotes(&self) -> RepoResult<std::collections::BTreeMap<String, String>> {
         let path = self.dot.join("remotes.json");
-        let text = match std::fs::read_to_string(&path) {
-            Ok(t) => t,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Default::default()),
-            Err(e) => return Err(io_err("read", &path)(e)),
-        };
+        let Some(text) = self.read_state_text("remotes.json")? else { return Ok(Default::default()) };
         let map: std::collections::BTreeMap<String, String> = serde_json::from_str(&text).map_err(|e| {
             RepoError::Corrupt(format!("{} is not a JSON map of remote names to URLs: {e}", path.display()))
         })?;
@@ -444,12 +596,11 @@ impl Repo {
 
     fn state_file<T: serde::de::DeserializeOwned>(&self, name: &str, what: &str) -> RepoResult<Option<T>> {
         let path = self.dot.join(name);
-        match std::fs::read_to_string(&path) {
-            Ok(t) => serde_json::from_str(&t)
+        match self.read_state_text(name)? {
+            Some(t) => serde_json::from_str(&t)
                 .map(Some)
                 .map_err(|e| RepoError::Corrupt(format!("{} is not a readable {what}: {e}", path.display()))),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-            Err(e) => Err(io_err("read", &path)(e)),
+            None => Ok(None),
         }
     }
 
@@ -618,12 +769,19 @@ impl Repo {
     /// Returns the newest operation-log entry.
     pub fn oplog_head(&self) -> RepoResult<Option<OpEntryId>> {
         let path = self.dot.join("oplog");
-        match std::fs::read_to_string(&path) {
-            Ok(t) => ObjectId::from_hex(t.trim()).map(|id| Some(OpEntryId(id))).ok_or_else(|| {
+        let text = match self.pinned() {
+            Some(v) => v.oplog.clone(),
+            None => match std::fs::read_to_string(&path) {
+                Ok(t) => Some(t),
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+                Err(e) => return Err(io_err("read", &path)(e)),
+            },
+        };
+        match text {
+            Some(t) => ObjectId::from_hex(t.trim()).map(|id| Some(OpEntryId(id))).ok_or_else(|| {
                 RepoError::BadRef(format!("{} holds {:?}, not an entry id", path.display(), t.trim()))
             }),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-            Err(e) => Err(io_err("read", &path)(e)),
+            None => Ok(None),
         }
     }
 
@@ -757,7 +915,7 @@ impl Repo {
         // Refs: every file below refs/, then HEAD.
         let mut roots: Vec<ObjectId> = Vec::new();
         let mut named: Vec<(String, RefTarget)> = Vec::new();
-        match self.refs.scan("refs/") {
+        match self.scan_refs("refs/") {
             Ok(all) => {
                 for (name, r) in all {
                     match r {
@@ -1016,7 +1174,8 @@ impl Repo {
         let mut report = GcReport { kept: seen.len(), dropped_ops: log.len() - kept, ..Default::default() };
         // Referrers go before what they refer to, so a crash never leaves an object naming a
         // removed one.
-        let garbage: Vec<ObjectId> = self.store.list()?.into_iter().filter(|id| !seen.contains(id)).collect();
+        let garbage: Vec<ObjectId> =
+            self.store.disk().list()?.into_iter().filter(|id| !seen.contains(id)).collect();
         let set: std::collections::BTreeSet<ObjectId> = garbage.iter().copied().collect();
         let mut out_edges: std::collections::BTreeMap<ObjectId, Vec<ObjectId>> = Default::default();
         let mut referrers: std::collections::BTreeMap<ObjectId, usize> =

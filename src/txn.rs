@@ -4,15 +4,17 @@
 //! stages ref updates (each with the value it must still have), state files (`MERGE`, `BISECT`,
 //! `remotes.json`) and commits them together with one operation-log entry:
 //!
-//! 1. every object is already in the store (each written through a temporary file, fsync,
-//!    rename and a sync of its folder), and so is the new operation-log entry;
+//! 1. every object the command wrote — staged in memory until now ([`RepoStore`]), so a command
+//!    refused before this point leaves `.relic/` as it was — and the new operation-log entry are
+//!    written to the store (each through a temporary file, fsync, rename and a sync of its
+//!    folder);
 //! 2. **the commit point**: `.relic/journal` — the entry's id, every ref's new value and every
 //!    state file's new content — is written through a temporary file, fsync and rename;
 //! 3. the refs, the state files and `.relic/oplog` are written from the journal;
 //! 4. the journal is removed.
 //!
-//! A crash before 2 leaves the old operation (and unreachable objects, which `relic gc`
-//! removes); a crash after 2 leaves a journal that the next command replays (under the lock)
+//! A crash before 2 leaves the old operation (and, after 1 began, unreachable objects, which
+//! `relic gc` removes); a crash after 2 leaves a journal that the next command replays (under the lock)
 //! before it reads anything, so the repository is at the new operation. Nothing in between is
 //! ever seen after a crash.
 //!
@@ -28,7 +30,7 @@ use crate::history::refs::{HEAD, HEADS, RefName};
 use crate::repo::{CommandContext, Head, Repo, RepoError, RepoResult};
 use crate::store::{
     self, Commit, CommitId, FORMAT_VERSION, Object, ObjectStore, OpEntry, OpEntryId, RefTarget, RefUpdate,
-    State,
+    RepoStore, StageHold, State,
 };
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -329,13 +331,19 @@ impl StateFile {
 
 /// `.relic/journal`: what a committed transaction writes; replayed if a crash interrupted it.
 #[derive(Debug, Clone, Serialize, Deserialize)]
-struct Journal {
+pub(crate) struct Journal {
     /// The new operation-log head.
-    op: Option<OpEntryId>,
+    pub(crate) op: Option<OpEntryId>,
     /// Every ref's new value (none: delete).
-    refs: Vec<(String, Option<RefTarget>)>,
+    pub(crate) refs: Vec<(String, Option<RefTarget>)>,
     /// Every state file's new content (none: delete).
-    files: Vec<(StateFile, Option<String>)>,
+    pub(crate) files: Vec<(StateFile, Option<String>)>,
+}
+
+/// Parses the bytes of `.relic/journal`.
+pub(crate) fn parse_journal(path: &Path, bytes: &[u8]) -> RepoResult<Journal> {
+    serde_json::from_slice(bytes)
+        .map_err(|e| RepoError::Corrupt(format!("{} is unreadable: {e}", path.display())))
 }
 
 pub(crate) const JOURNAL: &str = "journal";
@@ -348,8 +356,7 @@ pub(crate) fn replay(repo: &Repo, hooks: &Hooks) -> RepoResult<bool> {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(false),
         Err(source) => return Err(RepoError::Io { action: "read", path, source }),
     };
-    let j: Journal = serde_json::from_slice(&text)
-        .map_err(|e| RepoError::Corrupt(format!("{} is unreadable: {e}", path.display())))?;
+    let j = parse_journal(&path, &text)?;
     apply(repo, hooks, &j)?;
     hooks.note("finished the command a crash interrupted (its journal was replayed)");
     Ok(true)
@@ -407,6 +414,8 @@ pub struct Transaction<'r> {
     files: BTreeMap<StateFile, Option<String>>,
     undoes: Option<OpEntryId>,
     transient: bool,
+    /// Objects written meanwhile wait in memory until [`Transaction::commit`].
+    _stage: StageHold,
 }
 
 impl<'r> Transaction<'r> {
@@ -414,6 +423,7 @@ impl<'r> Transaction<'r> {
         Transaction {
             repo,
             _lock: lock,
+            _stage: repo.store().hold(),
             ctx: ctx.clone(),
             refs: BTreeMap::new(),
             order: Vec::new(),
@@ -426,6 +436,12 @@ impl<'r> Transaction<'r> {
     /// The repository.
     pub fn repo(&self) -> &'r Repo {
         self.repo
+    }
+
+    /// The store: objects written to it are staged in memory, read back from there, and
+    /// written to disk only by [`Transaction::commit`].
+    pub fn store(&self) -> &'r RepoStore {
+        self.repo.store()
     }
 
     /// A ref's value as this transaction would leave it.
@@ -643,9 +659,14 @@ impl<'r> Transaction<'r> {
                 transient: self.transient,
             };
             let id = OpEntryId(self.repo.store().write(&Object::OpEntry(entry))?);
-            fp.hit("entry");
             Some(id)
         };
+        // Every staged object (the entry's too) reaches the disk, synced, before the journal
+        // names any of them.
+        self.repo.store().flush()?;
+        if op.is_some() {
+            fp.hit("entry");
+        }
         let journal = Journal {
             op,
             refs: updates.into_iter().map(|u| (u.name, u.new)).collect(),

@@ -315,10 +315,14 @@ impl ImportPlan {
         };
         let head = repo.head()?.commit();
         let start = store::read_state(repo.store(), &repo.commit(&head)?.state)?;
-        self.states(repo.store(), start, &mut |op, state, msg| {
-            ids.push(repo.record(op, state, msg, ctx)?);
+        // Every step in one transaction: one operation, and one `relic undo`, for the import.
+        let mut tx = repo.begin(ctx)?;
+        let staged = tx.store();
+        self.states(staged, start, &mut |op, state, msg| {
+            ids.push(tx.record(op, state, msg, None)?);
             Ok(())
         })?;
+        tx.commit()?;
         Ok((repo, ids))
     }
 }

@@ -162,6 +162,8 @@ impl Env {
             repo.lock(&self.command_line)?;
         } else {
             repo.recover()?;
+            // A reader sees one operation, whatever a writer commits meanwhile.
+            repo.pin_view()?;
         }
         Ok(repo)
     }

@@ -324,8 +324,7 @@ impl<'a> Evaluator<'a> {
             &rig.premat,
             &rig.postmat,
         );
-        base.with_positions(out)
-            .map_err(|e| StoreError::Corrupt { id: p.0, reason: format!("evaluation gives {e}") })
+        base.with_positions(out).map_err(|e| StoreError::Invalid { id: p.0, reason: e.to_string() })
     }
 }
 

@@ -699,12 +699,17 @@ fn verify_fetched(repo: &Repo, git: &git2::Repository, no_verify: bool) -> Remot
             }
         }
     }
+    // Into the repository's store, one object at a time (each is held once): while the command
+    // holds the lock they are staged there too, and reach the disk with the transaction that
+    // moves the refs.
     let ids = v.staged.list()?;
     for id in &ids {
-        let bytes = v.staged.read_bytes(id)?;
-        repo.store().write_bytes(id, &bytes)?;
+        if let Some(bytes) = v.staged.take(id) {
+            repo.store().write_bytes(id, &bytes)?;
+        }
     }
     write_map(repo, &v.map)?;
+    repo.hooks().failpoints.hit("map");
     Ok(Fetched { refs, commits: v.new_commits.len(), objects: ids.len(), oplogs })
 }
 

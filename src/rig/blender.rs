@@ -5,7 +5,7 @@
 use super::math::{self, M4};
 use super::pose::quat_to_mat3;
 use super::{Channel, Group, InheritScale, Rig, RigError, RotationMode, Segment, Weights};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 #[derive(Debug, Deserialize)]
@@ -159,7 +159,7 @@ pub fn read_weights(text: &str) -> Result<(Weights, Option<u64>), RigError> {
 }
 
 /// A pose channel as Blender's `steps.json` stores it.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BlenderChannel {
     rotation_mode: String,
     location: [f32; 3],

@@ -20,6 +20,11 @@ impl MemStore {
         self.objects.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
     }
 
+    /// Removes `id` and returns its bytes.
+    pub fn take(&self, id: &ObjectId) -> Option<Vec<u8>> {
+        self.lock().remove(id)
+    }
+
     /// Replaces the bytes of `id` without changing its id (to test corruption handling).
     pub fn tamper(&self, id: &ObjectId, bytes: Vec<u8>) {
         self.lock().insert(*id, bytes);

@@ -5,6 +5,9 @@
 //! never a wrong result. Large arrays are split into [`Chunk`]s of at most [`CHUNK_ELEMENTS`]
 //! elements, so no object exceeds about 1 MiB and unchanged chunks are shared between meshes.
 //!
+//! A repository reads and writes through [`RepoStore`]: while a command holds the lock, new
+//! objects wait in memory until its transaction commits.
+//!
 //! **Invariant:** only [`codec`] knows MessagePack; only [`FsStore`] knows the file layout.
 
 pub mod codec;
@@ -12,11 +15,13 @@ mod fs_store;
 mod id;
 mod mem_store;
 mod object;
+mod staged;
 
 pub use fs_store::{FsStore, decompress};
 pub use id::{ObjectId, deserialize_hash32, hex, parse_hex32};
 pub use mem_store::MemStore;
 pub use object::*;
+pub use staged::{RepoStore, Stage, StageHold};
 
 use std::path::PathBuf;
 use thiserror::Error;
@@ -35,6 +40,15 @@ pub enum StoreError {
     #[error("object {id} is corrupt: {reason}")]
     Corrupt {
         /// The object.
+        id: ObjectId,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The objects are sound but evaluating them gives no valid mesh (a pose that moves a
+    /// vertex beyond the finite numbers): refused when a step is recorded.
+    #[error("evaluating with {id} gives an invalid mesh: {reason}")]
+    Invalid {
+        /// The object whose values break the evaluation.
         id: ObjectId,
         /// What is wrong.
         reason: String,

@@ -507,3 +507,174 @@ fn gc_removes_what_nothing_reaches_and_keeps_undo_working() {
     env.run_in(&repo, &["gc", "--keep-ops", "0"]).fails(2, "0");
     env.run_in(&repo, &["fsck"]).ok();
 }
+
+/// The rib oracle case, rigged and weighted, in `dir`.
+fn rigged_in(env: &TestEnv, dir: &Path) {
+    std::fs::create_dir_all(dir).expect("mkdir");
+    let rib = fixture("blender/rib");
+    let d = |f: &str| rib.join(f).display().to_string();
+    env.run_in(dir, &["init", &d("base.obj")]).ok();
+    env.run_in(dir, &["rig", "import", "--format", "blender", &d("rig.json")]).ok();
+    env.run_in(dir, &["weights", "import", "--format", "blender", &d("weights.json")]).ok();
+}
+
+fn write_json(path: &Path, v: &serde_json::Value) {
+    std::fs::create_dir_all(path.parent().expect("parent")).expect("mkdir");
+    std::fs::write(path, serde_json::to_string_pretty(v).expect("json")).expect("write");
+}
+
+/// A relic pose file of three steps; the last one moves the root segment by `last` along each
+/// axis (3e38 sends the rib's vertices beyond the finite numbers).
+fn pose_file(last: f64) -> serde_json::Value {
+    serde_json::json!({
+        "format": "relic-pose",
+        "version": 1,
+        "steps": [
+            { "name": "first", "channels": { "seg3": { "location": [0.1, 0.0, 0.0] } } },
+            { "name": "second", "channels": { "seg4": { "euler_deg": [0.0, 0.0, 5.0] } } },
+            { "name": "lift", "channels": { "seg1": { "location": [last, last, last] } } },
+        ]
+    })
+}
+
+/// `pose import` whose last step cannot be evaluated (location 3e38 sends vertices beyond the
+/// finite numbers) is refused naming the step and the value, and writes nothing: every file of
+/// the repository (`.relic/` included) and the canary beside it are as they were. The same
+/// file with a sane last step records all three steps as one operation.
+#[test]
+fn a_pose_import_refused_at_its_last_step_writes_nothing() {
+    let env = TestEnv::new();
+    let repo = env.path().join("repo");
+    rigged_in(&env, &repo);
+    std::fs::write(env.path().join("canary"), "canary\n").expect("canary");
+    let bad = env.path().join("in/pose.json");
+    write_json(&bad, &pose_file(3e38));
+    let before = snapshot(env.path());
+    let out = env.run_in(&repo, &["pose", "import", bad.to_str().expect("p")]);
+    out.fails(2, "step 3 (\"lift\"");
+    assert!(out.stderr.contains("[3e+38,3e+38,3e+38]") && out.stderr.contains("pose.json"), "{}", out.stderr);
+    assert!(out.stderr.contains("nothing was recorded"), "{}", out.stderr);
+    assert_same(&before, &snapshot(env.path()));
+
+    // The blender steps format, its last step broken the same way.
+    let rib = fixture("blender/rib");
+    let mut steps: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(rib.join("steps.json")).expect("steps")).expect("json");
+    let last = steps["steps"].as_array_mut().expect("steps").last_mut().expect("a step");
+    let index = last["index"].as_u64().expect("index");
+    last["pose"]["seg1"]["location"] = serde_json::json!([3e38, 3e38, 3e38]);
+    for f in ["rig.json", "weights.json"] {
+        std::fs::copy(rib.join(f), env.path().join("in").join(f)).expect("copy");
+    }
+    let bad_steps = env.path().join("in/steps.json");
+    write_json(&bad_steps, &steps);
+    let before = snapshot(env.path());
+    let out = env.run_in(&repo, &["pose", "import", "--format", "blender", bad_steps.to_str().expect("p")]);
+    out.fails(2, &format!("step {index} ("));
+    assert!(
+        out.stderr.contains("[3e+38,3e+38,3e+38]") && out.stderr.contains("steps.json"),
+        "{}",
+        out.stderr
+    );
+    assert_same(&before, &snapshot(env.path()));
+
+    // A sane last step: three commits in one operation, and one undo takes them all back.
+    let tip = env.run_in(&repo, &["rev-parse", "HEAD"]).ok().trim().to_string();
+    let good = env.path().join("in/good.json");
+    write_json(&good, &pose_file(0.2));
+    env.run_in(&repo, &["pose", "import", good.to_str().expect("p")]).ok();
+    assert_eq!(
+        env.run_in(&repo, &["rev-parse", "HEAD~3"]).ok().trim(),
+        tip,
+        "three commits on top of the previous tip"
+    );
+    env.run_in(&repo, &["undo"]).ok();
+    assert_eq!(env.run_in(&repo, &["rev-parse", "HEAD"]).ok().trim(), tip);
+    env.run_in(&repo, &["fsck"]).ok();
+}
+
+/// A rig or weights import refused (at parse or when its step is evaluated) writes nothing.
+#[test]
+fn a_refused_rig_or_weights_import_writes_nothing() {
+    let env = TestEnv::new();
+    let repo = env.path().join("repo");
+    rigged_in(&env, &repo);
+    env.run_in(&repo, &["pose", "seg5", "--rotate", "Z:5"]).ok();
+    std::fs::write(env.path().join("canary"), "canary\n").expect("canary");
+    let rig_out = env.path().join("in/rig.json");
+    std::fs::create_dir_all(env.path().join("in")).expect("mkdir");
+    env.run_in(&repo, &["rig", "export", "-o", rig_out.to_str().expect("p")]).ok();
+    let mut rig: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&rig_out).expect("rig")).expect("json");
+    let segs = rig["segments"].as_array_mut().expect("segments");
+    let far = segs.len() - 1;
+    segs[far]["tail"] = serde_json::json!([3e38, 3e38, 3e38]);
+    segs[far]["head"] = serde_json::json!([-3e38, -3e38, -3e38]);
+    write_json(&rig_out, &rig);
+    let before = snapshot(env.path());
+    let out = env.run_in(&repo, &["rig", "import", rig_out.to_str().expect("p")]);
+    // Refused when the step is evaluated, after its rig and pose objects were built.
+    out.fails(2, "rig import rig.json: the step gives an invalid result");
+    assert!(out.stderr.contains("nothing was recorded"), "{}", out.stderr);
+    assert_same(&before, &snapshot(env.path()));
+
+    let weights = env.path().join("in/weights.json");
+    let mut w: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(fixture("blender/rib/weights.json")).expect("weights"))
+            .expect("json");
+    w["vertex_count"] = serde_json::json!(3);
+    write_json(&weights, &w);
+    let before = snapshot(env.path());
+    let out = env.run_in(&repo, &["weights", "import", "--format", "blender", weights.to_str().expect("p")]);
+    out.fails(2, "the weights are for 3 vertices");
+    assert_same(&before, &snapshot(env.path()));
+}
+
+/// A reader running while a writer commits sees one operation each time: `status` and `log`
+/// succeed (HEAD names a commit that exists) and `fsck` finds every ref where the operation
+/// log it read says, never a ref moved by a half-applied transaction.
+#[test]
+fn a_reader_never_sees_a_half_applied_transaction() {
+    let env = TestEnv::new();
+    let cube = fixture("small/cube_binary.stl").display().to_string();
+    env.run(&["init", &cube]).ok();
+    let writing = std::sync::atomic::AtomicBool::new(true);
+    let n = 30;
+    let (rounds, bad) = std::thread::scope(|s| {
+        let writer = s.spawn(|| {
+            for k in 0..n {
+                env.run(&["tag", &format!("t{k}")]).ok();
+                env.run(&["smooth", "--iterations", "1", "-m", &format!("w {k}")]).ok();
+                env.run(&["branch", &format!("b{k}")]).ok();
+            }
+            writing.store(false, std::sync::atomic::Ordering::SeqCst);
+        });
+        let (mut rounds, mut bad) = (0usize, Vec::new());
+        while writing.load(std::sync::atomic::Ordering::SeqCst) || rounds < 5 {
+            rounds += 1;
+            let st = env.run(&["status", "--json"]);
+            let log = env.run(&["log", "--json"]);
+            let fsck = env.run(&["fsck", "--json"]);
+            let problems: Vec<String> = serde_json::from_str::<serde_json::Value>(&fsck.stdout)
+                .ok()
+                .and_then(|v| v["problems"].as_array().cloned())
+                .map(|a| a.iter().map(|p| p.to_string()).collect())
+                .unwrap_or_else(|| vec![format!("unreadable fsck output: {}", fsck.stdout)]);
+            if st.code != 0 || log.code != 0 || fsck.code != 0 || !problems.is_empty() {
+                bad.push(format!(
+                    "round {rounds}: status {} log {} fsck {} {problems:?} {}{}",
+                    st.code, log.code, fsck.code, st.stderr, log.stderr
+                ));
+            }
+        }
+        writer.join().expect("writer");
+        (rounds, bad)
+    });
+    eprintln!(
+        "reader: {rounds} rounds of status, log and fsck while {} operations committed, {} inconsistent",
+        3 * n,
+        bad.len()
+    );
+    assert!(bad.is_empty(), "{bad:#?}");
+    assert!(rounds >= 5);
+}

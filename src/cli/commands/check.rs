@@ -100,6 +100,8 @@ pub fn fsck(env: &Env, args: FsckArgs) -> CliResult<ExitCode> {
     let repo = if args.repair { env.repo()? } else { env.repo_unlocked()? };
     if !args.repair {
         repo.replay_journal()?;
+        // The refs and the log of one operation, whatever a writer commits meanwhile.
+        repo.pin_view()?;
     }
     if args.repair {
         for line in repo.fsck_repair()? {

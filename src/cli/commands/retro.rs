@@ -235,7 +235,13 @@ fn read_file(env: &Env, file: &Path) -> CliResult<(PathBuf, String, Source)> {
 /// Records a commit on HEAD and prints it.
 pub fn record(env: &Env, repo: &Repo, op: Operation, state: &State, message: &str) -> CliResult<CommitId> {
     super::history::refuse_during_merge(repo)?;
-    let id = repo.record(op, state, message, &env.context()?)?;
+    let id = repo.record(op, state, message, &env.context()?).map_err(|e| match e {
+        e @ (relic::repo::RepoError::Mesh(_)
+        | relic::repo::RepoError::Store(relic::store::StoreError::Invalid { .. })) => CliError::input(
+            anyhow::anyhow!("{message}: the step gives an invalid result ({e}); nothing was recorded"),
+        ),
+        other => CliError::from(other),
+    })?;
     let c = repo.commit(&id)?;
     if !env.json {
         out!("{} {}", id.0.short(12), c.op.summary());
@@ -720,6 +726,16 @@ pub fn pose(env: &Env, args: PoseArgs) -> CliResult<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// A step's error in a multi-step import, naming the file and the step.
+fn labelled(path: &Path, label: &str, e: StepError) -> CliError {
+    match e {
+        StepError::Store(s) if !matches!(s, store::StoreError::Invalid { .. }) => CliError::from(s),
+        other => {
+            CliError::input(anyhow::anyhow!("{}: {label}: {other}; nothing was recorded", path.display()))
+        }
+    }
+}
+
 fn pose_import(env: &Env, file: &Path, format: FileFormat) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     let (path, text, source) = read_file(env, file)?;
@@ -728,7 +744,8 @@ fn pose_import(env: &Env, file: &Path, format: FileFormat) -> CliResult<ExitCode
     // Every step is planned (files parsed, names and values checked, states built) first, then
     // all are recorded in one transaction: a bad step records nothing, and one `relic undo`
     // takes the whole import back.
-    let mut plans: Vec<Planned> = Vec::new();
+    // Each planned step with the words that name it (and its values) in an error.
+    let mut plans: Vec<(Planned, String)> = Vec::new();
     let (_, mut state) = head_state(&repo)?;
     match format {
         FileFormat::Blender => {
@@ -747,7 +764,17 @@ fn pose_import(env: &Env, file: &Path, format: FileFormat) -> CliResult<ExitCode
                     blender::channel(name, ch).map_err(rig_err(&path))?;
                 }
             }
-            for step in steps.into_iter().filter(|s| s.index >= 1) {
+            // The channels each step changes (from the step before), to name them in an error.
+            let mut changes = Vec::new();
+            for (k, step) in steps.iter().enumerate() {
+                let changed: std::collections::BTreeMap<&String, &blender::BlenderChannel> = step
+                    .pose
+                    .iter()
+                    .filter(|(n, c)| k == 0 || steps[k - 1].pose.get(*n) != Some(*c))
+                    .collect();
+                changes.push(serde_json::to_string(&changed).unwrap_or_default());
+            }
+            for (step, sets) in steps.into_iter().zip(changes).filter(|(s, _)| s.index >= 1) {
                 let current = retro::armature(repo.store(), &state).map_err(step_err)?;
                 if let Some(rf) = &step.rig_file {
                     let digest = blake3::hash(&std::fs::read(folder.join(rf)).map_err(|e| {
@@ -760,7 +787,7 @@ fn pose_import(env: &Env, file: &Path, format: FileFormat) -> CliResult<ExitCode
                     {
                         let (op, next, msg) =
                             plan_rig(env, &repo, &state, &folder.join(rf), FileFormat::Blender, None)?;
-                        plans.push((op, next.clone(), msg));
+                        plans.push(((op, next.clone(), msg), format!("step {} (rig {rf})", step.index)));
                         state = next;
                     }
                 }
@@ -777,7 +804,7 @@ fn pose_import(env: &Env, file: &Path, format: FileFormat) -> CliResult<ExitCode
                     if cur.as_deref() != Some(digest.as_str()) {
                         let (op, next, msg) =
                             plan_weights(env, &repo, &state, &folder.join(wf), FileFormat::Blender, None)?;
-                        plans.push((op, next.clone(), msg));
+                        plans.push(((op, next.clone(), msg), format!("step {} (weights {wf})", step.index)));
                         state = next;
                     }
                 }
@@ -803,7 +830,9 @@ fn pose_import(env: &Env, file: &Path, format: FileFormat) -> CliResult<ExitCode
                         )));
                     }
                 }
-                let (next, moved) = retro::set_channels(repo.store(), &state, &channels).map_err(step_err)?;
+                let label = format!("step {} ({:?}, which sets {sets})", step.index, step.name);
+                let (next, moved) = retro::set_channels(repo.store(), &state, &channels)
+                    .map_err(|e| labelled(&path, &label, e))?;
                 let op = Operation::PoseImport(PoseImport {
                     source: source.file.clone(),
                     format: "blender".into(),
@@ -812,7 +841,7 @@ fn pose_import(env: &Env, file: &Path, format: FileFormat) -> CliResult<ExitCode
                     description: step.description.clone(),
                     segments: moved,
                 });
-                plans.push((op, next.clone(), step.name.clone()));
+                plans.push(((op, next.clone(), step.name.clone()), label));
                 state = next;
             }
         }
@@ -843,10 +872,17 @@ fn pose_import(env: &Env, file: &Path, format: FileFormat) -> CliResult<ExitCode
                     current[i] = ch.clone();
                     changed.push(ch);
                 }
-                planned.push((step.name.clone(), changed));
+                let label = format!(
+                    "step {} ({:?}, which sets {})",
+                    k + 1,
+                    step.name,
+                    serde_json::to_string(&step.channels).unwrap_or_default()
+                );
+                planned.push((step.name.clone(), changed, label));
             }
-            for (k, (name, changed)) in planned.into_iter().enumerate() {
-                let (next, moved) = retro::set_channels(repo.store(), &state, &changed).map_err(step_err)?;
+            for (k, (name, changed, label)) in planned.into_iter().enumerate() {
+                let (next, moved) = retro::set_channels(repo.store(), &state, &changed)
+                    .map_err(|e| labelled(&path, &label, e))?;
                 let op = Operation::PoseImport(PoseImport {
                     source: source.file.clone(),
                     format: "relic".into(),
@@ -855,20 +891,25 @@ fn pose_import(env: &Env, file: &Path, format: FileFormat) -> CliResult<ExitCode
                     description: None,
                     segments: moved,
                 });
-                plans.push((op, next.clone(), name));
+                plans.push(((op, next.clone(), name), label));
                 state = next;
             }
         }
     }
+    // The objects of every step (and those planning built) are staged in memory; the commit
+    // writes them. A step that does not evaluate to a valid mesh is refused here, before that,
+    // so nothing of the import is written.
     let mut tx = repo.begin(&env.context()?)?;
     let mut ids = Vec::new();
-    for (op, next, msg) in plans {
+    for ((op, next, msg), label) in plans {
         ids.push(tx.record(op, &next, &msg, None).map_err(|e| match e {
-            relic::repo::RepoError::Mesh(m) => CliError::input(anyhow::anyhow!(
-                "{}: step {} gives an invalid result: {m}",
-                path.display(),
-                ids.len() + 1
-            )),
+            e @ (relic::repo::RepoError::Mesh(_)
+            | relic::repo::RepoError::Store(relic::store::StoreError::Invalid { .. })) => {
+                CliError::input(anyhow::anyhow!(
+                    "{}: {label} gives an invalid result ({e}); nothing was recorded",
+                    path.display()
+                ))
+            }
             other => CliError::from(other),
         })?);
     }

@@ -1,0 +1,195 @@
+//! The repository's store: objects on disk ([`FsStore`]) with an in-memory stage in front.
+//!
+//! While a command holds the repository's lock (a [`Stage`] hold: [`crate::repo::Repo::lock`]
+//! or an open [`crate::txn::Transaction`]), every object written is kept in memory, as its
+//! encoded bytes, and reads see it. Only a transaction's commit writes the staged objects to disk
+//! ([`RepoStore::flush`]: each synced, with its folder), just before its commit point. A command
+//! refused after it built some objects — the last step of an import fails to evaluate — leaves
+//! nothing behind: the stage is dropped with the last hold.
+//!
+//! The stage is shared by every `RepoStore` of the same `.relic/objects` in the process, as the
+//! lock is, so objects staged through one handle are committed by a transaction on another.
+//! Each staged object is held once (its encoding); flushing moves them out one by one.
+
+use super::{FsStore, ObjectId, ObjectStore, StoreError, StoreResult, codec};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, MutexGuard};
+
+#[derive(Debug, Default)]
+struct Staging {
+    /// How many holds are open (staging is on while > 0).
+    holders: usize,
+    objects: BTreeMap<ObjectId, Vec<u8>>,
+    /// The order they were written in: an object's parts come before it.
+    order: std::collections::VecDeque<ObjectId>,
+    bytes: usize,
+}
+
+/// The shared stage of one object folder.
+#[derive(Debug, Default)]
+pub struct Stage {
+    inner: Mutex<Staging>,
+}
+
+impl Stage {
+    fn lock(&self) -> MutexGuard<'_, Staging> {
+        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+/// While alive, objects written to the store are staged in memory; dropping the last hold
+/// forgets whatever was staged and not flushed.
+#[derive(Debug)]
+pub struct StageHold {
+    stage: Arc<Stage>,
+}
+
+impl Drop for StageHold {
+    fn drop(&mut self) {
+        let mut s = self.stage.lock();
+        s.holders = s.holders.saturating_sub(1);
+        if s.holders == 0 {
+            s.objects.clear();
+            s.order.clear();
+            s.bytes = 0;
+        }
+    }
+}
+
+fn stage_of(dir: &Path) -> Arc<Stage> {
+    static STAGES: std::sync::OnceLock<Mutex<BTreeMap<PathBuf, std::sync::Weak<Stage>>>> =
+        std::sync::OnceLock::new();
+    let mut map = STAGES.get_or_init(Default::default).lock().unwrap_or_else(|p| p.into_inner());
+    let key = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
+    if let Some(s) = map.get(&key).and_then(std::sync::Weak::upgrade) {
+        return s;
+    }
+    map.retain(|_, w| w.strong_count() > 0);
+    let s = Arc::new(Stage::default());
+    map.insert(key, Arc::downgrade(&s));
+    s
+}
+
+/// The object store of a repository: [`FsStore`] with the stage in front.
+#[derive(Debug, Clone)]
+pub struct RepoStore {
+    disk: FsStore,
+    stage: Arc<Stage>,
+}
+
+impl RepoStore {
+    /// The store of the objects in `disk`'s folder.
+    pub fn new(disk: FsStore) -> Self {
+        let stage = stage_of(disk.dir());
+        RepoStore { disk, stage }
+    }
+
+    /// The objects on disk, without the stage.
+    pub fn disk(&self) -> &FsStore {
+        &self.disk
+    }
+
+    /// Sets the test failpoints of the disk store.
+    pub fn set_failpoints(&mut self, f: crate::txn::Failpoints) {
+        self.disk.set_failpoints(f);
+    }
+
+    /// Returns the directory of the objects on disk.
+    pub fn dir(&self) -> &Path {
+        self.disk.dir()
+    }
+
+    /// Returns the path of the file that holds (or will hold) `id`.
+    pub fn path_of(&self, id: &ObjectId) -> PathBuf {
+        self.disk.path_of(id)
+    }
+
+    /// Turns staging on until the hold is dropped.
+    pub fn hold(&self) -> StageHold {
+        self.stage.lock().holders += 1;
+        StageHold { stage: self.stage.clone() }
+    }
+
+    /// How many objects, and how many encoded bytes, wait in the stage.
+    pub fn staged(&self) -> (usize, usize) {
+        let s = self.stage.lock();
+        (s.objects.len(), s.bytes)
+    }
+
+    /// Writes every staged object to disk (each through a temporary file, fsync, rename and a
+    /// sync of its folder) in the order they were written — an object's parts before it, so an
+    /// interrupted flush never leaves an object naming a missing one — and empties the stage;
+    /// returns how many were written.
+    pub fn flush(&self) -> StoreResult<usize> {
+        let mut n = 0;
+        loop {
+            // One object out of the stage at a time: it is held once, here or there.
+            let next = {
+                let mut s = self.stage.lock();
+                let Some(id) = s.order.pop_front() else { break };
+                let Some(bytes) = s.objects.remove(&id) else { continue };
+                s.bytes -= bytes.len();
+                (id, bytes)
+            };
+            let (id, bytes) = next;
+            if !self.disk.contains(&id) {
+                if let Err(e) = self.disk.write_bytes(&id, &bytes) {
+                    let mut s = self.stage.lock();
+                    s.bytes += bytes.len();
+                    s.objects.insert(id, bytes);
+                    s.order.push_front(id);
+                    return Err(e);
+                }
+            }
+            n += 1;
+        }
+        Ok(n)
+    }
+}
+
+impl ObjectStore for RepoStore {
+    fn read_bytes(&self, id: &ObjectId) -> StoreResult<Vec<u8>> {
+        let staged = self.stage.lock().objects.get(id).cloned();
+        match staged {
+            Some(bytes) => {
+                let actual = codec::id_of(&bytes);
+                if actual != *id {
+                    return Err(StoreError::Corrupt {
+                        id: *id,
+                        reason: format!("its content hashes to {actual}"),
+                    });
+                }
+                Ok(bytes)
+            }
+            None => self.disk.read_bytes(id),
+        }
+    }
+
+    fn write_bytes(&self, id: &ObjectId, bytes: &[u8]) -> StoreResult<()> {
+        {
+            let mut s = self.stage.lock();
+            if s.holders > 0 {
+                if !s.objects.contains_key(id) {
+                    s.bytes += bytes.len();
+                    s.objects.insert(*id, bytes.to_vec());
+                    s.order.push_back(*id);
+                }
+                return Ok(());
+            }
+        }
+        self.disk.write_bytes(id, bytes)
+    }
+
+    fn contains(&self, id: &ObjectId) -> bool {
+        self.stage.lock().objects.contains_key(id) || self.disk.contains(id)
+    }
+
+    fn list(&self) -> StoreResult<Vec<ObjectId>> {
+        let mut v = self.disk.list()?;
+        v.extend(self.stage.lock().objects.keys().copied());
+        v.sort();
+        v.dedup();
+        Ok(v)
+    }
+}
