@@ -40,8 +40,12 @@ use std::sync::{Arc, Mutex, Weak};
 use std::time::{Duration, Instant};
 
 /// The write points a failpoint can stop a command at, in the order a transaction passes them.
+///
+/// `fetch` (the remote's objects are in the mapping repository, nothing verified yet), `map` (the
+/// relic ↔ git mapping is written, by a push or a fetch) and `push` (the remote took the refs)
+/// are the write points of `relic::remote`; `gc` is each object `relic gc` removes.
 pub const FAILPOINTS: &[&str] =
-    &["lock", "object", "entry", "journal", "ref", "state", "oplog", "done", "gc"];
+    &["lock", "fetch", "object", "map", "entry", "journal", "ref", "state", "oplog", "done", "push", "gc"];
 
 /// A test hook: abort the process the `count`-th time the write point `name` is reached.
 ///

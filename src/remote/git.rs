@@ -308,6 +308,7 @@ pub fn push(
         pushed.push((name.clone(), oid.to_string()));
     }
     write_map(repo, &map)?;
+    repo.hooks().failpoints.hit("map");
     // The operation log travels too, under a ref of relic's own (replaced on every push).
     if let Some(name) = oplog_ref(repo)? {
         map_oplog(repo, &git, &name)?;
@@ -344,6 +345,7 @@ pub fn push(
             r.join(", ")
         )));
     }
+    repo.hooks().failpoints.hit("push");
     Ok(Pushed { refs: pushed })
 }
 
@@ -622,6 +624,7 @@ pub fn fetch(
         None,
     )?;
     drop(remote);
+    repo.hooks().failpoints.hit("fetch");
     let result = verify_fetched(repo, &git, no_verify);
     clear(&git)?;
     result

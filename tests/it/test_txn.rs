@@ -278,6 +278,7 @@ fn every_failpoint_of_every_command_leaves_the_old_or_the_new_operation() {
         vec!["gc", "--keep-ops", "1"],
     ];
     let (mut trials, mut at_new) = (0, 0);
+    let mut reached = std::collections::BTreeSet::new();
     for cmd in &commands {
         let reference = trial_copy(&env, &base, "reference");
         let old = ref_table(&reference);
@@ -296,14 +297,37 @@ fn every_failpoint_of_every_command_leaves_the_old_or_the_new_operation() {
                 }
                 assert_eq!(out.code, -1, "{cmd:?} with {spec}: expected an abort:\n{}", out.stderr);
                 trials += 1;
+                reached.insert((cmd[0], *point));
                 at_new +=
                     usize::from(check_recovered(&env, &repo, &old, &new, &format!("{cmd:?} at {spec}")));
+                if cmd[0] == "push" || cmd[0] == "fetch" {
+                    // The interrupted exchange is simply run again.
+                    env.run_in(&repo, cmd).ok();
+                    let fsck = env.run_in(&repo, &["fsck"]);
+                    assert_eq!(fsck.code, 0, "{cmd:?} again after {spec}:\n{}", fsck.stdout);
+                }
                 k = if k < 4 { k + 1 } else { k * 3 / 2 };
             }
         }
     }
     eprintln!("failpoint sweep: {trials} aborted runs, {at_new} recovered at the new operation, 0 failures");
     assert!(trials >= 50, "only {trials} failpoints reached");
+    // The exchanges stop at their own write points, in the library, not only at the store's.
+    for want in [
+        ("push", "map"),
+        ("push", "push"),
+        ("fetch", "fetch"),
+        ("fetch", "object"),
+        ("fetch", "map"),
+        ("fetch", "journal"),
+        ("fetch", "ref"),
+        ("pose", "object"),
+        ("pose", "journal"),
+        ("merge", "journal"),
+        ("gc", "gc"),
+    ] {
+        assert!(reached.contains(&want), "{want:?} never aborted: {reached:?}");
+    }
 }
 
 fn lcg(seed: &mut u64) -> u64 {

@@ -182,9 +182,7 @@ pub fn push(env: &Env, args: PushArgs) -> CliResult<ExitCode> {
         refs.extend(repo.list_refs("refs/tags/")?.into_iter().map(|(n, _)| n));
     }
     let bar = crate::cli::progress::Bar::new(env.quiet);
-    repo.hooks().failpoints.hit("remote");
     let pushed = git::push(&repo, &url, &refs, args.force, &bar).map_err(remote_err)?;
-    repo.hooks().failpoints.hit("remote");
     for (r, oid) in pushed.refs {
         out!("{r} -> {name} ({})", &oid[..12]);
     }
@@ -200,9 +198,7 @@ fn fetch_into(
     no_verify: bool,
 ) -> CliResult<Vec<(String, relic::store::CommitId)>> {
     let bar = crate::cli::progress::Bar::new(env.quiet);
-    repo.hooks().failpoints.hit("remote");
     let f = git::fetch(repo, url, no_verify, &bar).map_err(remote_err)?;
-    repo.hooks().failpoints.hit("remote");
     let mut changes = Vec::new();
     let mut heads = Vec::new();
     let refused = |e: RefNameError| CliError::check(format!("{url} offers a ref relic refuses: {e}"));
