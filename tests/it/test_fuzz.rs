@@ -4,7 +4,8 @@
 //! bytes flipped, counts overwritten, files cut — `RELIC_FUZZ_INPUTS` inputs each (default
 //! 100,000), with a fixed seed so a failure is reproducible. 0 panics is the bar; every input is
 //! at most 64 KiB larger than its seed, and the parsers check counts against the bytes present,
-//! so memory stays bounded.
+//! so memory stays bounded: each test runs in a child process whose peak resident memory
+//! (`/proc/self/status` VmHWM) must stay below 128 MiB.
 
 use crate::common::{TestEnv, fixture};
 use serde_json::Value;
@@ -293,6 +294,58 @@ fn target(name: &str) -> fn(&[u8]) {
     relic::fuzz::TARGETS.iter().find(|(n, _)| *n == name).map(|(_, f)| *f).expect("target")
 }
 
+/// The most memory one fuzz test may take: the peak resident set of its own process (the
+/// seeds, the harness and every input the targets read). Inputs are at most 64 KiB larger than
+/// their seeds and the parsers allocate from the bytes present, so a run stays far below it
+/// (8 to 11 MiB measured); an allocation from a count an input claims does not.
+const PEAK_LIMIT: u64 = 128 << 20;
+
+/// This process's peak resident set (`VmHWM` of `/proc/self/status`), if the system tells.
+fn peak_rss() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kb = status.lines().find_map(|l| l.strip_prefix("VmHWM:"))?.trim().strip_suffix("kB")?.trim();
+    kb.parse::<u64>().ok().map(|k| k * 1024)
+}
+
+/// Runs the fuzz test `name` in a child process of this test binary (that test alone) and fails
+/// when the child's peak memory exceeds [`PEAK_LIMIT`]; the child runs `body`. Without `/proc`
+/// the peak cannot be read: the body runs here, unmeasured, saying so (under `CI=true` that fails).
+fn bounded(name: &str, body: impl FnOnce()) {
+    if std::env::var_os("RELIC_FUZZ_CHILD").is_some() {
+        body();
+        let peak = peak_rss().expect("VmHWM in /proc/self/status");
+        eprintln!(
+            "fuzz test {name}: peak memory {:.1} MiB (limit {} MiB)",
+            peak as f64 / 1048576.0,
+            PEAK_LIMIT >> 20
+        );
+        assert!(peak <= PEAK_LIMIT, "{name}: peak memory {peak} bytes, more than {PEAK_LIMIT}");
+        return;
+    }
+    if peak_rss().is_none() {
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "{name}: /proc/self/status is needed to check the fuzz targets' memory"
+        );
+        eprintln!(
+            "skipped: the memory bound of {name} (no /proc/self/status on this system); fuzzing unmeasured"
+        );
+        body();
+        return;
+    }
+    let exe = std::env::current_exe().expect("test binary");
+    let out = std::process::Command::new(exe)
+        .args([&format!("test_fuzz::{name}"), "--exact", "--nocapture", "--test-threads=1"])
+        .env("RELIC_FUZZ_CHILD", "1")
+        .output()
+        .expect("run the fuzz test in a child process");
+    let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    eprint!("{stderr}");
+    assert!(out.status.success(), "{name} in a child process failed ({}):\n{stdout}{stderr}", out.status);
+    assert!(stdout.contains("1 passed"), "{name} did not run in the child:\n{stdout}");
+    assert!(stderr.contains("peak memory"), "{name}: the child measured nothing:\n{stderr}");
+}
+
 /// Runs one target and reports inputs and time.
 fn fuzz(name: &str, seeds: &[Vec<u8>], kind: Kind) {
     let t = std::time::Instant::now();
@@ -302,21 +355,27 @@ fn fuzz(name: &str, seeds: &[Vec<u8>], kind: Kind) {
 
 #[test]
 fn fuzz_stl() {
-    fuzz("stl", &[read("small/cube_binary.stl"), read("small/cube_ascii.stl")], Kind::Binary);
-    fuzz("stl", &[read("small/cube_ascii.stl")], Kind::Text);
+    bounded("fuzz_stl", || {
+        fuzz("stl", &[read("small/cube_binary.stl"), read("small/cube_ascii.stl")], Kind::Binary);
+        fuzz("stl", &[read("small/cube_ascii.stl")], Kind::Text);
+    });
 }
 
 #[test]
 fn fuzz_ply() {
-    let seeds = ["tet_ascii", "tet_le", "tet_be_double", "tet_le_double_int8"]
-        .map(|n| read(&format!("small/{n}.ply")));
-    fuzz("ply", &seeds, Kind::Binary);
-    fuzz("ply", &[read("small/tet_ascii.ply")], Kind::Text);
+    bounded("fuzz_ply", || {
+        let seeds = ["tet_ascii", "tet_le", "tet_be_double", "tet_le_double_int8"]
+            .map(|n| read(&format!("small/{n}.ply")));
+        fuzz("ply", &seeds, Kind::Binary);
+        fuzz("ply", &[read("small/tet_ascii.ply")], Kind::Text);
+    });
 }
 
 #[test]
 fn fuzz_obj() {
-    fuzz("obj", &[read("small/quad_groups.obj")], Kind::Text);
+    bounded("fuzz_obj", || {
+        fuzz("obj", &[read("small/quad_groups.obj")], Kind::Text);
+    });
 }
 
 /// A small Blender rig: the rib's first bones (parents kept), as the exporter writes them.
@@ -330,47 +389,53 @@ fn blender_rig(bones: usize) -> Vec<u8> {
 
 #[test]
 fn fuzz_rig_imports() {
-    let rig =
-        relic::rig::blender::read_rig(std::str::from_utf8(&read("blender/rib/rig.json")).expect("utf8"))
-            .expect("rig");
-    let relic_rig = serde_json::to_vec(&relic::rig::formats::write_rig(&rig)).expect("json");
-    fuzz("rig-relic", &[relic_rig], Kind::Json);
-    fuzz("rig-blender", &[blender_rig(3)], Kind::Json);
+    bounded("fuzz_rig_imports", || {
+        let rig =
+            relic::rig::blender::read_rig(std::str::from_utf8(&read("blender/rib/rig.json")).expect("utf8"))
+                .expect("rig");
+        let relic_rig = serde_json::to_vec(&relic::rig::formats::write_rig(&rig)).expect("json");
+        fuzz("rig-relic", &[relic_rig], Kind::Json);
+        fuzz("rig-blender", &[blender_rig(3)], Kind::Json);
+    });
 }
 
 #[test]
 fn fuzz_weights_imports() {
-    // The rib's weights, cut to a few entries per group so each input stays small.
-    let mut v: Value = serde_json::from_slice(&read("blender/rib/weights.json")).expect("json");
-    for g in v["groups"].as_array_mut().expect("groups") {
-        if let Some(w) = g["weights"].as_array_mut() {
-            w.truncate(4);
+    bounded("fuzz_weights_imports", || {
+        // The rib's weights, cut to a few entries per group so each input stays small.
+        let mut v: Value = serde_json::from_slice(&read("blender/rib/weights.json")).expect("json");
+        for g in v["groups"].as_array_mut().expect("groups") {
+            if let Some(w) = g["weights"].as_array_mut() {
+                w.truncate(4);
+            }
         }
-    }
-    v["vertex_count"] = serde_json::json!(64);
-    let blender = serde_json::to_vec(&v).expect("json");
-    let (w, _) =
-        relic::rig::blender::read_weights(std::str::from_utf8(&blender).expect("utf8")).expect("weights");
-    let relic_w = serde_json::to_vec(&relic::rig::formats::write_weights(&w, 64)).expect("json");
-    fuzz("weights-relic", &[relic_w], Kind::Json);
-    fuzz("weights-blender", &[blender], Kind::Json);
+        v["vertex_count"] = serde_json::json!(64);
+        let blender = serde_json::to_vec(&v).expect("json");
+        let (w, _) =
+            relic::rig::blender::read_weights(std::str::from_utf8(&blender).expect("utf8")).expect("weights");
+        let relic_w = serde_json::to_vec(&relic::rig::formats::write_weights(&w, 64)).expect("json");
+        fuzz("weights-relic", &[relic_w], Kind::Json);
+        fuzz("weights-blender", &[blender], Kind::Json);
+    });
 }
 
 #[test]
 fn fuzz_pose_imports() {
-    let mut v: Value = serde_json::from_slice(&read("blender/rib/steps.json")).expect("json");
-    v["steps"].as_array_mut().expect("steps").truncate(3);
-    fuzz("pose-blender", &[serde_json::to_vec(&v).expect("json")], Kind::Json);
-    let relic_pose = serde_json::json!({
-        "format": "relic-pose", "version": 1,
-        "steps": [
-            {"name": "a", "channels": {"seg1": {"location": [0.5, 0, 0], "quaternion": [1, 0, 0, 0]}}},
-            {"name": "b", "channels": {
-                "seg2": {"rotation_mode": "XYZ", "euler_deg": [0, 8, 0], "scale": [1, 1, 1]},
-                "seg3": {"rotation_mode": "AXIS_ANGLE", "axis_angle_deg": [10, 0, 0, 1]}}}
-        ]
+    bounded("fuzz_pose_imports", || {
+        let mut v: Value = serde_json::from_slice(&read("blender/rib/steps.json")).expect("json");
+        v["steps"].as_array_mut().expect("steps").truncate(3);
+        fuzz("pose-blender", &[serde_json::to_vec(&v).expect("json")], Kind::Json);
+        let relic_pose = serde_json::json!({
+            "format": "relic-pose", "version": 1,
+            "steps": [
+                {"name": "a", "channels": {"seg1": {"location": [0.5, 0, 0], "quaternion": [1, 0, 0, 0]}}},
+                {"name": "b", "channels": {
+                    "seg2": {"rotation_mode": "XYZ", "euler_deg": [0, 8, 0], "scale": [1, 1, 1]},
+                    "seg3": {"rotation_mode": "AXIS_ANGLE", "axis_angle_deg": [10, 0, 0, 1]}}}
+            ]
+        });
+        fuzz("pose-relic", &[serde_json::to_vec(&relic_pose).expect("json")], Kind::Json);
     });
-    fuzz("pose-relic", &[serde_json::to_vec(&relic_pose).expect("json")], Kind::Json);
 }
 
 /// A small repository's objects: every kind relic stores, as stored (zstd) and canonical.
@@ -401,21 +466,23 @@ fn repository_objects() -> (Vec<Vec<u8>>, Vec<Vec<u8>>) {
 
 #[test]
 fn fuzz_objects_and_relic_json() {
-    let (stored, canonical) = repository_objects();
-    let kinds: std::collections::BTreeSet<&str> =
-        canonical.iter().map(|b| relic::store::codec::decode(b).expect("decode").type_name()).collect();
-    assert!(kinds.len() >= 7, "seeds of every kind: {kinds:?}");
-    fuzz("object", &canonical, Kind::Binary);
-    fuzz("stored-object", &stored, Kind::Binary);
-    let jsons: Vec<Vec<u8>> = canonical
-        .iter()
-        .filter_map(|b| match relic::store::codec::decode(b) {
-            Ok(relic::store::Object::Commit(c)) => Some(
-                relic::remote::git::relic_json(relic::store::CommitId(relic::store::codec::id_of(b)), &c)
-                    .expect("json"),
-            ),
-            _ => None,
-        })
-        .collect();
-    fuzz("relic-json", &jsons, Kind::Json);
+    bounded("fuzz_objects_and_relic_json", || {
+        let (stored, canonical) = repository_objects();
+        let kinds: std::collections::BTreeSet<&str> =
+            canonical.iter().map(|b| relic::store::codec::decode(b).expect("decode").type_name()).collect();
+        assert!(kinds.len() >= 7, "seeds of every kind: {kinds:?}");
+        fuzz("object", &canonical, Kind::Binary);
+        fuzz("stored-object", &stored, Kind::Binary);
+        let jsons: Vec<Vec<u8>> = canonical
+            .iter()
+            .filter_map(|b| match relic::store::codec::decode(b) {
+                Ok(relic::store::Object::Commit(c)) => Some(
+                    relic::remote::git::relic_json(relic::store::CommitId(relic::store::codec::id_of(b)), &c)
+                        .expect("json"),
+                ),
+                _ => None,
+            })
+            .collect();
+        fuzz("relic-json", &jsons, Kind::Json);
+    });
 }
