@@ -193,3 +193,42 @@ impl ObjectStore for RepoStore {
         Ok(v)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::store::{Chunk, ChunkKind, Object};
+
+    fn chunk(n: u8) -> Object {
+        Object::Chunk(Chunk { version: 1, kind: ChunkKind::Positions, count: 1, data: vec![n; 12] })
+    }
+
+    #[test]
+    fn objects_wait_in_memory_until_flushed_and_go_with_the_last_hold() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let store = RepoStore::new(FsStore::new(dir.path().join("objects")).expect("store"));
+        // No hold: straight to disk.
+        let direct = store.write(&chunk(0)).expect("write");
+        assert!(store.disk().contains(&direct));
+        let hold = store.hold();
+        let a = store.write(&chunk(1)).expect("write");
+        let b = store.write(&chunk(2)).expect("write");
+        // Another handle on the same folder shares the stage.
+        let other = RepoStore::new(FsStore::new(dir.path().join("objects")).expect("store"));
+        assert!(other.contains(&a) && !store.disk().contains(&a));
+        assert_eq!(other.read(&b).expect("staged read"), chunk(2));
+        assert_eq!(store.staged().0, 2);
+        assert_eq!(store.list().expect("list").len(), 3);
+        assert_eq!(store.flush().expect("flush"), 2);
+        assert!(store.disk().contains(&a) && store.disk().contains(&b));
+        assert_eq!(store.staged(), (0, 0));
+        // What is staged and never flushed is forgotten with the last hold.
+        let c = store.write(&chunk(3)).expect("write");
+        let second = other.hold();
+        drop(hold);
+        assert!(store.contains(&c), "a hold remains");
+        drop(second);
+        assert!(!store.contains(&c) && !store.disk().contains(&c));
+        assert!(store.disk().list().expect("list").len() == 3);
+    }
+}
