@@ -4,9 +4,8 @@
 
 use super::BridgeError;
 use crate::history::walk;
-use crate::io::{Format, Rgb};
-use crate::mesh::Mesh;
-use crate::ops::recon::Provenance;
+use crate::io::Format;
+use crate::ops::colors::{self, ColorMode};
 use crate::rig::math::{self, M4};
 use crate::rig::{Channel, Rig, Weights};
 use crate::store::{self, CommitId, ObjectStore, PoseId, RigId, WeightsId};
@@ -124,10 +123,10 @@ pub fn rig_json(rig: &Rig, mesh_name: &str) -> Value {
         "units": "1 Blender unit = 1 mm",
         "matrix_convention": "row-major M[row][col], column vectors (p' = M @ p), translation in column 3",
         "generator": "relic blender export",
-        "armature_object": object("Armature", &rig.armature_world),
+        "armature_object": object(OPEN_ARMATURE, &rig.armature_world),
         "mesh_object": object(mesh_name, &rig.mesh_world),
         "armature_modifier": {
-            "name": "Armature", "type": "ARMATURE", "object": "Armature", "use_vertex_groups": true,
+            "name": "Armature", "type": "ARMATURE", "object": OPEN_ARMATURE, "use_vertex_groups": true,
             "use_bone_envelopes": false, "use_deform_preserve_volume": false, "use_multi_modifier": false,
             "vertex_group": "", "invert_vertex_group": false, "stack_position": 0, "other_modifiers": []
         },
@@ -298,21 +297,11 @@ pub fn export(store: &dyn ObjectStore, rev: CommitId) -> Result<Exported, Bridge
     Ok(Exported { files, steps: n, rigs: rig_files.len(), recon_steps: state.recon.len() })
 }
 
-/// The colour relic gives a vertex's provenance (README: reconstructed gray, retrodeformed
-/// tan, original ivory).
-pub fn provenance_color(p: Provenance) -> Rgb {
-    match p {
-        Provenance::Original => [235, 225, 200],
-        Provenance::Moved => [205, 160, 100],
-        Provenance::Reconstructed => [128, 128, 128],
-    }
-}
-
 /// What `relic blender open` hands to Blender.
 #[derive(Debug, Clone)]
 pub struct OpenInputs {
     /// `base.obj`, `rig.json`, `weights.json`, `steps.json`, `result.obj` (when the
-    /// reconstruction stack is not empty) and `colors.bin`.
+    /// reconstruction stack is not empty), `colors.bin` and `open.json`.
     pub files: Vec<(String, Vec<u8>)>,
     /// Pose steps keyed (those with the revision's rig).
     pub steps: usize,
@@ -320,13 +309,22 @@ pub struct OpenInputs {
     pub other_rig_steps: usize,
     /// Reconstruction steps at the revision.
     pub recon_steps: usize,
+    /// Vertices of the delineated mesh.
+    pub vertices: usize,
+    /// Vertices of the result.
+    pub result_vertices: usize,
 }
+
+/// The object names `relic blender open` gives: the mesh, the armature and the result.
+pub const OPEN_MESH: &str = "delineation";
+/// The armature object of `relic blender open`.
+pub const OPEN_ARMATURE: &str = "Armature";
 
 /// Builds the inputs of `relic blender open REV`: the revision's rig and weights, the history's
 /// pose steps that use that rig (the last is the revision's pose), the evaluated result when
-/// reconstruction changed it, and per result vertex the tension and provenance colours
-/// (`colors.bin`: u32 LE count, then count × RGB tension, then count × RGB provenance; tension
-/// is black where the topology changed).
+/// reconstruction changed it, per result vertex the tension and provenance colours of
+/// `ops::colors` (`colors.bin`: u32 LE count, then count × RGB tension, then count × RGB
+/// provenance), and `open.json` (object names, counts, the revision).
 pub fn open_inputs(store: &dyn ObjectStore, rev: CommitId) -> Result<OpenInputs, BridgeError> {
     let c = store::read_commit(store, &rev)?;
     let state = store::read_state(store, &c.state)?;
@@ -345,7 +343,7 @@ pub fn open_inputs(store: &dyn ObjectStore, rev: CommitId) -> Result<OpenInputs,
     crate::io::write_mesh(&mut obj, &base, Format::Obj, None)
         .map_err(|e| BridgeError::Input(format!("base.obj: {e}")))?;
     files.push(("base.obj".to_string(), obj));
-    files.push(("rig.json".into(), pretty(&rig_json(&rig, "delineation"))));
+    files.push(("rig.json".into(), pretty(&rig_json(&rig, OPEN_MESH))));
     files.push(("weights.json".into(), pretty(&weights_json(&w, base.vertex_count()))));
     let mut steps = Vec::new();
     let mut other = 0;
@@ -359,37 +357,67 @@ pub fn open_inputs(store: &dyn ObjectStore, rev: CommitId) -> Result<OpenInputs,
         for ch in &pose.channels {
             p.insert(ch.segment.clone(), channel_json(ch));
         }
-        steps.push(json!({"index": steps.len() + 1, "name": h.message, "pose": Value::Object(p)}));
+        steps.push(json!({
+            "index": steps.len() + 1,
+            "name": h.message,
+            "description": format!("relic commit {}", h.commit.0),
+            "rig_file": "rig.json",
+            "weights_file": "weights.json",
+            "pose": Value::Object(p),
+        }));
     }
     let n = steps.len();
-    files.push(("steps.json".into(), pretty(&json!({"steps": steps}))));
-    let (result, prov, _) = crate::ops::evaluate_with_provenance(store, &state)?;
-    if !state.recon.is_empty() {
+    files.push((
+        "steps.json".into(),
+        pretty(&json!({"format": "blender-armature-oracle-v1", "steps": steps})),
+    ));
+    let traced = crate::ops::evaluate_traced(store, &state)?;
+    let has_result = !state.recon.is_empty();
+    if has_result {
         let mut obj = Vec::new();
-        crate::io::write_mesh(&mut obj, &result, Format::Obj, None)
+        crate::io::write_mesh(&mut obj, &traced.result, Format::Obj, None)
             .map_err(|e| BridgeError::Input(format!("result.obj: {e}")))?;
         files.push(("result.obj".into(), obj));
     }
-    files.push(("colors.bin".into(), colors(&base, &result, &prov)));
-    Ok(OpenInputs { files, steps: n, other_rig_steps: other, recon_steps: state.recon.len() })
-}
-
-fn colors(base: &Mesh, result: &Mesh, prov: &[Provenance]) -> Vec<u8> {
-    let n = result.vertex_count();
-    let mut b = Vec::with_capacity(4 + 6 * n);
-    b.extend((n as u32).to_le_bytes());
-    if base.vertex_count() == n && base.triangles() == result.triangles() {
-        let (per_vertex, _) = crate::mesh::tension::tension(base, result);
-        for r in per_vertex {
-            b.extend(crate::mesh::tension::tension_color(r));
+    let mut maps = Vec::new();
+    for mode in [ColorMode::Tension, ColorMode::Provenance] {
+        let vc = colors::vertex_colors(store, &state, &mode, &traced).map_err(|e| match e {
+            colors::ColorError::Store(s) => BridgeError::Store(s),
+            other => BridgeError::Input(other.to_string()),
+        })?;
+        maps.push(vc.map(|v| v.colors).unwrap_or_default());
+    }
+    let nr = traced.result.vertex_count();
+    let mut bin = Vec::with_capacity(4 + 6 * nr);
+    bin.extend((nr as u32).to_le_bytes());
+    for m in &maps {
+        if m.len() != nr {
+            return Err(BridgeError::Input(format!("{} colours for {nr} result vertices", m.len())));
         }
-    } else {
-        b.extend(std::iter::repeat_n(0u8, 3 * n));
+        bin.extend(m.iter().flatten());
     }
-    for i in 0..n {
-        b.extend(provenance_color(prov.get(i).copied().unwrap_or(Provenance::Original)));
-    }
-    b
+    files.push(("colors.bin".into(), bin));
+    files.push((
+        "open.json".into(),
+        pretty(&json!({
+            "revision": rev.0.to_string(),
+            "message": c.message,
+            "mesh": OPEN_MESH,
+            "armature": OPEN_ARMATURE,
+            "result": if has_result { Value::from(format!("{OPEN_MESH}_result")) } else { Value::Null },
+            "colors_on": if has_result { format!("{OPEN_MESH}_result") } else { OPEN_MESH.to_string() },
+            "color_attributes": ["relic_tension", "relic_provenance"],
+            "steps": n,
+        })),
+    ));
+    Ok(OpenInputs {
+        files,
+        steps: n,
+        other_rig_steps: other,
+        recon_steps: state.recon.len(),
+        vertices: base.vertex_count(),
+        result_vertices: nr,
+    })
 }
 
 #[cfg(test)]

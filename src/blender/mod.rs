@@ -20,6 +20,9 @@ use thiserror::Error;
 /// The script `relic blender import` runs inside Blender.
 pub const EXTRACT_SCRIPT: &str = include_str!("scripts/extract.py");
 
+/// The script `relic blender open` runs inside Blender.
+pub const OPEN_SCRIPT: &str = include_str!("scripts/open.py");
+
 /// What can go wrong on the bridge.
 #[derive(Debug, Error)]
 #[non_exhaustive]
@@ -111,6 +114,84 @@ pub fn run_blender(
             out.status,
             tail(&run.stdout),
             tail(&run.stderr)
+        )));
+    }
+    Ok(run)
+}
+
+/// Checks the `-o` of `relic blender open`: a `.blend` name in an existing folder, not a folder.
+pub fn check_scene_output(out: &Path) -> Result<(), BridgeError> {
+    let bad = |m: &str| Err(BridgeError::Input(format!("-o {}: {m}", out.display())));
+    if out.extension().and_then(|e| e.to_str()) != Some("blend") {
+        return bad("the scene's name must end in .blend");
+    }
+    if out.is_dir() {
+        return bad("is a folder");
+    }
+    match out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        Some(p) if !p.is_dir() => bad("its folder does not exist"),
+        _ => Ok(()),
+    }
+}
+
+/// `relic blender open`: writes `inputs` into the scratch folder `work`, runs Blender with the
+/// open script, which saves the scene under a temporary name beside `out`, then syncs it and
+/// renames it to `out`: `out` is never half-written. On failure the temporary file is removed.
+pub fn open_scene(
+    exe: &Path,
+    inputs: &export::OpenInputs,
+    work: &Path,
+    out: &Path,
+) -> Result<BlenderRun, BridgeError> {
+    check_scene_output(out)?;
+    let out = &std::path::absolute(out).map_err(BridgeError::io(out))?;
+    let work = &std::path::absolute(work).map_err(BridgeError::io(work))?;
+    for (name, bytes) in &inputs.files {
+        let p = work.join(name);
+        std::fs::write(&p, bytes).map_err(BridgeError::io(&p))?;
+    }
+    let dir = match out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        Some(p) => p.to_path_buf(),
+        None => PathBuf::from("."),
+    };
+    let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.relic-{}.blend", std::process::id()));
+    let cleanup = |t: &Path| {
+        let _ = std::fs::remove_file(t);
+        let mut at = t.as_os_str().to_owned();
+        at.push("@");
+        let _ = std::fs::remove_file(PathBuf::from(at));
+    };
+    let args = [work.as_os_str().to_owned(), tmp.as_os_str().to_owned()];
+    let run = match run_blender(exe, None, work, "open.py", OPEN_SCRIPT, &args) {
+        Ok(r) => r,
+        Err(e) => {
+            cleanup(&tmp);
+            return Err(e);
+        }
+    };
+    let done = (|| -> std::io::Result<()> {
+        std::fs::File::open(&tmp)?.sync_all()?;
+        std::fs::rename(&tmp, out)?;
+        if let Ok(d) = std::fs::File::open(&dir) {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    })();
+    if let Err(e) = done {
+        cleanup(&tmp);
+        return Err(BridgeError::Blender(format!(
+            "Blender did not save {} ({e}); its output:\n{}",
+            tmp.display(),
+            run.stdout
+                .lines()
+                .rev()
+                .take(12)
+                .collect::<Vec<_>>()
+                .into_iter()
+                .rev()
+                .collect::<Vec<_>>()
+                .join("\n")
         )));
     }
     Ok(run)

@@ -328,3 +328,151 @@ fn fragments_of_a_demo_are_its_pieces() {
     assert!(segs.len() >= 2, "{f}");
     assert!(total > 0);
 }
+
+/// Runs a helper script in Blender on a .blend; panics with its output on failure.
+pub fn run_blender_on(exe: &Path, blend: &Path, script_name: &str, args: &[&str]) -> String {
+    let out = Command::new(exe)
+        .args(["-b", "--factory-startup"])
+        .arg(blend)
+        .args(["--python-exit-code", "1", "--python"])
+        .arg(script(script_name))
+        .arg("--")
+        .args(args)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .expect("run blender");
+    let text = format!("{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "blender {script_name} on {} failed:\n{text}", blend.display());
+    text
+}
+
+/// Blender's evaluation of `mesh` in `blend` (tests/blender/evaluate.py): its info.json.
+fn evaluate(exe: &Path, blend: &Path, mesh: &str, out: &Path) -> serde_json::Value {
+    run_blender_on(exe, blend, "evaluate.py", &[out.to_str().expect("utf-8"), mesh]);
+    serde_json::from_str(&std::fs::read_to_string(out.join("info.json")).expect("info")).expect("json")
+}
+
+fn rib_history(env: &TestEnv) {
+    let f = |n: &str| fixture(&format!("blender/rib/{n}")).to_str().expect("utf-8").to_string();
+    env.run(&["init", &f("base.obj")]).ok();
+    env.run(&["rig", "import", "--format", "blender", &f("rig.json")]).ok();
+    env.run(&["weights", "import", "--format", "blender", &f("weights.json")]).ok();
+    env.run(&["pose", "import", "--format", "blender", &f("steps.json")]).ok();
+    env.run(&["pose", "seg3", "--rotate", "Z:4", "-m", "seg3 by 4 degrees"]).ok();
+}
+
+#[test]
+fn blender_open_evaluates_to_relic_export_bit_for_bit() {
+    let Some(exe) = blender() else { return };
+    let env = TestEnv::new();
+    rib_history(&env);
+    let rows = log(&env, env.path());
+    let exe_s = exe.to_str().expect("utf-8");
+    env.run(&["blender", "open", "-o", "scene.blend", "--blender", exe_s]).ok();
+    let blend = env.path().join("scene.blend");
+    assert!(blend.is_file());
+    let leftovers: Vec<_> = std::fs::read_dir(env.path())
+        .expect("dir")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("relic-"))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+    let ev = env.path().join("eval");
+    let info = evaluate(&exe, &blend, "delineation", &ev);
+    // As the file opens: the armature posed as at HEAD, Blender's evaluated mesh = relic export.
+    env.run(&["export", "-o", "head.obj"]).ok();
+    let head = hash_file(&env.path().join("head.obj"));
+    assert_eq!(head, rows.last().expect("rows").1);
+    assert_eq!(
+        hash_file(&ev.join("current.obj")),
+        head,
+        "Blender's evaluated mesh differs from relic export"
+    );
+    // Every pose step (from the weights import on) is a keyframe evaluating to its commit.
+    let steps = &rows[2..];
+    assert_eq!(info["frames"], serde_json::json!([1, steps.len()]), "{info}");
+    for (k, row) in steps.iter().enumerate() {
+        let got = hash_file(&ev.join(format!("frame_{:02}.obj", k + 1)));
+        assert_eq!(got, row.1, "frame {} ({}) differs from the commit's result", k + 1, row.0);
+    }
+    let names: Vec<&str> = steps.iter().map(|r| r.0.as_str()).collect();
+    assert_eq!(info["timeline_markers"], serde_json::json!(names));
+    assert_eq!(info["pose_markers"], serde_json::json!(names));
+    assert_eq!(info["pose_library"], "relic steps", "Blender 3.4 gets a legacy Pose Library");
+    assert_eq!(info["objects"], serde_json::json!(["Armature", "delineation"]));
+    assert_eq!(info["vertex_groups"].as_array().expect("groups").len(), 6);
+    assert_eq!(
+        info["color_attributes"]["delineation"],
+        serde_json::json!(["relic_provenance", "relic_tension"])
+    );
+    // The .blend comes back in through `relic blender import` (its Pose Library) with the same
+    // results, in a folder outside this repository.
+    let other = TestEnv::new();
+    blend_import(&other, other.path(), &blend, &exe, &[]).ok();
+    let back_rows = log(&other, other.path());
+    let back_steps: Vec<&str> = back_rows[3..].iter().map(|r| r.1.as_str()).collect();
+    let want: Vec<&str> = steps.iter().map(|r| r.1.as_str()).collect();
+    assert_eq!(back_steps, want, "open → import round trip");
+}
+
+#[test]
+fn blender_open_adds_the_reconstruction_result_and_refuses_bad_input() {
+    let Some(exe) = blender() else { return };
+    let env = TestEnv::new();
+    rib_history(&env);
+    let exe_s = exe.to_str().expect("utf-8");
+    // Bad input: exit 2, nothing written.
+    let before = std::fs::read_dir(env.path()).expect("dir").count();
+    env.run(&["blender", "open", "nope", "-o", "x.blend", "--blender", exe_s]).fails(2, "nope");
+    env.run(&["blender", "open", "-o", "x.txt", "--blender", exe_s]).fails(2, "must end in .blend");
+    env.run(&["blender", "open", "-o", "no/such/x.blend", "--blender", exe_s]).fails(2, "does not exist");
+    env.run(&["blender", "open", "HEAD~9", "-o", "x.blend", "--blender", exe_s]).fails(2, "no armature");
+    env.run(&["blender", "open", "-o", "x.blend", "--blender", "/nonexistent/blender"])
+        .fails(2, "install Blender");
+    assert_eq!(std::fs::read_dir(env.path()).expect("dir").count(), before);
+    // A reconstruction step: its result is a separate object, equal to relic export.
+    env.run(&["smooth", "--iterations", "1", "-m", "smooth once"]).ok();
+    env.run(&["blender", "open", "-o", "recon.blend", "--blender", exe_s]).ok();
+    let ev = env.path().join("eval");
+    let info = evaluate(&exe, &env.path().join("recon.blend"), "delineation_result", &ev);
+    assert_eq!(info["objects"], serde_json::json!(["Armature", "delineation", "delineation_result"]));
+    env.run(&["export", "-o", "head.obj"]).ok();
+    assert_eq!(hash_file(&ev.join("current.obj")), hash_file(&env.path().join("head.obj")));
+    assert_eq!(
+        info["color_attributes"]["delineation_result"],
+        serde_json::json!(["relic_provenance", "relic_tension"])
+    );
+    // The delineation object is still the pose before reconstruction.
+    let ev2 = env.path().join("eval2");
+    evaluate(&exe, &env.path().join("recon.blend"), "delineation", &ev2);
+    env.run(&["export", "HEAD~1", "-o", "posed.obj"]).ok();
+    assert_eq!(hash_file(&ev2.join("current.obj")), hash_file(&env.path().join("posed.obj")));
+}
+
+#[test]
+fn blender_open_keeps_object_matrices_and_edge_poses_exactly() {
+    // The edge case: rotated, scaled armature and mesh objects, Euler, axis-angle and zero
+    // quaternion channels, negative scales. The .blend must evaluate, keyframe by keyframe,
+    // to the oracle's meshes (Blender 3.4's own evaluation of the original scene).
+    let Some(exe) = blender() else { return };
+    let env = TestEnv::new();
+    let f = |n: &str| fixture(&format!("blender/edge/{n}")).to_str().expect("utf-8").to_string();
+    env.run(&["init", &f("base.obj")]).ok();
+    env.run(&["rig", "import", "--format", "blender", &f("rig.json")]).ok();
+    env.run(&["weights", "import", "--format", "blender", &f("weights.json")]).ok();
+    env.run(&["pose", "import", "--format", "blender", &f("steps.json")]).ok();
+    env.run(&["blender", "open", "-o", "edge.blend", "--blender", exe.to_str().expect("utf-8")]).ok();
+    let ev = env.path().join("eval");
+    let info = evaluate(&exe, &env.path().join("edge.blend"), "delineation", &ev);
+    assert_eq!(info["frames"], serde_json::json!([1, 6]));
+    for k in 0..6 {
+        assert_eq!(
+            hash_file(&ev.join(format!("frame_{:02}.obj", k + 1))),
+            hash_file(&fixture(&format!("blender/edge/deformed_{k:02}.obj"))),
+            "edge step {k}"
+        );
+    }
+    let rows = log(&env, env.path());
+    assert_eq!(hash_file(&ev.join("frame_02.obj")), rows[3].1, "a step relic evaluates exactly");
+}

@@ -62,6 +62,17 @@ pub enum BlenderCommand {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Write a .blend of a revision: mesh, armature posed as at REV, pose steps, result, colours
+    Open {
+        /// The revision (default HEAD)
+        rev: Option<String>,
+        /// The .blend to write
+        #[arg(short, long, value_name = "SCENE.blend")]
+        output: PathBuf,
+        /// The Blender executable (else RELIC_BLENDER, else `blender` on PATH)
+        #[arg(long, value_name = "PATH")]
+        blender: Option<PathBuf>,
+    },
 }
 
 /// Finds Blender: `--blender`, then `RELIC_BLENDER`, then `blender` on `PATH`.
@@ -135,6 +146,9 @@ pub fn run(env: &Env, cmd: BlenderCommand) -> CliResult<ExitCode> {
             import(env, &scene, mesh, armature, steps, blender.as_deref())
         }
         BlenderCommand::Export { rev, output } => export(env, rev.as_deref(), &output),
+        BlenderCommand::Open { rev, output, blender } => {
+            open(env, rev.as_deref(), &output, blender.as_deref())
+        }
     }
 }
 
@@ -246,5 +260,42 @@ fn export(env: &Env, rev: Option<&str>, output: &Path) -> CliResult<ExitCode> {
             ex.recon_steps
         );
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn open(env: &Env, rev: Option<&str>, output: &Path, exe: Option<&Path>) -> CliResult<ExitCode> {
+    let repo = env.repo()?;
+    let id = repo.resolve(rev.unwrap_or("HEAD"))?;
+    let out = abs(env, output);
+    blender::check_scene_output(&out).map_err(bridge_err)?;
+    let inputs = blender::export::open_inputs(repo.store(), id).map_err(bridge_err)?;
+    let exe = find_blender(exe)?;
+    let scratch = Scratch::new(repo.dot_dir(), "blender-open")?;
+    env.note(format!("building {} with {}", out.display(), exe.display()));
+    blender::open_scene(&exe, &inputs, &scratch.0, &out).map_err(bridge_err)?;
+    drop(scratch);
+    if !env.json {
+        out!("{}", out.display());
+    }
+    env.note(format!(
+        "{} vertices, {} pose step(s) keyed{}{}",
+        inputs.vertices,
+        inputs.steps,
+        if inputs.recon_steps > 0 {
+            format!(
+                ", the result of {} reconstruction step(s) as {:?} ({} vertices)",
+                inputs.recon_steps,
+                format!("{}_result", blender::export::OPEN_MESH),
+                inputs.result_vertices
+            )
+        } else {
+            String::new()
+        },
+        if inputs.other_rig_steps > 0 {
+            format!("; {} step(s) with another armature left out", inputs.other_rig_steps)
+        } else {
+            String::new()
+        }
+    ));
     Ok(ExitCode::SUCCESS)
 }
