@@ -9,6 +9,7 @@
 //! *Boundary:* the library never prints and never reads the environment; `run_blender` runs the
 //! executable it is given with an argument list (no shell) and returns its output.
 
+pub mod addon;
 pub mod export;
 pub mod import;
 

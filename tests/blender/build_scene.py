@@ -172,4 +172,5 @@ def main():
           % (len(verts), len(steps), t_build - t0, t_save - t_build, time.time() - t_save))
 
 
-main()
+if __name__ == "__main__":
+    main()

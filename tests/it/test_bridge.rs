@@ -450,6 +450,132 @@ fn blender_open_adds_the_reconstruction_result_and_refuses_bad_input() {
     assert_eq!(hash_file(&ev2.join("current.obj")), hash_file(&env.path().join("posed.obj")));
 }
 
+/// The Python of a `pip install bpy==4.2.0` venv: `RELIC_TEST_BPY_PYTHON`, else
+/// /opt/relic-bpy/bin/python; without it the test is skipped (and fails under `CI=true`).
+fn bpy_python() -> Option<PathBuf> {
+    let p = std::env::var_os("RELIC_TEST_BPY_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("/opt/relic-bpy/bin/python"));
+    let works = p.is_file()
+        && Command::new(&p)
+            .args(["-c", "import bpy"])
+            .stdin(std::process::Stdio::null())
+            .output()
+            .is_ok_and(|o| o.status.success());
+    if !works {
+        let msg = format!(
+            "bpy 4.2 is not importable with {}: `python3.11 -m venv /opt/relic-bpy && \
+             /opt/relic-bpy/bin/pip install bpy==4.2.0`, or set RELIC_TEST_BPY_PYTHON",
+            p.display()
+        );
+        assert!(std::env::var("CI").as_deref() != Ok("true"), "CI=true: {msg}");
+        eprintln!("skipped: {msg}");
+        return None;
+    }
+    Some(p)
+}
+
+/// Runs tests/blender/addon_workflow.py through `cmd` (Blender or bpy's Python) and checks that
+/// every mesh it wrote has the result hash relic recorded for it; returns the repository's log.
+fn addon_workflow(env: &TestEnv, mut cmd: Command, mode: &str) -> Vec<(String, String, String)> {
+    let zip = env.path().join("relic_addon.zip");
+    env.run(&["blender", "addon", "-o", zip.to_str().expect("utf-8")]).ok();
+    let (repo, out, home) = (env.path().join("repo"), env.path().join("out"), env.path().join("home"));
+    std::fs::create_dir_all(&home).expect("mkdir");
+    let output = cmd
+        .arg("--")
+        .args([zip.as_os_str(), env!("CARGO_BIN_EXE_relic").as_ref(), repo.as_os_str(), out.as_os_str()])
+        .arg(fixture("blender/rib"))
+        .arg(mode)
+        .env("HOME", &home)
+        .env("BLENDER_USER_SCRIPTS", home.join("scripts"))
+        .env("BLENDER_USER_CONFIG", home.join("config"))
+        .env("RELIC_AUTHOR", crate::common::AUTHOR)
+        .env("RELIC_TIMESTAMP", crate::common::TIME)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .expect("run the add-on workflow");
+    let text =
+        format!("{}\n{}", String::from_utf8_lossy(&output.stdout), String::from_utf8_lossy(&output.stderr));
+    assert!(output.status.success(), "the add-on workflow failed:\n{text}");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).expect("manifest"))
+            .expect("json");
+    let rows = log(env, &repo);
+    let head = rows.last().expect("commits").1.clone();
+    let meshes = m["meshes"].as_array().expect("meshes");
+    assert!(!meshes.is_empty());
+    for e in meshes {
+        let want = match e["message"].as_str() {
+            Some(msg) => rows
+                .iter()
+                .find(|r| r.0 == msg)
+                .unwrap_or_else(|| panic!("no commit {msg:?}: {rows:?}"))
+                .1
+                .clone(),
+            None => head.clone(),
+        };
+        let got = hash_file(Path::new(e["file"].as_str().expect("file")));
+        assert_eq!(got, want, "{}: Blender's evaluated mesh differs from the recorded result", e["label"]);
+    }
+    env.run_in(&repo, &["verify", "--all"]).ok();
+    rows
+}
+
+#[test]
+fn addon_drives_the_rib_workflow_in_blender_3_4() {
+    let Some(exe) = blender() else { return };
+    let env = TestEnv::new();
+    let mut cmd = Command::new(&exe);
+    cmd.args(["-b", "--factory-startup", "--python-exit-code", "1", "--python"])
+        .arg(script("addon_workflow.py"));
+    let rows = addon_workflow(&env, cmd, "full");
+    let kinds: Vec<&str> = rows.iter().map(|r| r.2.as_str()).collect();
+    assert_eq!(
+        kinds,
+        [
+            "delineation",
+            "rig-import",
+            "weights-import",
+            "pose-import",
+            "pose-import",
+            "pose-import",
+            "commit-mesh"
+        ],
+        "{rows:?}"
+    );
+    let names = rib_step_names();
+    let msgs: Vec<&str> = rows[3..6].iter().map(|r| r.0.as_str()).collect();
+    assert_eq!(msgs, names[..3].iter().map(String::as_str).collect::<Vec<_>>());
+    // The same poses imported from the oracle files give the same results.
+    let oracle: Vec<String> =
+        (1..=3).map(|k| hash_file(&fixture(&format!("blender/rib/deformed_{k:02}.obj")))).collect();
+    assert_eq!(rows[3..6].iter().map(|r| r.1.clone()).collect::<Vec<_>>(), oracle);
+}
+
+#[test]
+fn addon_installs_and_records_in_bpy_4_2() {
+    let Some(python) = bpy_python() else { return };
+    let env = TestEnv::new();
+    let mut cmd = Command::new(python);
+    cmd.arg(script("addon_workflow.py"));
+    let rows = addon_workflow(&env, cmd, "basic");
+    let kinds: Vec<&str> = rows.iter().map(|r| r.2.as_str()).collect();
+    assert_eq!(kinds, ["delineation", "rig-import", "weights-import", "pose-import"]);
+    assert_eq!(rows[3].1, hash_file(&fixture("blender/rib/deformed_01.obj")));
+}
+
+#[test]
+fn addon_zip_is_written_atomically_and_refuses_a_folder() {
+    let env = TestEnv::new();
+    env.run(&["blender", "addon", "-o", "a.zip"]).ok();
+    let bytes = std::fs::read(env.path().join("a.zip")).expect("zip");
+    assert!(bytes.starts_with(b"PK\x03\x04"));
+    std::fs::create_dir(env.path().join("d")).expect("mkdir");
+    env.run(&["blender", "addon", "-o", "d"]).fails(2, "is a folder");
+    env.run(&["blender", "addon", "-o", "no/such/a.zip"]).fails(2, "does not exist");
+}
+
 #[test]
 fn blender_open_keeps_object_matrices_and_edge_poses_exactly() {
     // The edge case: rotated, scaled armature and mesh objects, Euler, axis-angle and zero

@@ -73,6 +73,12 @@ pub enum BlenderCommand {
         #[arg(long, value_name = "PATH")]
         blender: Option<PathBuf>,
     },
+    /// Write the Blender add-on (Blender 3.4 "Install add-on", 4.2+ "Install from Disk")
+    Addon {
+        /// The zip to write
+        #[arg(short, long, value_name = "relic_addon.zip")]
+        output: PathBuf,
+    },
 }
 
 /// Finds Blender: `--blender`, then `RELIC_BLENDER`, then `blender` on `PATH`.
@@ -149,6 +155,7 @@ pub fn run(env: &Env, cmd: BlenderCommand) -> CliResult<ExitCode> {
         BlenderCommand::Open { rev, output, blender } => {
             open(env, rev.as_deref(), &output, blender.as_deref())
         }
+        BlenderCommand::Addon { output } => addon(env, &output),
     }
 }
 
@@ -296,6 +303,28 @@ fn open(env: &Env, rev: Option<&str>, output: &Path, exe: Option<&Path>) -> CliR
         } else {
             String::new()
         }
+    ));
+    Ok(ExitCode::SUCCESS)
+}
+
+fn addon(env: &Env, output: &Path) -> CliResult<ExitCode> {
+    let out = abs(env, output);
+    if out.is_dir() {
+        return Err(CliError::usage(format!("-o {}: is a folder", out.display())));
+    }
+    if out.parent().is_some_and(|p| !p.is_dir()) {
+        return Err(CliError::usage(format!("-o {}: its folder does not exist", out.display())));
+    }
+    let zip = blender::addon::zip();
+    relic::io::atomic_write(&out, |w| w.write_all(&zip))
+        .map_err(|e| CliError::internal(anyhow::anyhow!("{}: {e}", out.display())))?;
+    if !env.json {
+        out!("{}", out.display());
+    }
+    env.note(format!(
+        "the relic add-on ({} bytes): Blender 3.4 Preferences > Add-ons > Install; Blender 4.2+ \
+         Get Extensions > Install from Disk; then the 3D viewport's sidebar tab \"relic\"",
+        zip.len()
     ));
     Ok(ExitCode::SUCCESS)
 }
