@@ -45,6 +45,7 @@ def main():
         write_obj(os.path.join(out, "frame_%02d.obj" % f), *evaluated(ob))
     arm = next((m.object for m in ob.modifiers if m.type == "ARMATURE"), None)
     info = {
+        "blender": list(bpy.app.version),
         "objects": sorted(o.name for o in bpy.data.objects),
         "types": {o.name: o.type for o in bpy.data.objects},
         "color_attributes": {o.name: sorted(c.name for c in o.data.color_attributes)

@@ -399,7 +399,9 @@ fn blender_open_evaluates_to_relic_export_bit_for_bit() {
     let names: Vec<&str> = steps.iter().map(|r| r.0.as_str()).collect();
     assert_eq!(info["timeline_markers"], serde_json::json!(names));
     assert_eq!(info["pose_markers"], serde_json::json!(names));
-    assert_eq!(info["pose_library"], "relic steps", "Blender 3.4 gets a legacy Pose Library");
+    if info["blender"][0].as_u64() < Some(4) {
+        assert_eq!(info["pose_library"], "relic steps", "Blender 3.x gets a legacy Pose Library");
+    }
     assert_eq!(info["objects"], serde_json::json!(["Armature", "delineation"]));
     assert_eq!(info["vertex_groups"].as_array().expect("groups").len(), 6);
     assert_eq!(
