@@ -40,7 +40,13 @@ t3=$(date +%s.%N)
 "$blender" -b --factory-startup "$work/rib.blend" --python-exit-code 1 --python \
   "$root/benches/blender_eval_steps.py" -- delineation | grep relic-bench
 t4=$(date +%s.%N)
+# The Blender half of the import alone: the embedded script reading the file into the layout.
+mkdir extracted
+"$blender" -b --factory-startup "$work/rib.blend" --python-exit-code 1 --python \
+  "$root/src/blender/scripts/extract.py" -- "$work/extracted" "" "" "" >/dev/null
+t5=$(date +%s.%N)
 echo "scene: $(du -b rib.blend | cut -f1) bytes, $("$relic" -C imported log --oneline | grep -c 'frame ') steps imported"
 printf 'building the .blend in Blender: %.2f s\n' "$(echo "$t1 - $t0" | bc)"
 printf 'relic blender import (Blender reads the file, relic records and checks every step): %.2f s\n' "$(echo "$t3 - $t2" | bc)"
+printf '  of which Blender running the extract script: %.2f s\n' "$(echo "$t5 - $t4" | bc)"
 printf 'Blender alone: open the file and evaluate the 12 steps: %.2f s\n' "$(echo "$t4 - $t3" | bc)"
