@@ -171,16 +171,19 @@ fn pretty(v: &Value) -> Vec<u8> {
     b
 }
 
+/// Whether channel `c` read in rotation mode `mode` rotates nothing.
+fn no_rotation(c: &Channel, mode: crate::rig::RotationMode) -> bool {
+    use crate::rig::RotationMode as M;
+    match mode {
+        M::Quaternion => c.quaternion == [1.0, 0.0, 0.0, 0.0],
+        M::AxisAngle => c.axis_angle[0] == 0.0,
+        _ => c.euler == [0.0; 3],
+    }
+}
+
 /// Whether a channel moves nothing (any rotation mode).
 fn at_rest(c: &Channel) -> bool {
-    use crate::rig::RotationMode as M;
-    c.location == [0.0; 3]
-        && c.scale == [1.0; 3]
-        && match c.rotation_mode {
-            M::Quaternion => c.quaternion == [1.0, 0.0, 0.0, 0.0],
-            M::AxisAngle => c.axis_angle[0] == 0.0,
-            _ => c.euler == [0.0; 3],
-        }
+    c.location == [0.0; 3] && c.scale == [1.0; 3] && no_rotation(c, c.rotation_mode)
 }
 
 /// One pose step of a history: its commit, message and the objects it evaluates.
@@ -313,6 +316,8 @@ pub struct OpenInputs {
     pub vertices: usize,
     /// Vertices of the result.
     pub result_vertices: usize,
+    /// What the scene cannot hold exactly (a bone whose rotation mode changes between steps).
+    pub warnings: Vec<String>,
 }
 
 /// The object names `relic blender open` gives: the mesh, the armature and the result.
@@ -328,7 +333,7 @@ pub const OPEN_ARMATURE: &str = "Armature";
 pub fn open_inputs(store: &dyn ObjectStore, rev: CommitId) -> Result<OpenInputs, BridgeError> {
     let c = store::read_commit(store, &rev)?;
     let state = store::read_state(store, &c.state)?;
-    let (Some(rig_id), Some(w_id), Some(_)) = (state.rig, state.weights, state.pose) else {
+    let (Some(rig_id), Some(w_id), Some(pose_id)) = (state.rig, state.weights, state.pose) else {
         return Err(BridgeError::Input(format!(
             "{}: this state has no armature with weights; `relic blender open` needs both",
             rev.0.short(12)
@@ -347,12 +352,35 @@ pub fn open_inputs(store: &dyn ObjectStore, rev: CommitId) -> Result<OpenInputs,
     files.push(("weights.json".into(), pretty(&weights_json(&w, base.vertex_count()))));
     let mut steps = Vec::new();
     let mut other = 0;
+    // Blender has one rotation mode per bone, not per keyframe: the revision's.
+    let final_modes = store::read_pose(store, &pose_id)?.channels;
+    let mut warnings = Vec::new();
     for h in history.iter() {
         if h.rig != rig_id {
             other += 1;
             continue;
         }
         let pose = store::read_pose(store, &h.pose)?;
+        let changed: Vec<String> = pose
+            .channels
+            .iter()
+            .zip(&final_modes)
+            .filter(|(a, b)| {
+                a.rotation_mode != b.rotation_mode
+                    && !(no_rotation(a, a.rotation_mode) && no_rotation(a, b.rotation_mode))
+            })
+            .map(|(a, b)| {
+                format!("{} ({:?}, at the revision {:?})", a.segment, a.rotation_mode, b.rotation_mode)
+            })
+            .collect();
+        if !changed.is_empty() {
+            warnings.push(format!(
+                "step {:?}: {}; a Blender bone has one rotation mode, so this keyframe evaluates in \
+                 the revision's mode and differs from the step's result",
+                h.message,
+                changed.join(", ")
+            ));
+        }
         let mut p = serde_json::Map::new();
         for ch in &pose.channels {
             p.insert(ch.segment.clone(), channel_json(ch));
@@ -417,6 +445,7 @@ pub fn open_inputs(store: &dyn ObjectStore, rev: CommitId) -> Result<OpenInputs,
         recon_steps: state.recon.len(),
         vertices: base.vertex_count(),
         result_vertices: nr,
+        warnings,
     })
 }
 

@@ -590,7 +590,9 @@ fn blender_open_keeps_object_matrices_and_edge_poses_exactly() {
     env.run(&["rig", "import", "--format", "blender", &f("rig.json")]).ok();
     env.run(&["weights", "import", "--format", "blender", &f("weights.json")]).ok();
     env.run(&["pose", "import", "--format", "blender", &f("steps.json")]).ok();
-    env.run(&["blender", "open", "-o", "edge.blend", "--blender", exe.to_str().expect("utf-8")]).ok();
+    let out = env.run(&["blender", "open", "-o", "edge.blend", "--blender", exe.to_str().expect("utf-8")]);
+    out.ok();
+    assert!(!out.stderr.contains("warning"), "{}", out.stderr);
     let ev = env.path().join("eval");
     let info = evaluate(&exe, &env.path().join("edge.blend"), "delineation", &ev);
     assert_eq!(info["frames"], serde_json::json!([1, 6]));
@@ -603,4 +605,14 @@ fn blender_open_keeps_object_matrices_and_edge_poses_exactly() {
     }
     let rows = log(&env, env.path());
     assert_eq!(hash_file(&ev.join("frame_02.obj")), rows[3].1, "a step relic evaluates exactly");
+    // A rotation composed onto an Euler channel makes it a quaternion: one rotation mode per bone
+    // cannot hold the earlier keyframes, and open says so.
+    env.run(&["pose", "stretch", "--rotate", "Z:5"]).ok();
+    let out = env.run(&["blender", "open", "-o", "edge2.blend", "--blender", exe.to_str().expect("utf-8")]);
+    out.ok();
+    assert!(
+        out.stderr.contains("warning: step \"stretch_nonuniform\": ") && out.stderr.contains("stretch (Zxy"),
+        "{}",
+        out.stderr
+    );
 }

@@ -277,6 +277,9 @@ fn open(env: &Env, rev: Option<&str>, output: &Path, exe: Option<&Path>) -> CliR
     blender::check_scene_output(&out).map_err(bridge_err)?;
     let inputs = blender::export::open_inputs(repo.store(), id).map_err(bridge_err)?;
     let exe = find_blender(exe)?;
+    for w in &inputs.warnings {
+        let _ = writeln!(std::io::stderr(), "warning: {w}");
+    }
     let scratch = Scratch::new(repo.dot_dir(), "blender-open")?;
     env.note(format!("building {} with {}", out.display(), exe.display()));
     blender::open_scene(&exe, &inputs, &scratch.0, &out).map_err(bridge_err)?;
