@@ -1,8 +1,10 @@
 //! Mesh files: STL (binary and ASCII), PLY (ASCII and binary, either endianness) and OBJ.
 //!
-//! Readers take the whole file as bytes and never allocate from a count before checking it
-//! against the bytes that are there. Every error names the file and the line, element or value.
-//! Writers go through [`atomic_write`], so a failed export leaves nothing behind.
+//! Readers stream the file through a buffer ([`Input`]): the file is never held whole, and its
+//! blake3 is computed as the bytes pass. No reader allocates from a count before checking it
+//! against the bytes that remain, and no text line may grow beyond [`MAX_LINE`]. Every error
+//! names the file and the line, element or value. Writers go through [`atomic_write`], so a
+//! failed export leaves nothing behind.
 
 mod obj;
 mod ply;
@@ -10,7 +12,7 @@ mod stl;
 
 use crate::mesh::{Mesh, MeshError};
 use std::fmt;
-use std::io::{Read, Write};
+use std::io::{BufRead, Read, Write};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
@@ -172,38 +174,51 @@ pub struct ImportInfo {
     pub file_bytes: u64,
 }
 
-/// Reads a mesh from `bytes` in `format`.
+/// Reads a mesh from `bytes` in `format` (the same readers as [`read_mesh`], over memory).
 pub fn parse_mesh(bytes: &[u8], format: Format) -> Result<(Mesh, &'static str, Option<u64>), ReadErrorKind> {
-    if bytes.is_empty() {
+    let mut r = bytes;
+    read_from(&mut Input::new(&mut r, bytes.len() as u64), format)
+}
+
+fn read_from(
+    input: &mut Input<'_>,
+    format: Format,
+) -> Result<(Mesh, &'static str, Option<u64>), ReadErrorKind> {
+    if input.remaining() == 0 {
         return Err(ReadErrorKind::Empty);
     }
     match format {
-        Format::Stl => stl::parse(bytes),
-        Format::Ply => ply::parse(bytes).map(|(m, e)| (m, e, None)),
-        Format::Obj => obj::parse(bytes).map(|m| (m, "ascii", None)),
+        Format::Stl => stl::read(input),
+        Format::Ply => ply::read(input).map(|(m, e)| (m, e, None)),
+        Format::Obj => obj::read(input).map(|m| (m, "ascii", None)),
     }
 }
 
 /// Reads the mesh file at `path`, choosing the format by extension.
+///
+/// The file is streamed: what is held at any time is the mesh being built and a buffer.
 pub fn read_mesh(path: &Path) -> Result<(Mesh, ImportInfo), ReadError> {
     let err = |kind| ReadError { path: path.to_path_buf(), kind };
     let format = Format::from_path(path).ok_or_else(|| {
         let ext = path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default();
         err(ReadErrorKind::UnknownExtension(ext))
     })?;
-    if format == Format::Stl {
-        if let Some(read) = read_binary_stl(path).map_err(err)? {
-            return Ok(read);
-        }
-    }
-    let bytes = std::fs::read(path).map_err(|e| err(ReadErrorKind::Io(e)))?;
-    let (mesh, encoding, corners_welded) = parse_mesh(&bytes, format).map_err(err)?;
+    let file = std::fs::File::open(path).map_err(|e| err(ReadErrorKind::Io(e)))?;
+    let len = file.metadata().map_err(|e| err(ReadErrorKind::Io(e)))?.len();
+    let mut hashing = Hashing { inner: file, hasher: blake3::Hasher::new(), bytes: 0 };
+    let (mesh, encoding, corners_welded) = {
+        let mut buf = std::io::BufReader::with_capacity(1 << 16, &mut hashing);
+        let read = read_from(&mut Input::new(&mut buf, len), format).map_err(err)?;
+        // Whatever the reader did not need (trailing bytes) is still part of the file's hash.
+        std::io::copy(&mut buf, &mut std::io::sink()).map_err(|e| err(ReadErrorKind::Io(e)))?;
+        read
+    };
     let info = ImportInfo {
         format,
         encoding,
         corners_welded,
-        file_blake3: blake3::hash(&bytes).to_hex().to_string(),
-        file_bytes: bytes.len() as u64,
+        file_blake3: hashing.hasher.finalize().to_hex().to_string(),
+        file_bytes: hashing.bytes,
     };
     Ok((mesh, info))
 }
@@ -224,30 +239,99 @@ impl<R: Read> Read for Hashing<R> {
     }
 }
 
-/// Streams a binary STL (its size is `84 + 50·n` for the count `n` in its header) block by
-/// block, hashing the bytes as they pass; `None` when the file is not binary STL.
-fn read_binary_stl(path: &Path) -> Result<Option<(Mesh, ImportInfo)>, ReadErrorKind> {
-    let file = std::fs::File::open(path).map_err(ReadErrorKind::Io)?;
-    let len = file.metadata().map_err(ReadErrorKind::Io)?.len();
-    if len < 84 {
-        return Ok(None);
+/// The longest text line a reader accepts (a face of ~100,000 vertices).
+pub const MAX_LINE: usize = 1 << 20;
+
+/// A mesh file being read front to back: a buffered reader that knows how many bytes remain
+/// (from the file's size), so header counts are checked against them before anything is
+/// allocated, and that reads text a line at a time with the line's number.
+pub(crate) struct Input<'a> {
+    r: &'a mut dyn BufRead,
+    remaining: u64,
+    /// Lines read so far (the number of the last line returned).
+    line: usize,
+}
+
+impl<'a> Input<'a> {
+    pub(crate) fn new(r: &'a mut dyn BufRead, len: u64) -> Self {
+        Input { r, remaining: len, line: 0 }
     }
-    let mut r = Hashing { inner: std::io::BufReader::new(file), hasher: blake3::Hasher::new(), bytes: 0 };
-    let mut head = [0u8; 84];
-    r.read_exact(&mut head).map_err(ReadErrorKind::Io)?;
-    let n = u64::from(u32::from_le_bytes([head[80], head[81], head[82], head[83]]));
-    if 84 + 50 * n != len {
-        return Ok(None);
+
+    /// Bytes not read yet.
+    pub(crate) fn remaining(&self) -> u64 {
+        self.remaining
     }
-    let (mesh, corners) = stl::read_binary(&mut r, n as usize)?;
-    let info = ImportInfo {
-        format: Format::Stl,
-        encoding: "binary",
-        corners_welded: Some(corners),
-        file_blake3: r.hasher.finalize().to_hex().to_string(),
-        file_bytes: r.bytes,
-    };
-    Ok(Some((mesh, info)))
+
+    /// The number of the last line [`Input::line`] returned (1-based).
+    pub(crate) fn line_number(&self) -> usize {
+        self.line
+    }
+
+    /// Fills `buf` whole, or says what the file ended inside.
+    pub(crate) fn read_exact(
+        &mut self,
+        buf: &mut [u8],
+        inside: &dyn Fn() -> String,
+    ) -> Result<(), ReadErrorKind> {
+        if (buf.len() as u64) > self.remaining {
+            return Err(ReadErrorKind::Truncated { what: format!("the file ends inside {}", inside()) });
+        }
+        self.r.read_exact(buf).map_err(|e| {
+            if e.kind() == std::io::ErrorKind::UnexpectedEof {
+                ReadErrorKind::Truncated { what: format!("the file ends inside {}", inside()) }
+            } else {
+                ReadErrorKind::Io(e)
+            }
+        })?;
+        self.remaining -= buf.len() as u64;
+        Ok(())
+    }
+
+    /// Reads up to `n` bytes (fewer only at the end of the file).
+    pub(crate) fn read_up_to(&mut self, n: usize) -> Result<Vec<u8>, ReadErrorKind> {
+        let mut out = Vec::with_capacity(n.min(self.remaining as usize));
+        (&mut self.r).take(n as u64).read_to_end(&mut out).map_err(ReadErrorKind::Io)?;
+        self.remaining = self.remaining.saturating_sub(out.len() as u64);
+        Ok(out)
+    }
+
+    /// Reads the next line into `buf` without its line break (`\n` or `\r\n`), as text.
+    /// Returns `false` at the end of the file.
+    pub(crate) fn line(&mut self, buf: &mut String) -> Result<bool, ReadErrorKind> {
+        buf.clear();
+        let mut bytes = std::mem::take(buf).into_bytes();
+        let n = (&mut self.r)
+            .take(MAX_LINE as u64 + 1)
+            .read_until(b'\n', &mut bytes)
+            .map_err(ReadErrorKind::Io)?;
+        if n == 0 {
+            *buf = String::from_utf8(bytes).unwrap_or_default();
+            return Ok(false);
+        }
+        self.line += 1;
+        self.remaining = self.remaining.saturating_sub(n as u64);
+        if bytes.last() == Some(&b'\n') {
+            bytes.pop();
+            if bytes.last() == Some(&b'\r') {
+                bytes.pop();
+            }
+        } else if bytes.len() > MAX_LINE {
+            return Err(ReadErrorKind::Syntax {
+                at: Location::Line(self.line),
+                message: format!("the line is longer than {MAX_LINE} bytes"),
+            });
+        }
+        match String::from_utf8(bytes) {
+            Ok(s) => {
+                *buf = s;
+                Ok(true)
+            }
+            Err(e) => Err(ReadErrorKind::Syntax {
+                at: Location::Line(self.line),
+                message: format!("byte {} of the line is not UTF-8 text", e.utf8_error().valid_up_to() + 1),
+            }),
+        }
+    }
 }
 
 /// An RGB colour per vertex, for PLY export.

@@ -4,23 +4,20 @@
 //! Vertex indices are global to the file: the file's i-th `v` line is vertex i, whatever object
 //! or group its faces sit in. Negative indices count back from the last `v` line read so far.
 
-use super::{Location, ReadErrorKind, parse_f32};
+use super::{Input, Location, ReadErrorKind, parse_f32};
 use crate::mesh::Mesh;
 use std::io::Write;
 
-/// Reads an OBJ file, keeping the file's vertex order.
-pub(super) fn parse(bytes: &[u8]) -> Result<Mesh, ReadErrorKind> {
-    let text = std::str::from_utf8(bytes).map_err(|e| ReadErrorKind::Syntax {
-        at: Location::Byte(e.valid_up_to() as u64),
-        message: "the OBJ file is not UTF-8 text".into(),
-    })?;
+/// Reads an OBJ file a line at a time, keeping the file's vertex order.
+pub(super) fn read(input: &mut Input<'_>) -> Result<Mesh, ReadErrorKind> {
     let mut positions: Vec<[f32; 3]> = Vec::new();
     let mut triangles: Vec<[u32; 3]> = Vec::new();
     // (first triangle, line) of each face with a forward reference, checked at the end.
     let mut pending: Vec<(usize, usize, i64)> = Vec::new();
     let mut poly: Vec<u32> = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let lineno = i + 1;
+    let mut line = String::new();
+    while input.line(&mut line)? {
+        let lineno = input.line_number();
         let at = || Location::Line(lineno);
         let mut toks = line.split_whitespace();
         match toks.next() {

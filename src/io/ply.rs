@@ -4,7 +4,7 @@
 //! `vertex_indices` (or `vertex_index`) list (any integer types) are read; every other element
 //! and property is skipped. Polygons are fan-triangulated.
 
-use super::{Location, ReadErrorKind, Rgb};
+use super::{Input, Location, ReadErrorKind, Rgb};
 use crate::mesh::Mesh;
 use std::io::Write;
 
@@ -107,21 +107,16 @@ trait Body {
     fn remaining(&self) -> usize;
 }
 
-struct BinaryBody<'a> {
-    bytes: &'a [u8],
-    pos: usize,
+struct BinaryBody<'i, 'a> {
+    input: &'i mut Input<'a>,
     big: bool,
 }
 
-impl Body for BinaryBody<'_> {
+impl Body for BinaryBody<'_, '_> {
     fn value(&mut self, ty: Scalar, what: &Location) -> Result<Value, ReadErrorKind> {
         let n = ty.size();
-        if self.bytes.len() - self.pos < n {
-            return Err(ReadErrorKind::Truncated { what: format!("the file ends inside {what}") });
-        }
         let mut b = [0u8; 8];
-        b[..n].copy_from_slice(&self.bytes[self.pos..self.pos + n]);
-        self.pos += n;
+        self.input.read_exact(&mut b[..n], &|| what.to_string())?;
         if self.big {
             b[..n].reverse();
         }
@@ -138,43 +133,51 @@ impl Body for BinaryBody<'_> {
     }
 
     fn remaining(&self) -> usize {
-        self.bytes.len() - self.pos
+        usize::try_from(self.input.remaining()).unwrap_or(usize::MAX)
     }
 }
 
-struct AsciiBody<'a> {
-    lines: std::iter::Peekable<std::str::Lines<'a>>,
-    line: usize,
-    toks: std::str::SplitWhitespace<'a>,
-    /// Bytes after the current line.
-    rest: usize,
-    /// Bytes of the current line.
-    current: usize,
+/// The ASCII body: one element per line.
+struct AsciiBody<'i, 'a> {
+    input: &'i mut Input<'a>,
+    /// The current element's line, and how far into it the values have been read.
+    current: String,
+    pos: usize,
 }
 
-impl Body for AsciiBody<'_> {
+impl AsciiBody<'_, '_> {
+    fn next_token(&mut self) -> Option<&str> {
+        let rest = &self.current[self.pos..];
+        let start = rest.find(|c: char| !c.is_ascii_whitespace())?;
+        let len = rest[start..].find(|c: char| c.is_ascii_whitespace()).unwrap_or(rest.len() - start);
+        let (a, b) = (self.pos + start, self.pos + start + len);
+        self.pos = b;
+        Some(&self.current[a..b])
+    }
+}
+
+impl Body for AsciiBody<'_, '_> {
     fn begin_element(&mut self, what: &Location) -> Result<(), ReadErrorKind> {
         loop {
-            let Some(l) = self.lines.next() else {
+            if !self.input.line(&mut self.current)? {
                 return Err(ReadErrorKind::Truncated { what: format!("the file ends before {what}") });
-            };
-            self.line += 1;
-            self.rest = self.rest.saturating_sub(l.len() + 1);
-            if !l.trim().is_empty() {
-                self.current = l.len();
-                self.toks = l.split_whitespace();
+            }
+            self.pos = 0;
+            if !self.current.trim().is_empty() {
                 return Ok(());
             }
         }
     }
 
     fn value(&mut self, ty: Scalar, what: &Location) -> Result<Value, ReadErrorKind> {
-        let line = self.line;
+        let line = self.input.line_number();
         // An element may not continue onto the next line.
-        let tok = self.toks.next().ok_or_else(|| ReadErrorKind::Syntax {
-            at: Location::Line(line),
-            message: format!("{what} has too few values on its line"),
-        })?;
+        let Some(tok) = self.next_token() else {
+            return Err(ReadErrorKind::Syntax {
+                at: Location::Line(line),
+                message: format!("{what} has too few values on its line"),
+            });
+        };
         let bad = || ReadErrorKind::Syntax {
             at: Location::Line(line),
             message: format!("{tok:?} in {what} is not a valid {ty:?} value"),
@@ -189,9 +192,9 @@ impl Body for AsciiBody<'_> {
     }
 
     fn end_element(&mut self, what: &Location) -> Result<(), ReadErrorKind> {
-        if self.toks.next().is_some() {
+        if self.next_token().is_some() {
             return Err(ReadErrorKind::Syntax {
-                at: Location::Line(self.line),
+                at: Location::Line(self.input.line_number()),
                 message: format!("{what} has more values than its properties"),
             });
         }
@@ -199,7 +202,8 @@ impl Body for AsciiBody<'_> {
     }
 
     fn remaining(&self) -> usize {
-        self.rest + self.current
+        let here = self.current.len() - self.pos;
+        usize::try_from(self.input.remaining()).unwrap_or(usize::MAX).saturating_add(here)
     }
 }
 
@@ -207,29 +211,33 @@ fn header_error(line: usize, message: impl Into<String>) -> ReadErrorKind {
     ReadErrorKind::Syntax { at: Location::Line(line), message: message.into() }
 }
 
-/// Parses the header; returns the encoding, the elements and the offset of the body.
-fn parse_header(bytes: &[u8]) -> Result<(Encoding, Vec<Element>, usize), ReadErrorKind> {
-    if !bytes.starts_with(b"ply") {
-        return Err(header_error(1, "not a PLY file (it does not start with \"ply\")"));
-    }
-    let end = find(bytes, b"end_header")
-        .ok_or_else(|| ReadErrorKind::Truncated { what: "the PLY header has no end_header".into() })?;
-    let mut body = end + b"end_header".len();
-    // The header ends with a single line break (\n or \r\n).
-    if bytes.get(body) == Some(&b'\r') {
-        body += 1;
-    }
-    if bytes.get(body) == Some(&b'\n') {
-        body += 1;
-    }
-    let header = std::str::from_utf8(&bytes[..end])
-        .map_err(|_| header_error(1, "the PLY header is not ASCII text"))?;
+/// The most header lines relic reads before `end_header`.
+const MAX_HEADER_LINES: usize = 100_000;
+
+/// Reads the header up to and including its `end_header` line; returns the encoding and the
+/// elements. The body follows in `input`.
+fn parse_header(input: &mut Input<'_>) -> Result<(Encoding, Vec<Element>), ReadErrorKind> {
+    let mut line = String::new();
     let mut encoding = None;
     let mut elements: Vec<Element> = Vec::new();
-    for (i, line) in header.lines().enumerate() {
-        let lineno = i + 1;
+    loop {
+        let more = input.line(&mut line)?;
+        let lineno = input.line_number();
+        if lineno <= 1 && !(more && line.starts_with("ply")) {
+            return Err(header_error(1, "not a PLY file (it does not start with \"ply\")"));
+        }
+        if !more {
+            return Err(ReadErrorKind::Truncated { what: "the PLY header has no end_header".into() });
+        }
+        if lineno > MAX_HEADER_LINES {
+            return Err(header_error(
+                lineno,
+                format!("the PLY header is longer than {MAX_HEADER_LINES} lines"),
+            ));
+        }
         let toks: Vec<&str> = line.split_whitespace().collect();
         match toks.as_slice() {
+            ["end_header"] => break,
             [] | ["ply"] | ["comment", ..] | ["obj_info", ..] => {}
             ["format", f, _version] => {
                 encoding = Some(match *f {
@@ -270,18 +278,12 @@ fn parse_header(bytes: &[u8]) -> Result<(Encoding, Vec<Element>, usize), ReadErr
         }
     }
     let encoding = encoding.ok_or_else(|| header_error(2, "the PLY header has no format line"))?;
-    Ok((encoding, elements, body))
-}
-
-fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
-    hay.windows(needle.len()).position(|w| w == needle)
+    Ok((encoding, elements))
 }
 
 /// Reads a PLY file; returns the mesh and the encoding's name.
-pub(super) fn parse(bytes: &[u8]) -> Result<(Mesh, &'static str), ReadErrorKind> {
-    let (encoding, elements, body_at) = parse_header(bytes)?;
-    let header_lines = bytes[..body_at].iter().filter(|&&b| b == b'\n').count();
-    let body = &bytes[body_at..];
+pub(super) fn read(input: &mut Input<'_>) -> Result<(Mesh, &'static str), ReadErrorKind> {
+    let (encoding, elements) = parse_header(input)?;
     let name = match encoding {
         Encoding::Ascii => "ascii",
         Encoding::Little => "binary_little_endian",
@@ -289,21 +291,11 @@ pub(super) fn parse(bytes: &[u8]) -> Result<(Mesh, &'static str), ReadErrorKind>
     };
     let mesh = match encoding {
         Encoding::Ascii => {
-            let text = std::str::from_utf8(body).map_err(|e| ReadErrorKind::Syntax {
-                at: Location::Byte((body_at + e.valid_up_to()) as u64),
-                message: "ASCII PLY body is not text".into(),
-            })?;
-            let mut b = AsciiBody {
-                lines: text.lines().peekable(),
-                line: header_lines,
-                toks: "".split_whitespace(),
-                rest: text.len(),
-                current: 0,
-            };
+            let mut b = AsciiBody { input, current: String::new(), pos: 0 };
             read_elements(&elements, &mut b, true)?
         }
         Encoding::Little | Encoding::Big => {
-            let mut b = BinaryBody { bytes: body, pos: 0, big: encoding == Encoding::Big };
+            let mut b = BinaryBody { input, big: encoding == Encoding::Big };
             read_elements(&elements, &mut b, false)?
         }
     };

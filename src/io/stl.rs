@@ -1,44 +1,50 @@
 //! STL: binary (detected by `84 + 50·n == file size`) or ASCII; welded on import.
 
-use super::{Location, ReadErrorKind, parse_f32};
+use super::{Input, Location, ReadErrorKind, parse_f32};
 use crate::mesh::{Mesh, canonical_zero};
 use rustc_hash::FxHashMap;
-use std::io::Write;
+use std::io::{Read, Write};
 
 /// Reads an STL file, welding bit-identical positions in first-occurrence order.
-pub(super) fn parse(bytes: &[u8]) -> Result<(Mesh, &'static str, Option<u64>), ReadErrorKind> {
-    let len = bytes.len() as u64;
-    if len >= 84 {
-        let n = u64::from(u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]));
+///
+/// Binary when the file's size is `84 + 50·n` for the count `n` in its header; ASCII when it
+/// starts with `solid` and its first 84 bytes are text (a binary header may start with `solid`
+/// too, but its count holds a zero byte).
+pub(super) fn read(input: &mut Input<'_>) -> Result<(Mesh, &'static str, Option<u64>), ReadErrorKind> {
+    let len = input.remaining();
+    let head = input.read_up_to(84)?;
+    let count =
+        (head.len() == 84).then(|| u64::from(u32::from_le_bytes([head[80], head[81], head[82], head[83]])));
+    if let Some(n) = count {
         if 84 + 50 * n == len {
-            let (m, c) = parse_binary(bytes, n as usize)?;
+            let (m, c) = read_binary(input, n as usize)?;
             return Ok((m, "binary", Some(c)));
         }
     }
-    let head = bytes.iter().position(|b| !b.is_ascii_whitespace()).unwrap_or(bytes.len());
-    if bytes[head..].starts_with(b"solid") && std::str::from_utf8(bytes).is_ok() {
-        let (m, c) = parse_ascii(bytes)?;
+    let start = head.iter().position(|b| !b.is_ascii_whitespace()).unwrap_or(head.len());
+    let text = match std::str::from_utf8(&head) {
+        Ok(_) => true,
+        // A character cut by the 84-byte boundary is still text.
+        Err(e) => e.error_len().is_none(),
+    };
+    if head[start..].starts_with(b"solid") && text && !head.contains(&0) {
+        let mut rest = (&head[..]).chain(&mut *input.r);
+        let (m, c) = parse_ascii(&mut Input::new(&mut rest, len))?;
         return Ok((m, "ascii", Some(c)));
     }
-    if len < 84 {
-        return Err(ReadErrorKind::Truncated {
+    match count {
+        None => Err(ReadErrorKind::Truncated {
             what: format!(
                 "a binary STL needs at least 84 bytes, the file has {len}, and it is not ASCII STL"
             ),
-        });
+        }),
+        Some(n) => Err(ReadErrorKind::Truncated {
+            what: format!(
+                "binary STL header announces {n} triangles ({} bytes), but the file has {len} bytes",
+                84 + 50 * n
+            ),
+        }),
     }
-    let n = u64::from(u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]));
-    Err(ReadErrorKind::Truncated {
-        what: format!(
-            "binary STL header announces {n} triangles ({} bytes), but the file has {len} bytes",
-            84 + 50 * n
-        ),
-    })
-}
-
-fn parse_binary(bytes: &[u8], n: usize) -> Result<(Mesh, u64), ReadErrorKind> {
-    let mut records = &bytes[84..];
-    read_binary(&mut records, n)
 }
 
 /// Triangles read per block when streaming.
@@ -46,7 +52,7 @@ const BLOCK: usize = 4096;
 
 /// Reads the `n` 50-byte triangle records of a binary STL from `r` (the header already read),
 /// a block at a time: the file is never held whole.
-pub(super) fn read_binary(r: &mut dyn std::io::Read, n: usize) -> Result<(Mesh, u64), ReadErrorKind> {
+fn read_binary(r: &mut Input<'_>, n: usize) -> Result<(Mesh, u64), ReadErrorKind> {
     let mut welder = Welder::with_capacity(n / 2 + 16);
     let mut triangles = Vec::with_capacity(n);
     let mut block = vec![0u8; 50 * BLOCK.min(n.max(1))];
@@ -54,7 +60,7 @@ pub(super) fn read_binary(r: &mut dyn std::io::Read, n: usize) -> Result<(Mesh, 
     while t < n {
         let m = BLOCK.min(n - t);
         let buf = &mut block[..50 * m];
-        r.read_exact(buf).map_err(ReadErrorKind::Io)?;
+        r.read_exact(buf, &|| format!("triangle {t}"))?;
         for rec in buf.chunks_exact(50) {
             let mut tri = [0u32; 3];
             for (k, slot) in tri.iter_mut().enumerate() {
@@ -81,19 +87,16 @@ pub(super) fn read_binary(r: &mut dyn std::io::Read, n: usize) -> Result<(Mesh, 
     Ok((mesh, 3 * n as u64))
 }
 
-fn parse_ascii(bytes: &[u8]) -> Result<(Mesh, u64), ReadErrorKind> {
-    let text = std::str::from_utf8(bytes).map_err(|e| ReadErrorKind::Syntax {
-        at: Location::Byte(e.valid_up_to() as u64),
-        message: "ASCII STL is not valid UTF-8".into(),
-    })?;
+fn parse_ascii(input: &mut Input<'_>) -> Result<(Mesh, u64), ReadErrorKind> {
     let mut welder = Welder::with_capacity(1024);
     let mut triangles = Vec::new();
     let mut corners: Vec<u32> = Vec::with_capacity(3);
     let mut facet_line = 0;
     let mut in_facet = false;
     let syntax = |line: usize, message: String| ReadErrorKind::Syntax { at: Location::Line(line), message };
-    for (i, line) in text.lines().enumerate() {
-        let lineno = i + 1;
+    let mut line = String::new();
+    while input.line(&mut line)? {
+        let lineno = input.line_number();
         let mut toks = line.split_whitespace();
         let Some(word) = toks.next() else { continue };
         match word {

@@ -247,3 +247,36 @@ fn parsers_do_not_panic_on_mangled_files() {
         }
     }
 }
+
+/// The readers stream: the file's hash covers every byte (trailing ones too), a text line is
+/// bounded, and a non-UTF-8 line is named by its number.
+#[test]
+fn streamed_reads_hash_the_whole_file_and_bound_lines() {
+    let env = TestEnv::new();
+    let mut ply = std::fs::read(fixture("small/tet_le.ply")).expect("tet");
+    ply.extend_from_slice(b"trailing bytes after the last face");
+    let path = env.path().join("trailing.ply");
+    std::fs::write(&path, &ply).expect("write");
+    let (mesh, info) = read_mesh(&path).expect("read");
+    assert_eq!(info.file_blake3, blake3::hash(&ply).to_hex().to_string());
+    assert_eq!(info.file_bytes, ply.len() as u64);
+    let (same, _, _) = parse_mesh(&ply, Format::Ply).expect("parse");
+    assert_eq!(bits(&mesh), bits(&same));
+
+    let mut long = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n# ".to_vec();
+    long.resize(long.len() + relic::io::MAX_LINE + 10, b'x');
+    let err = parse_mesh(&long, Format::Obj).expect_err("an endless line");
+    assert!(err.to_string().contains("line 5: the line is longer than"), "{err}");
+
+    let bad = b"v 0 0 0\nv 1 0 0\nv 0 1 \xff\nf 1 2 3\n";
+    let err = parse_mesh(bad, Format::Obj).expect_err("not text");
+    assert!(err.to_string().contains("line 3: byte 7 of the line is not UTF-8"), "{err}");
+
+    // ASCII STL across the 84-byte boundary the binary check reads first.
+    let ascii = std::fs::read(fixture("small/cube_ascii.stl")).expect("cube");
+    let (a, enc, _) = parse_mesh(&ascii, Format::Stl).expect("ascii");
+    assert_eq!(enc, "ascii");
+    let (b, _, _) = parse_mesh(&std::fs::read(fixture("small/cube_binary.stl")).expect("cube"), Format::Stl)
+        .expect("binary");
+    assert_eq!(bits(&a), bits(&b));
+}

@@ -1,6 +1,7 @@
-//! Peak memory: `relic init` of a ~250,000-vertex STL stays within 3× the mesh (12 bytes per
-//! vertex and per triangle) above what the binary needs to start (measured with
-//! `/usr/bin/time -v`, Debian package `time`; skipped without it unless `CI=true`).
+//! Peak memory: `relic init` of a ~250,000-vertex STL, binary PLY, ASCII PLY or OBJ stays within
+//! 3× the mesh (12 bytes per vertex and per triangle) above what the binary needs to start
+//! (measured with `/usr/bin/time -v`, Debian package `time`; skipped without it unless
+//! `CI=true`). The readers stream the file, so its size does not count.
 
 use crate::common::TestEnv;
 use relic::io::{Format, write_mesh};
@@ -55,36 +56,86 @@ fn peak_rss(env: &TestEnv, cwd: &Path, args: &[&str]) -> u64 {
     kb * 1024
 }
 
-#[test]
-fn init_of_a_quarter_million_vertices_stays_within_three_times_the_mesh() {
-    if !Path::new("/usr/bin/time").exists() {
-        if std::env::var("CI").as_deref() == Ok("true") {
-            panic!("/usr/bin/time is missing and CI=true: install it (apt-get install time)");
-        }
-        eprintln!("skipped: /usr/bin/time is missing; install it with `apt-get install time`");
+fn have_time() -> bool {
+    if Path::new("/usr/bin/time").exists() {
+        return true;
+    }
+    if std::env::var("CI").as_deref() == Ok("true") {
+        panic!("/usr/bin/time is missing and CI=true: install it (apt-get install time)");
+    }
+    eprintln!("skipped: /usr/bin/time is missing; install it with `apt-get install time`");
+    false
+}
+
+/// Writes the torus as `name` (by `write`) and checks `relic init` of it stays within 3× the mesh.
+fn init_stays_within_three_times_the_mesh(name: &str, write: impl FnOnce(&Mesh, &Path)) {
+    if !have_time() {
         return;
     }
     let env = TestEnv::new();
     let mesh = torus(500);
-    let file = env.path().join("torus.stl");
-    let mut out = std::io::BufWriter::new(std::fs::File::create(&file).expect("create"));
-    write_mesh(&mut out, &mesh, Format::Stl, None).expect("write");
-    drop(out);
+    let file = env.path().join(name);
+    write(&mesh, &file);
     let mesh_bytes = 12 * (mesh.vertex_count() + mesh.triangle_count()) as u64;
     drop(mesh);
     // What the binary needs to start and print its version.
     let base = peak_rss(&env, env.path(), &["--version"]);
     let dir = env.path().join("specimen");
     std::fs::create_dir(&dir).expect("mkdir");
-    let peak = peak_rss(&env, &dir, &["init", "../torus.stl", "-q"]);
+    let peak = peak_rss(&env, &dir, &["init", &format!("../{name}"), "-q"]);
     // Slack for thread stacks and per-thread buffers, which grow with the number of cores.
     let allowance = base + 8 * 1024 * 1024;
     let mib = |b: u64| b as f64 / 1048576.0;
+    let file_bytes = std::fs::metadata(&file).expect("size").len();
     assert!(
         peak <= 3 * mesh_bytes + allowance,
-        "init peaked at {:.1} MiB: above 3 × the {:.1} MiB mesh + {:.1} MiB for the binary",
+        "init of {name} ({:.1} MiB) peaked at {:.1} MiB: above 3 × the {:.1} MiB mesh + {:.1} MiB for the binary",
+        mib(file_bytes),
         mib(peak),
         mib(mesh_bytes),
         mib(allowance)
     );
+}
+
+fn write_as(format: Format) -> impl FnOnce(&Mesh, &Path) {
+    move |mesh, path| {
+        let mut out = std::io::BufWriter::new(std::fs::File::create(path).expect("create"));
+        write_mesh(&mut out, mesh, format, None).expect("write");
+    }
+}
+
+#[test]
+fn init_of_a_quarter_million_vertices_stays_within_three_times_the_mesh() {
+    init_stays_within_three_times_the_mesh("torus.stl", write_as(Format::Stl));
+}
+
+#[test]
+fn init_of_a_binary_ply_stays_within_three_times_the_mesh() {
+    init_stays_within_three_times_the_mesh("torus.ply", write_as(Format::Ply));
+}
+
+#[test]
+fn init_of_an_obj_stays_within_three_times_the_mesh() {
+    init_stays_within_three_times_the_mesh("torus.obj", write_as(Format::Obj));
+}
+
+#[test]
+fn init_of_an_ascii_ply_stays_within_three_times_the_mesh() {
+    init_stays_within_three_times_the_mesh("torus_ascii.ply", |mesh, path| {
+        use std::io::Write;
+        let mut out = std::io::BufWriter::new(std::fs::File::create(path).expect("create"));
+        write!(
+            out,
+            "ply\nformat ascii 1.0\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nelement face {}\nproperty list uchar int vertex_indices\nend_header\n",
+            mesh.vertex_count(),
+            mesh.triangle_count()
+        )
+        .expect("header");
+        for p in mesh.positions() {
+            writeln!(out, "{} {} {}", p[0], p[1], p[2]).expect("vertex");
+        }
+        for t in mesh.triangles() {
+            writeln!(out, "3 {} {} {}", t[0], t[1], t[2]).expect("face");
+        }
+    });
 }
