@@ -36,6 +36,16 @@ fn main() {
 
     let (t_import, (mesh, _)) = time(5, || read_mesh(&stl).expect("import"));
     let (t_hash, hash) = time(5, || result_hash(&mesh));
+    // The streamed readers of the other formats, on the same mesh.
+    let mut other = Vec::new();
+    for (name, format) in [("rib.ply", Format::Ply), ("rib.obj", Format::Obj)] {
+        let path = out.join(name);
+        atomic_write(&path, |w| write_mesh(w, &mesh, format, None)).expect("write");
+        let bytes = std::fs::metadata(&path).expect("size").len();
+        let (t, (m, _)) = time(5, || read_mesh(&path).expect("import"));
+        assert_eq!(result_hash(&m), hash);
+        other.push((name, bytes, t));
+    }
     let mem_mesh = (mesh.vertex_count() * 12 + mesh.triangle_count() * 12) as f64 / 1e6;
     let ctx = CommandContext {
         author: Signature { name: "bench".into(), email: None },
@@ -77,6 +87,9 @@ fn main() {
         "| import binary STL with welding (read + parse + weld) | {:.3} s | <= 1 s, >= 5x trimesh.load |",
         t_import
     );
+    for (name, bytes, t) in &other {
+        println!("| import {name} ({:.1} MB, streamed) | {t:.3} s | |", *bytes as f64 / 1e6);
+    }
     println!("| result hash (blake3 of the canonical encoding) | {:.1} ms | |", t_hash * 1e3);
     println!("| relic init (import + chunk + compress + store + commit) | {:.3} s | |", t_init);
     println!("| read the base mesh back from the store (verified) | {:.3} s | |", t_read);

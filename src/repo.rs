@@ -203,6 +203,7 @@ pub struct Repo {
 impl Repo {
     fn at(root: PathBuf, dot: PathBuf) -> RepoResult<Repo> {
         let store = FsStore::new(dot.join("objects"))?;
+        store.set_shallow(read_shallow(&dot).into_iter().map(|c| c.0).collect());
         let refs = RefFiles::new(&dot);
         Ok(Repo { root, dot, store, refs, hooks: Arc::default(), session: Arc::default() })
     }
@@ -744,7 +745,10 @@ impl Repo {
                 _ => o.references(),
             };
             for r in refs {
-                if !objects.contains_key(&r) && !self.store.contains(&r) {
+                if !objects.contains_key(&r)
+                    && !self.store.contains(&r)
+                    && !self.store.is_shallow_boundary(&r)
+                {
                     report.problems.push(format!("{} {id} refers to missing object {r}", o.type_name()));
                 }
             }
@@ -1060,5 +1064,45 @@ impl Repo {
         }
         crate::io::sync_dir(self.store.dir());
         Ok(report)
+    }
+}
+
+/// The file listing the commits a partial clone left out, one id per line.
+pub const SHALLOW: &str = "shallow";
+
+/// Reads `.relic/shallow`; lines that are not commit ids are ignored (fsck reports them).
+fn read_shallow(dot: &Path) -> std::collections::BTreeSet<CommitId> {
+    std::fs::read_to_string(dot.join(SHALLOW))
+        .map(|t| t.lines().filter_map(|l| ObjectId::from_hex(l.trim()).map(CommitId)).collect())
+        .unwrap_or_default()
+}
+
+impl Repo {
+    /// The commits a partial clone (`relic clone --depth`) left out: parents of the oldest
+    /// commits it holds. Empty for a whole history.
+    pub fn shallow(&self) -> std::collections::BTreeSet<CommitId> {
+        read_shallow(&self.dot).into_iter().filter(|c| !self.store.contains(&c.0)).collect()
+    }
+
+    /// Records the commits a partial clone left out (crash-safe; none removes the file).
+    pub fn set_shallow(&self, ids: &std::collections::BTreeSet<CommitId>) -> RepoResult<()> {
+        let path = self.dot.join(SHALLOW);
+        if ids.is_empty() {
+            match std::fs::remove_file(&path) {
+                Ok(()) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => return Err(io_err("remove", &path)(e)),
+            }
+        } else {
+            crate::io::atomic_write(&path, |w| {
+                for c in ids {
+                    writeln!(w, "{c}")?;
+                }
+                Ok(())
+            })
+            .map_err(io_err("write", &path))?;
+        }
+        self.store.set_shallow(ids.iter().map(|c| c.0).collect());
+        Ok(())
     }
 }

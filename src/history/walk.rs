@@ -3,6 +3,12 @@
 use crate::store::{Commit, CommitId, ObjectStore, StoreResult, read_commit};
 use std::collections::{BTreeMap, BTreeSet};
 
+/// The parents of `c` that are here: a partial clone's oldest commits have parents it left out
+/// on purpose ([`ObjectStore::is_shallow_boundary`]), where history ends.
+pub fn present_parents<'a>(store: &'a dyn ObjectStore, c: &'a Commit) -> impl Iterator<Item = CommitId> + 'a {
+    c.parents.iter().copied().filter(move |p| !store.is_shallow_boundary(&p.0))
+}
+
 /// Returns `start` and all its ancestors, newest first, each before its parents (ties broken by
 /// id, so the order is the same on every machine).
 pub fn ancestors(store: &dyn ObjectStore, start: &[CommitId]) -> StoreResult<Vec<(CommitId, Commit)>> {
@@ -13,7 +19,7 @@ pub fn ancestors(store: &dyn ObjectStore, start: &[CommitId]) -> StoreResult<Vec
             continue;
         }
         let c = read_commit(store, &id)?;
-        stack.extend(c.parents.iter().copied());
+        stack.extend(present_parents(store, &c));
         commits.insert(id, c);
     }
     // Number of not-yet-emitted children of each commit.
@@ -52,7 +58,7 @@ pub fn first_parents(store: &dyn ObjectStore, start: CommitId) -> StoreResult<Ve
     let mut next = Some(start);
     while let Some(id) = next {
         let c = read_commit(store, &id)?;
-        next = c.parents.first().copied();
+        next = c.parents.first().copied().filter(|p| !store.is_shallow_boundary(&p.0));
         out.push((id, c));
     }
     Ok(out)
@@ -69,7 +75,8 @@ pub fn left_behind(
     let mut stack: Vec<CommitId> = kept.to_vec();
     while let Some(id) = stack.pop() {
         if reachable.insert(id) {
-            stack.extend(read_commit(store, &id)?.parents);
+            let c = read_commit(store, &id)?;
+            stack.extend(present_parents(store, &c));
         }
     }
     if reachable.contains(&from) {
@@ -83,7 +90,7 @@ pub fn left_behind(
             continue;
         }
         let c = read_commit(store, &id)?;
-        stack.extend(c.parents.iter().copied());
+        stack.extend(present_parents(store, &c));
         out.push((id, c));
     }
     out.sort_by_key(|(id, c)| (std::cmp::Reverse(c.time.seconds), *id));

@@ -167,6 +167,22 @@ fn write_git_commit(
     parents: &[git2::Oid],
     blobs: &mut BTreeMap<ObjectId, (git2::Oid, Vec<ObjectId>)>,
 ) -> RemoteResult<git2::Oid> {
+    let tree = git.find_tree(write_git_tree(store, git, cid, c, blobs)?)?;
+    let parents: Vec<git2::Commit> = parents.iter().map(|p| git.find_commit(*p)).collect::<Result<_, _>>()?;
+    let sig = signature(c)?;
+    let parent_refs: Vec<&git2::Commit> = parents.iter().collect();
+    Ok(git.commit(None, &sig, &sig, &c.message, &tree, &parent_refs)?)
+}
+
+/// Writes the git tree of relic commit `cid`: `relic.json` and `objects/` (every object the
+/// commit reaches).
+fn write_git_tree(
+    store: &dyn ObjectStore,
+    git: &git2::Repository,
+    cid: CommitId,
+    c: &Commit,
+    blobs: &mut BTreeMap<ObjectId, (git2::Oid, Vec<ObjectId>)>,
+) -> RemoteResult<git2::Oid> {
     let mut fans: BTreeMap<String, git2::TreeBuilder> = BTreeMap::new();
     for (o, blob) in blobs_of(store, git, &cid, blobs)? {
         let h = o.to_hex();
@@ -183,11 +199,7 @@ fn write_git_commit(
     let mut root = git.treebuilder(None)?;
     root.insert("relic.json", git.blob(&relic_json(cid, c)?)?, 0o100644)?;
     root.insert("objects", objects.write()?, 0o040000)?;
-    let tree = git.find_tree(root.write()?)?;
-    let parents: Vec<git2::Commit> = parents.iter().map(|p| git.find_commit(*p)).collect::<Result<_, _>>()?;
-    let sig = signature(c)?;
-    let parent_refs: Vec<&git2::Commit> = parents.iter().collect();
-    Ok(git.commit(None, &sig, &sig, &c.message, &tree, &parent_refs)?)
+    Ok(root.write()?)
 }
 
 /// Maps a relic commit (and its ancestors) to git commits in the mapping repository.
@@ -358,6 +370,42 @@ pub struct Fetched {
     pub objects: usize,
     /// The operation logs the remote holds, per author, checked.
     pub oplogs: Vec<(String, Vec<OplogJson>)>,
+    /// Bytes the transfer received.
+    pub bytes: u64,
+    /// The commits left out (parents of the oldest commits fetched), when the fetch was partial.
+    pub shallow: Vec<CommitId>,
+}
+
+/// What a fetch asks for: everything (the default), or one branch or tag, and how deep.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct FetchScope {
+    /// Only these remote refs (`heads/NAME`, `tags/NAME`, or a bare name: the tag, else the
+    /// branch), with the operation logs; empty: every branch and tag.
+    pub only: Vec<String>,
+    /// At most this many commits deep from the tips (a partial clone for a reviewer);
+    /// needs a git server (git://, ssh://, https://): fetching from a path brings everything.
+    pub depth: Option<u32>,
+    /// This many commits deeper than the history here already goes.
+    pub deepen: Option<u32>,
+}
+
+impl FetchScope {
+    /// Deepens the history here by `n` commits: the same refs again (the branches tracked from
+    /// `remote` and the tags), `n` commits deeper than the deepest of them goes now.
+    pub fn deepen_here(repo: &Repo, remote: &str, n: u32) -> RemoteResult<FetchScope> {
+        let mut only = Vec::new();
+        for (name, _) in repo.list_refs(&format!("refs/remotes/{remote}/"))? {
+            if let Some(b) = name.strip_prefix(&format!("refs/remotes/{remote}/")) {
+                only.push(format!("heads/{b}"));
+            }
+        }
+        for (name, _) in repo.list_refs("refs/tags/")? {
+            if let Some(t) = name.strip_prefix("refs/") {
+                only.push(t.to_string());
+            }
+        }
+        Ok(FetchScope { only, depth: None, deepen: Some(n) })
+    }
 }
 
 /// The largest `relic.json` or `oplog.json` read from a remote (pretty JSON of the largest commit).
@@ -417,6 +465,10 @@ struct Verifier<'a> {
     /// The builder's cache of object blobs.
     written: BTreeMap<ObjectId, (git2::Oid, Vec<ObjectId>)>,
     new_commits: Vec<CommitId>,
+    /// git commits the transfer left without their parents (the mapping repository's shallow list).
+    shallow_git: std::collections::BTreeSet<git2::Oid>,
+    /// Relic commits left out: parents of shallow commits.
+    boundary: std::collections::BTreeSet<CommitId>,
 }
 
 impl Verifier<'_> {
@@ -537,6 +589,10 @@ impl Verifier<'_> {
         if let Some(extra) = present.keys().find(|o| !expected.contains_key(*o)) {
             return Err(refuse(format!("{} is not part of commit {}", path(extra), rj.id)));
         }
+        let actual_parents: Vec<git2::Oid> = gc.parent_ids().collect();
+        if self.shallow_git.contains(&at) && c.parents.iter().any(|p| !self.repo.store().contains(&p.0)) {
+            return self.verify_boundary(gc, rj.id, &c, &tree);
+        }
         // Its parents: present, verified, and exactly the git commits relic writes for them.
         let mut parents = Vec::with_capacity(c.parents.len());
         for p in &c.parents {
@@ -550,7 +606,6 @@ impl Verifier<'_> {
                 }
             }
         }
-        let actual_parents: Vec<git2::Oid> = gc.parent_ids().collect();
         if actual_parents != parents {
             let list = |v: &[git2::Oid]| v.iter().map(|o| o.to_string()).collect::<Vec<_>>().join(", ");
             return Err(refuse(format!(
@@ -583,6 +638,102 @@ impl Verifier<'_> {
         self.new_commits.push(rj.id);
         Ok(rj.id)
     }
+
+    /// Checks a commit a partial fetch brought without its parents (its tree and relic.json
+    /// are checked already): as many git parents as relic parents, and every other part of the
+    /// git commit (tree, author, committer, time, message, no other header) exactly what relic
+    /// writes. Its parents are recorded as left out.
+    fn verify_boundary(
+        &mut self,
+        gc: &git2::Commit,
+        id: CommitId,
+        c: &Commit,
+        tree: &git2::Tree,
+    ) -> RemoteResult<CommitId> {
+        let at = gc.id();
+        let refuse = |msg: String| RemoteError::Refused(format!("git commit {at}: {msg}"));
+        // git hides a shallow commit's parents; its header still names them.
+        let header = gc.raw_header_bytes();
+        let named = header.split(|&b| b == b'\n').filter(|l| l.starts_with(b"parent ")).count();
+        if named != c.parents.len() {
+            return Err(refuse(format!(
+                "it names {named} git parent(s), but commit {id} has {}",
+                c.parents.len()
+            )));
+        }
+        let store = Overlay { staged: &self.staged, local: self.repo.store() };
+        let expected_tree = write_git_tree(&store, self.git, id, c, &mut self.written)?;
+        let sig = signature(c)?;
+        let same = |s: git2::Signature<'_>| {
+            s.name_bytes() == sig.name_bytes()
+                && s.email_bytes() == sig.email_bytes()
+                && s.when().seconds() == sig.when().seconds()
+                && s.when().offset_minutes() == sig.when().offset_minutes()
+        };
+        let headers_ok =
+            gc.raw_header_bytes().split(|&b| b == b'\n').filter(|l| !l.is_empty()).all(|l| {
+                [&b"tree "[..], b"parent ", b"author ", b"committer "].iter().any(|h| l.starts_with(h))
+            });
+        let what = if expected_tree != tree.id() {
+            Some("its tree (a file, mode or name under objects/)")
+        } else if gc.message_bytes() != c.message.as_bytes() {
+            Some("its message")
+        } else if !same(gc.author()) || !same(gc.committer()) {
+            Some("its author, committer or time")
+        } else if !headers_ok {
+            Some("its headers")
+        } else {
+            None
+        };
+        if let Some(what) = what {
+            return Err(refuse(format!(
+                "it is not the git commit relic writes for commit {id}: {what} differs"
+            )));
+        }
+        for p in &c.parents {
+            if !self.repo.store().contains(&p.0) && !self.staged.contains(&p.0) {
+                self.boundary.insert(*p);
+            }
+        }
+        self.map.insert(id.to_string(), at.to_string());
+        self.known.insert(at, id);
+        self.new_commits.push(id);
+        Ok(id)
+    }
+}
+
+/// The remote ref a bare name means: the tag of that name, else the branch.
+fn resolve_remote_ref(
+    remote: &mut git2::Remote<'_>,
+    name: &str,
+    progress: &dyn crate::progress::Progress,
+    url: &str,
+) -> RemoteResult<String> {
+    let conn = remote.connect_auth(git2::Direction::Fetch, Some(callbacks(progress)), None)?;
+    let names: std::collections::BTreeSet<String> =
+        conn.list()?.iter().map(|h| h.name().to_string()).collect();
+    drop(conn);
+    ["tags", "heads"]
+        .iter()
+        .map(|kind| format!("{kind}/{name}"))
+        .find(|r| names.contains(&format!("refs/{r}")))
+        .ok_or_else(|| RemoteError::Rejected(format!("{url} has no tag or branch named {name:?}")))
+}
+
+/// The mapping repository's shallow list: git commits fetched without their parents.
+fn shallow_git(git: &git2::Repository) -> std::collections::BTreeSet<git2::Oid> {
+    std::fs::read_to_string(git.path().join("shallow"))
+        .map(|t| t.lines().filter_map(|l| git2::Oid::from_str(l.trim()).ok()).collect())
+        .unwrap_or_default()
+}
+
+/// How many commits deep the history here goes along first parents, from the deepest ref.
+fn local_depth(repo: &Repo) -> RemoteResult<u32> {
+    let mut deepest = 0usize;
+    for (_, c) in repo.list_refs("refs/")? {
+        deepest = deepest.max(crate::history::walk::first_parents(repo.store(), c)?.len());
+    }
+    Ok(u32::try_from(deepest).unwrap_or(u32::MAX))
 }
 
 /// Fetches `url` into the mapping repository under `refs/relic-fetch/*` and verifies what came
@@ -595,6 +746,18 @@ impl Verifier<'_> {
 pub fn fetch(
     repo: &Repo,
     url: &str,
+    no_verify: bool,
+    progress: &dyn crate::progress::Progress,
+) -> RemoteResult<Fetched> {
+    fetch_scoped(repo, url, &FetchScope::default(), no_verify, progress)
+}
+
+/// [`fetch`] of what `scope` asks for. A partial fetch checks the commits it brings the same
+/// way; the parents it leaves out are recorded (`Repo::shallow`), and history ends there.
+pub fn fetch_scoped(
+    repo: &Repo,
+    url: &str,
+    scope: &FetchScope,
     no_verify: bool,
     progress: &dyn crate::progress::Progress,
 ) -> RemoteResult<Fetched> {
@@ -612,17 +775,47 @@ pub fn fetch(
     clear(&git)?;
     let mut opts = git2::FetchOptions::new();
     opts.remote_callbacks(callbacks(progress));
-    remote.fetch(
-        &[
-            "+refs/heads/*:refs/relic-fetch/heads/*",
-            "+refs/tags/*:refs/relic-fetch/tags/*",
-            "+refs/relic/oplog/*:refs/relic-fetch-oplog/*",
-        ],
-        Some(&mut opts),
-        None,
-    )?;
+    let depth = match (scope.depth, scope.deepen) {
+        (Some(d), _) => Some(d),
+        (None, Some(n)) => Some(local_depth(repo)?.saturating_add(n)),
+        (None, None) => None,
+    };
+    if let Some(d) = depth {
+        if d == 0 {
+            return Err(RemoteError::Rejected("a depth of 0 commits fetches nothing; give 1 or more".into()));
+        }
+        opts.depth(i32::try_from(d).unwrap_or(i32::MAX));
+    }
+    let mut resolved = Vec::new();
+    for n in &scope.only {
+        let name = if n.starts_with("heads/") || n.starts_with("tags/") {
+            n.clone()
+        } else {
+            resolve_remote_ref(&mut remote, n, progress, url)?
+        };
+        check_remote_ref(&name)?;
+        resolved.push(name);
+    }
+    let mut specs: Vec<String> = resolved.iter().map(|n| format!("+refs/{n}:refs/relic-fetch/{n}")).collect();
+    if resolved.is_empty() {
+        specs.push("+refs/heads/*:refs/relic-fetch/heads/*".into());
+        specs.push("+refs/tags/*:refs/relic-fetch/tags/*".into());
+    }
+    specs.push("+refs/relic/oplog/*:refs/relic-fetch-oplog/*".into());
+    let specs: Vec<&str> = specs.iter().map(String::as_str).collect();
+    remote.fetch(&specs, Some(&mut opts), None)?;
+    let bytes = remote.stats().received_bytes() as u64;
     drop(remote);
-    let result = verify_fetched(repo, &git, no_verify);
+    for name in &resolved {
+        if git.find_reference(&format!("refs/relic-fetch/{name}")).is_err() {
+            clear(&git)?;
+            return Err(RemoteError::Rejected(format!("{url} has no refs/{name}")));
+        }
+    }
+    let result = verify_fetched(repo, &git, no_verify).map(|mut f| {
+        f.bytes = bytes;
+        f
+    });
     clear(&git)?;
     result
 }
@@ -666,6 +859,8 @@ fn verify_fetched(repo: &Repo, git: &git2::Repository, no_verify: bool) -> Remot
         blobs: BTreeMap::new(),
         written: BTreeMap::new(),
         new_commits: Vec::new(),
+        shallow_git: shallow_git(git),
+        boundary: Default::default(),
     };
     let mut refs = Vec::new();
     for (name, tip) in tips {
@@ -705,7 +900,19 @@ fn verify_fetched(repo: &Repo, git: &git2::Repository, no_verify: bool) -> Remot
         repo.store().write_bytes(id, &bytes)?;
     }
     write_map(repo, &v.map)?;
-    Ok(Fetched { refs, commits: v.new_commits.len(), objects: ids.len(), oplogs })
+    // The parents left out, beside those left out before that are still not here.
+    let mut shallow = repo.shallow();
+    shallow.extend(v.boundary.iter().copied());
+    shallow.retain(|c| !repo.store().contains(&c.0));
+    repo.set_shallow(&shallow)?;
+    Ok(Fetched {
+        refs,
+        commits: v.new_commits.len(),
+        objects: ids.len(),
+        oplogs,
+        bytes: 0,
+        shallow: v.boundary.into_iter().collect(),
+    })
 }
 
 /// Reads staged objects first, then the local store.
@@ -723,6 +930,9 @@ impl ObjectStore for Overlay<'_> {
     }
     fn contains(&self, id: &ObjectId) -> bool {
         self.staged.contains(id) || self.local.contains(id)
+    }
+    fn is_shallow_boundary(&self, id: &ObjectId) -> bool {
+        !self.staged.contains(id) && self.local.is_shallow_boundary(id)
     }
     fn list(&self) -> StoreResult<Vec<ObjectId>> {
         let mut v = self.staged.list()?;

@@ -55,6 +55,8 @@ pub fn decompress(compressed: &[u8]) -> Result<Vec<u8>, String> {
 pub struct FsStore {
     dir: PathBuf,
     failpoints: crate::txn::Failpoints,
+    /// The commits a partial clone left out ([`ObjectStore::is_shallow_boundary`]).
+    shallow: std::sync::Arc<std::sync::RwLock<std::collections::BTreeSet<ObjectId>>>,
 }
 
 impl FsStore {
@@ -66,7 +68,7 @@ impl FsStore {
             path: dir.clone(),
             source,
         })?;
-        Ok(FsStore { dir, failpoints: crate::txn::Failpoints::none() })
+        Ok(FsStore { dir, failpoints: crate::txn::Failpoints::none(), shallow: Default::default() })
     }
 
     /// Returns the path of the file holding `id`.
@@ -84,9 +86,20 @@ impl FsStore {
     pub fn dir(&self) -> &Path {
         &self.dir
     }
+
+    /// Sets the commits a partial clone left out.
+    pub fn set_shallow(&self, ids: std::collections::BTreeSet<ObjectId>) {
+        if let Ok(mut s) = self.shallow.write() {
+            *s = ids;
+        }
+    }
 }
 
 impl ObjectStore for FsStore {
+    fn is_shallow_boundary(&self, id: &ObjectId) -> bool {
+        !self.contains(id) && self.shallow.read().is_ok_and(|s| s.contains(id))
+    }
+
     fn read_bytes(&self, id: &ObjectId) -> StoreResult<Vec<u8>> {
         let path = self.path_of(id);
         let not_found_or = |source: std::io::Error| {

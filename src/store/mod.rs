@@ -75,6 +75,13 @@ pub trait ObjectStore: Sync {
     /// Lists every stored id in ascending order.
     fn list(&self) -> StoreResult<Vec<ObjectId>>;
 
+    /// Whether `id` is a commit a partial clone left out on purpose (a parent of the oldest
+    /// commits it fetched): history walks end there instead of failing, and fsck does not
+    /// report it missing.
+    fn is_shallow_boundary(&self, _id: &ObjectId) -> bool {
+        false
+    }
+
     /// Reads, verifies and decodes `id`.
     fn read(&self, id: &ObjectId) -> StoreResult<Object> {
         let bytes = self.read_bytes(id)?;

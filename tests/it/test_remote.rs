@@ -250,3 +250,91 @@ fn a_tampered_object_is_refused_by_fetch_and_clone() {
     env.run(&["clone", bare.to_str().expect("p"), "c"]).fails(1, "refused");
     assert!(!env.path().join("c").exists());
 }
+
+/// "fetched origin: C commit(s), M object(s), B bytes received" → (C, M, B).
+fn fetched_counts(stderr: &str) -> (u64, u64, u64) {
+    let line = stderr.lines().find(|l| l.contains("fetched origin:")).unwrap_or_else(|| panic!("{stderr}"));
+    let nums: Vec<u64> = line
+        .split(|c: char| !c.is_ascii_digit())
+        .filter(|t| !t.is_empty())
+        .filter_map(|t| t.parse().ok())
+        .collect();
+    (nums[0], nums[1], nums[2])
+}
+
+#[test]
+fn a_reviewers_partial_clone_of_a_tag_verifies_and_deepens() {
+    let env = TestEnv::new();
+    let a = env.path().join("a");
+    history(&env, &a);
+    env.run_in(&a, &["pose", "seg3", "--rotate", "X:4", "-m", "rotate 3"]).ok();
+    env.run_in(&a, &["tag", "v1"]).ok();
+    // A second team's branch, which a reviewer of v1 does not need.
+    env.run_in(&a, &["branch", "team-b", "HEAD~2"]).ok();
+    env.run_in(&a, &["switch", "team-b"]).ok();
+    env.run_in(&a, &["pose", "seg1", "--rotate", "Y:6", "-m", "team b: rotate 1"]).ok();
+    env.run_in(&a, &["pose", "seg5", "--translate", "1,0,0", "-m", "team b: translate 5"]).ok();
+    env.run_in(&a, &["switch", "main"]).ok();
+    let served = env.path().join("served");
+    std::fs::create_dir(&served).expect("dir");
+    git(&["init", "-q", "--bare", served.join("rib.git").to_str().expect("p")]);
+    let d = daemon(&served);
+    let url = format!("git://127.0.0.1:{}/rib.git", d.port);
+    env.run_in(&a, &["remote", "add", "origin", &url]).ok();
+    env.run_in(&a, &["push", "--tags"]).ok();
+    env.run_in(&a, &["push", "origin", "team-b"]).ok();
+
+    let full = env.run(&["clone", &url, "full"]);
+    full.ok();
+    let (full_commits, full_objects, full_bytes) = fetched_counts(&full.stderr);
+
+    let partial = env.run(&["clone", &url, "review", "--revision", "v1", "--depth", "1"]);
+    partial.ok();
+    assert!(
+        partial.stdout.contains("tags/v1") && partial.stdout.contains("HEAD detached"),
+        "{}",
+        partial.stdout
+    );
+    assert!(partial.stderr.contains("partial history: 1 older commit(s) not fetched"), "{}", partial.stderr);
+    let (commits, objects, bytes) = fetched_counts(&partial.stderr);
+    assert_eq!(commits, 1);
+    assert!(objects < full_objects && commits < full_commits, "{objects} vs {full_objects} objects");
+    assert!(bytes < full_bytes, "{bytes} vs {full_bytes} bytes");
+    let r = env.path().join("review");
+    // The tagged result verifies and exports exactly.
+    env.run_in(&r, &["verify", "--all"]).ok();
+    env.run_in(&r, &["fsck"]).ok();
+    assert_eq!(log(&env, &r).len(), 1);
+    let tip = log(&env, &a)[0]["result"].clone();
+    assert_eq!(log(&env, &r)[0]["id"], log(&env, &a)[0]["id"], "{:#?}", log(&env, &r));
+    assert_eq!(log(&env, &r)[0]["result"], tip);
+    let out = r.join("v1.ply");
+    env.run_in(&r, &["export", "v1", "-o", out.to_str().expect("p")]).ok();
+    let hashed = env.run_in(&r, &["hash", out.to_str().expect("p"), "--json"]);
+    assert_eq!(json(hashed.ok())["hash"], tip);
+
+    // More history later, two commits at a time, then all of it.
+    let deeper = env.run_in(&r, &["fetch", "--deepen", "2"]);
+    deeper.ok();
+    assert_eq!(fetched_counts(&deeper.stderr).0, 2, "{}", deeper.stderr);
+    // The tag's history (the ref fetched) is now 3 deep.
+    let messages: Vec<String> =
+        log(&env, &r).iter().map(|c| c["message"].as_str().expect("m").to_string()).collect();
+    assert!(messages.len() >= 3, "{messages:?}");
+    env.run_in(&r, &["verify", "--all"]).ok();
+    env.run_in(&r, &["fsck"]).ok();
+    env.run_in(&r, &["fetch", "--deepen", "1000"]).ok();
+    assert!(!r.join(".relic/shallow").exists(), "the whole history is here");
+    let all: Vec<Value> = log(&env, &r);
+    let ours: Vec<Value> =
+        json(env.run_in(&a, &["log", "--json", "v1"]).ok()).as_array().expect("log").clone();
+    assert_eq!(
+        all.iter().map(|c| c["id"].clone()).collect::<Vec<_>>(),
+        ours.iter().map(|c| c["id"].clone()).collect::<Vec<_>>()
+    );
+    env.run_in(&r, &["fsck"]).ok();
+
+    // A revision the remote does not have.
+    env.run(&["clone", &url, "nothing", "--revision", "v9"]).fails(1, "has no tag or branch named \"v9\"");
+    assert!(!env.path().join("nothing").exists());
+}

@@ -68,6 +68,9 @@ pub struct FetchArgs {
     /// Give up on a server that does not connect or answer within SECONDS
     #[arg(long, value_name = "SECONDS", default_value_t = 60)]
     pub timeout: u64,
+    /// Fetch N more commits of history than a partial clone holds (N large: all of it)
+    #[arg(long, value_name = "N")]
+    pub deepen: Option<u32>,
 }
 
 /// Arguments of `relic pull`.
@@ -92,6 +95,13 @@ pub struct CloneArgs {
     pub url: String,
     /// Where (default: the URL's last component without .git)
     pub dir: Option<PathBuf>,
+    /// Fetch only this tag or branch (a reviewer's clone of a published revision)
+    #[arg(long, value_name = "TAG")]
+    pub revision: Option<String>,
+    /// Fetch only the newest N commits of history (needs a git server: git://, ssh://,
+    /// https://); `relic fetch --deepen N` brings more later
+    #[arg(long, value_name = "N")]
+    pub depth: Option<u32>,
     /// Check object hashes only, without re-evaluating every commit
     #[arg(long)]
     pub no_verify: bool,
@@ -197,14 +207,16 @@ fn fetch_into(
     repo: &Repo,
     name: &str,
     url: &str,
+    scope: &git::FetchScope,
     no_verify: bool,
 ) -> CliResult<Vec<(String, relic::store::CommitId)>> {
     let bar = crate::cli::progress::Bar::new(env.quiet);
     repo.hooks().failpoints.hit("remote");
-    let f = git::fetch(repo, url, no_verify, &bar).map_err(remote_err)?;
+    let f = git::fetch_scoped(repo, url, scope, no_verify, &bar).map_err(remote_err)?;
     repo.hooks().failpoints.hit("remote");
     let mut changes = Vec::new();
     let mut heads = Vec::new();
+    let mut tags = Vec::new();
     let refused = |e: RefNameError| CliError::check(format!("{url} offers a ref relic refuses: {e}"));
     for (who, _) in &f.oplogs {
         check_component("operation-log", who).map_err(refused)?;
@@ -216,6 +228,7 @@ fn fetch_into(
             full
         } else if let Some(t) = r.strip_prefix("tags/") {
             let local = RefName::tag(t).map_err(refused)?.to_string();
+            tags.push((format!("tags/{t}"), *id));
             if repo.read_ref(&local)?.is_some() {
                 continue;
             }
@@ -239,12 +252,20 @@ fn fetch_into(
         relic::io::atomic_write(&dir.join(format!("{who}.json")), |w| w.write_all(&text))?;
     }
     env.note(format!(
-        "fetched {}: {} commit(s), {} object(s){}",
+        "fetched {}: {} commit(s), {} object(s), {} bytes received{}",
         name,
         f.commits,
         f.objects,
+        f.bytes,
         if no_verify { " (not re-evaluated)" } else { ", every commit re-evaluated" }
     ));
+    if !f.shallow.is_empty() {
+        env.note(format!(
+            "partial history: {} older commit(s) not fetched; `relic fetch --deepen N` brings more",
+            f.shallow.len()
+        ));
+    }
+    heads.extend(tags);
     Ok(heads)
 }
 
@@ -254,7 +275,14 @@ pub fn fetch(env: &Env, args: FetchArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     let name = args.remote.unwrap_or_else(|| "origin".into());
     let url = url_of(&repo, &name)?;
-    for (b, id) in fetch_into(env, &repo, &name, &url, args.no_verify)? {
+    let scope = match args.deepen {
+        Some(n) => git::FetchScope::deepen_here(&repo, &name, n).map_err(remote_err)?,
+        None => git::FetchScope::default(),
+    };
+    for (b, id) in fetch_into(env, &repo, &name, &url, &scope, args.no_verify)? {
+        if b.starts_with("tags/") {
+            continue;
+        }
         out!("{name}/{b} {}", id.0.short(12));
     }
     Ok(ExitCode::SUCCESS)
@@ -268,7 +296,7 @@ pub fn pull(env: &Env, args: PullArgs) -> CliResult<ExitCode> {
     let url = url_of(&repo, &name)?;
     let branch = branch_or_current(&repo, args.branch, "pull")?;
     RefName::remote_branch(&name, &branch).map_err(|e| CliError::usage(e.to_string()))?;
-    fetch_into(env, &repo, &name, &url, args.no_verify)?;
+    fetch_into(env, &repo, &name, &url, &git::FetchScope::default(), args.no_verify)?;
     super::merge::run(
         env,
         super::merge::MergeArgs {
@@ -308,7 +336,30 @@ pub fn clone(env: &Env, args: CloneArgs) -> CliResult<ExitCode> {
         let mut r = BTreeMap::new();
         r.insert("origin".to_string(), url.clone());
         repo.set_remotes(&r, &env.context()?)?;
-        let heads = fetch_into(env, &repo, "origin", &url, args.no_verify)?;
+        let scope = git::FetchScope {
+            only: args.revision.iter().cloned().collect(),
+            depth: args.depth,
+            deepen: None,
+        };
+        let fetched = fetch_into(env, &repo, "origin", &url, &scope, args.no_verify)?;
+        let (tags, heads): (Vec<_>, Vec<_>) = fetched.into_iter().partition(|(r, _)| r.starts_with("tags/"));
+        if heads.is_empty() {
+            // A tag alone: HEAD detached at it, as a reviewer reads a published revision.
+            let (tag, id) = tags
+                .first()
+                .cloned()
+                .ok_or_else(|| CliError::usage(format!("{url} holds no relic branch")))?;
+            repo.transact(
+                &[RefChange {
+                    name: "HEAD".into(),
+                    expected: Some(RefTarget::Symbolic("refs/heads/main".into())),
+                    new: Some(RefTarget::Commit(id)),
+                }],
+                &env.context()?,
+            )?;
+            out!("cloned {url} into {} ({tag} at {}, HEAD detached)", dir.display(), id.0.short(12));
+            return Ok(());
+        }
         let (branch, id) = heads
             .iter()
             .find(|(b, _)| b == "main")
