@@ -149,6 +149,10 @@ impl RepoStore {
 }
 
 impl ObjectStore for RepoStore {
+    fn is_shallow_boundary(&self, id: &ObjectId) -> bool {
+        !self.contains(id) && self.disk.is_shallow_boundary(id)
+    }
+
     fn read_bytes(&self, id: &ObjectId) -> StoreResult<Vec<u8>> {
         let staged = self.stage.lock().objects.get(id).cloned();
         match staged {
