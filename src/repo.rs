@@ -328,9 +328,12 @@ impl Repo {
                     view.refs.insert(HEAD.into(), Err(e.to_string()));
                 }
             }
-            for f in
-                [crate::txn::StateFile::Merge, crate::txn::StateFile::Bisect, crate::txn::StateFile::Remotes]
-            {
+            for f in [
+                crate::txn::StateFile::Merge,
+                crate::txn::StateFile::Bisect,
+                crate::txn::StateFile::Remotes,
+                crate::txn::StateFile::Shallow,
+            ] {
                 let bytes = read_optional(&self.dot.join(f.file_name()))?;
                 view.files.insert(f.file_name(), bytes.map(|b| String::from_utf8_lossy(&b).into_owned()));
             }
@@ -1243,25 +1246,24 @@ impl Repo {
         read_shallow(&self.dot).into_iter().filter(|c| !self.store.contains(&c.0)).collect()
     }
 
-    /// Records the commits a partial clone left out (crash-safe; none removes the file).
-    pub fn set_shallow(&self, ids: &std::collections::BTreeSet<CommitId>) -> RepoResult<()> {
-        let path = self.dot.join(SHALLOW);
-        if ids.is_empty() {
-            match std::fs::remove_file(&path) {
-                Ok(()) => {}
-                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-                Err(e) => return Err(io_err("remove", &path)(e)),
-            }
-        } else {
-            crate::io::atomic_write(&path, |w| {
-                for c in ids {
-                    writeln!(w, "{c}")?;
-                }
-                Ok(())
-            })
-            .map_err(io_err("write", &path))?;
+    /// Moves refs and records the commits a partial clone left out in one transaction: the
+    /// fetched objects reach the disk first, then refs and `.relic/shallow` together.
+    pub fn land_fetch(
+        &self,
+        changes: &[RefChange],
+        shallow: &std::collections::BTreeSet<CommitId>,
+        ctx: &CommandContext,
+    ) -> RepoResult<Option<crate::store::OpEntryId>> {
+        let mut tx = self.begin(ctx)?;
+        for c in changes {
+            tx.update_ref(&c.name, c.expected.clone(), c.new.clone())?;
         }
-        self.store.disk().set_shallow(ids.iter().map(|c| c.0).collect());
-        Ok(())
+        if *shallow != read_shallow(&self.dot) {
+            let text: String = shallow.iter().map(|c| format!("{c}\n")).collect();
+            tx.set_file(crate::txn::StateFile::Shallow, (!shallow.is_empty()).then_some(text));
+        }
+        let op = tx.commit()?;
+        self.store.disk().set_shallow(shallow.iter().map(|c| c.0).collect());
+        Ok(op)
     }
 }

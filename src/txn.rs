@@ -320,6 +320,8 @@ pub enum StateFile {
     Bisect,
     /// `remotes.json`: remote names and URLs.
     Remotes,
+    /// `shallow`: the commits a partial clone left out.
+    Shallow,
 }
 
 impl StateFile {
@@ -329,6 +331,7 @@ impl StateFile {
             StateFile::Merge => "MERGE",
             StateFile::Bisect => "BISECT",
             StateFile::Remotes => "remotes.json",
+            StateFile::Shallow => crate::repo::SHALLOW,
         }
     }
 }
@@ -647,6 +650,8 @@ impl<'r> Transaction<'r> {
             })
             .collect();
         if updates.is_empty() && self.files.is_empty() {
+            // No ref moves, but what the command staged (a deeper history) is kept.
+            self.repo.store().flush()?;
             return Ok(None);
         }
         let op = if updates.is_empty() {

@@ -376,6 +376,9 @@ pub struct Fetched {
     pub bytes: u64,
     /// The commits left out (parents of the oldest commits fetched), when the fetch was partial.
     pub shallow: Vec<CommitId>,
+    /// Every commit the repository lacks on purpose after this fetch: what
+    /// [`Repo::land_fetch`] records with the refs.
+    pub shallow_after: std::collections::BTreeSet<CommitId>,
 }
 
 /// What a fetch asks for: everything (the default), or one branch or tag, and how deep.
@@ -912,7 +915,6 @@ fn verify_fetched(repo: &Repo, git: &git2::Repository, no_verify: bool) -> Remot
     let mut shallow = repo.shallow();
     shallow.extend(v.boundary.iter().copied());
     shallow.retain(|c| !repo.store().contains(&c.0));
-    repo.set_shallow(&shallow)?;
     Ok(Fetched {
         refs,
         commits: v.new_commits.len(),
@@ -920,6 +922,7 @@ fn verify_fetched(repo: &Repo, git: &git2::Repository, no_verify: bool) -> Remot
         oplogs,
         bytes: 0,
         shallow: v.boundary.into_iter().collect(),
+        shallow_after: shallow,
     })
 }
 

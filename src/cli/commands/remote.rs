@@ -237,9 +237,7 @@ fn fetch_into(
             changes.push(RefChange { name: full, expected: old, new: Some(RefTarget::Commit(*id)) });
         }
     }
-    if !changes.is_empty() {
-        repo.transact(&changes, &env.context()?)?;
-    }
+    repo.land_fetch(&changes, &f.shallow_after, &env.context()?)?;
     // The remote's operation logs, checked, kept readable beside the repository.
     for (who, entries) in &f.oplogs {
         let dir = repo.dot_dir().join("remote-oplogs").join(name);
