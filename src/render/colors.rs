@@ -194,6 +194,21 @@ pub fn format_mm(x: f64) -> String {
     format!("{x:.digits$} mm")
 }
 
+/// The distance heatmap: each vertex by its distance (`distances`, mm), blue at 0 to red at the
+/// largest one, and its legend titled `title`.
+pub fn distance_map(distances: &[f64], title: String) -> (Vec<Rgb>, Legend) {
+    let scale = distances.iter().copied().fold(0.0f64, f64::max);
+    let colors = distances.iter().map(|&d| heat_color(d, scale)).collect();
+    let legend = Legend {
+        title,
+        body: LegendBody::Ramp {
+            samples: ramp(heat_color(0.0, 1.0), heat_color(1.0, 1.0)),
+            labels: vec![(0.0, "0 mm".into()), (1.0, format_mm(scale))],
+        },
+    };
+    (colors, legend)
+}
+
 /// Evaluates commit `id` and colours its result by `spec` (none: the plain result).
 ///
 /// A map that does not apply — tension or weights on a result with new topology, weights without
@@ -220,15 +235,8 @@ pub fn colored(repo: &Repo, id: &CommitId, spec: Option<&ColorSpec>) -> Result<C
             let a = crate::ops::evaluate(repo.store(), &other_state)?;
             let mesh = crate::ops::evaluate(repo.store(), &state)?;
             let (_, _, to_a) = crate::history::diff::surface_distances(&a, &mesh);
-            let scale = to_a.iter().copied().fold(0.0f64, f64::max);
-            let colors = to_a.iter().map(|&d| heat_color(d, scale)).collect();
-            let legend = Legend {
-                title: format!("distance to {} ({})", other.0.short(12), rev),
-                body: LegendBody::Ramp {
-                    samples: ramp(heat_color(0.0, 1.0), heat_color(1.0, 1.0)),
-                    labels: vec![(0.0, "0 mm".into()), (1.0, format_mm(scale))],
-                },
-            };
+            let (colors, legend) =
+                distance_map(&to_a, format!("distance to {} ({})", other.0.short(12), rev));
             Ok(Colored { mesh, colors: Some(colors), legend: Some(legend), axes, notes: Vec::new() })
         }
         ColorSpec::Provenance => {

@@ -118,8 +118,8 @@ fn step_article(out: &mut String, s: &Step, pictures: &[Picture]) {
         let _ = write!(out, "<dt>parents</dt><dd>{}</dd>", p.join(" "));
     }
     let _ = write!(out, "<dt>result hash</dt><dd><code class=\"result\">{}</code></dd></dl>", s.result);
-    let before = picture(pictures, &format!("pictures/step-{:02}-before.png", s.index));
-    let after = picture(pictures, &format!("pictures/step-{:02}.png", s.index));
+    let before = picture(pictures, &super::step_picture_file(s.index, "before"));
+    let after = picture(pictures, &super::step_picture_file(s.index, "after"));
     if before.is_some() || after.is_some() {
         out.push_str("<div class=\"figures\">");
         for p in [before, after].into_iter().flatten() {
@@ -210,10 +210,12 @@ pub struct Animation<'a> {
     pub glb: &'a [u8],
     /// Seconds per step (commit k at t = k · S).
     pub seconds_per_step: f64,
+    /// What the reader should know about it (e.g. that it is a reduced preview).
+    pub note: Option<String>,
 }
 
-/// Writes the page.
-pub fn page(h: &History, pictures: &[Picture], animation: Option<Animation<'_>>) -> String {
+/// Writes the page. `animation` is the retroanimation to play, or why there is none.
+pub fn page(h: &History, pictures: &[Picture], animation: Result<Animation<'_>, String>) -> String {
     let mut out = String::new();
     let last = h.steps.last();
     let title = format!("Restoration of {}", h.specimen);
@@ -245,9 +247,7 @@ pub fn page(h: &History, pictures: &[Picture], animation: Option<Animation<'_>>)
     out.push_str(
         "<pre id=\"relic-errors\" hidden></pre></header>\n<nav><a href=\"#specimen\">specimen</a> · ",
     );
-    if animation.is_some() {
-        out.push_str("<a href=\"#retroanimation\">retroanimation</a> · ");
-    }
+    out.push_str("<a href=\"#retroanimation\">retroanimation</a> · ");
     out.push_str("<a href=\"#steps\">steps</a> · ");
     if !h.comparisons.is_empty() {
         out.push_str("<a href=\"#compare\">comparison</a> · ");
@@ -287,10 +287,8 @@ pub fn page(h: &History, pictures: &[Picture], animation: Option<Animation<'_>>)
             let _ = write!(out, "<p>Tension of the restored mesh: {}.</p>", esc(&tension_line(t)));
         }
     }
-    let maps: Vec<&Picture> = ["pictures/tension.png", "pictures/provenance.png"]
-        .iter()
-        .filter_map(|f| picture(pictures, f))
-        .collect();
+    let maps: Vec<&Picture> =
+        ["img/tension.png", "img/provenance.png"].iter().filter_map(|f| picture(pictures, f)).collect();
     if !maps.is_empty() {
         out.push_str("<div class=\"figures\">");
         for p in maps {
@@ -300,16 +298,30 @@ pub fn page(h: &History, pictures: &[Picture], animation: Option<Animation<'_>>)
     }
     out.push_str("</section>\n");
 
-    if let Some(a) = &animation {
-        out.push_str(
-            "<section id=\"retroanimation\"><h2>Retroanimation</h2><p>From the delineated fossil to the restoration, \
-             one step per second of the animation (drag to turn, scroll to zoom). The same motion is in \
-             <code>relic animate</code>'s glTF file.</p><div class=\"viewer\"><canvas id=\"relic-viewer\"></canvas></div>\
-             <p class=\"controls\"><button id=\"relic-play\" type=\"button\">pause</button> \
-             <input id=\"relic-time\" type=\"range\" min=\"0\" value=\"0\"> <span id=\"relic-step\"></span></p></section>\n",
-        );
-        let _ = a;
+    out.push_str("<section id=\"retroanimation\"><h2>Retroanimation</h2>");
+    match &animation {
+        Ok(a) => {
+            let _ = write!(
+                out,
+                "<p>From the delineated fossil to the restoration, one step every {} s of the animation (drag to \
+                 turn, scroll to zoom; the slider moves through the steps). The same motion is in \
+                 <code>relic animate</code>'s glTF file.</p>",
+                a.seconds_per_step
+            );
+            if let Some(n) = &a.note {
+                let _ = write!(out, "<p class=\"note\">{}</p>", esc(n));
+            }
+            out.push_str(
+                "<div class=\"viewer\"><canvas id=\"relic-viewer\"></canvas></div>\
+                 <p class=\"controls\"><button id=\"relic-play\" type=\"button\">pause</button> \
+                 <input id=\"relic-time\" type=\"range\" min=\"0\" value=\"0\"> <span id=\"relic-step\"></span></p>",
+            );
+        }
+        Err(why) => {
+            let _ = write!(out, "<p class=\"note\">No retroanimation: {}</p>", esc(why));
+        }
     }
+    out.push_str("</section>\n");
 
     // The steps.
     out.push_str(
@@ -340,7 +352,7 @@ pub fn page(h: &History, pictures: &[Picture], animation: Option<Animation<'_>>)
     if !h.comparisons.is_empty() {
         out.push_str("<section id=\"compare\"><h2>Comparison</h2><p>Other lines of restoration against this one \
                       (what <code>relic diff</code> reports; heatmaps colour the other result by its distance to this \
-                      one, blue 0 to red at the Hausdorff distance).</p>");
+                      one, blue 0 to red at the largest distance).</p>");
         for c in &h.comparisons {
             comparison(&mut out, c, pictures);
         }
@@ -367,7 +379,7 @@ pub fn page(h: &History, pictures: &[Picture], animation: Option<Animation<'_>>)
     out.push_str("</tbody></table></section>\n");
     let _ = writeln!(out, "<footer>relic {} · commit {}</footer>", esc(&h.relic_version), h.head);
 
-    if let Some(a) = animation {
+    if let Ok(a) = animation {
         let names: Vec<String> =
             h.steps.iter().map(|s| s.message.lines().next().unwrap_or("").to_string()).collect();
         let names = serde_json::to_string(&names).unwrap_or_else(|_| "[]".into());

@@ -74,8 +74,8 @@ pub fn page(h: &History, pictures: &[Picture]) -> String {
             let _ = writeln!(out, "Tension of the restored mesh: {}.\n", tension_line(t));
         }
     }
-    image(&mut out, pictures, "pictures/tension.png");
-    image(&mut out, pictures, "pictures/provenance.png");
+    image(&mut out, pictures, "img/tension.png");
+    image(&mut out, pictures, "img/provenance.png");
 
     out.push_str(
         "## Steps\n\n| # | step | kind | author | time | commit | result |\n|---|---|---|---|---|---|---|\n",
@@ -134,8 +134,8 @@ pub fn page(h: &History, pictures: &[Picture]) -> String {
             let _ = writeln!(out, "- parents: {}", p.join(" "));
         }
         let _ = writeln!(out, "- result hash: `{}`\n", s.result);
-        image(&mut out, pictures, &format!("pictures/step-{:02}-before.png", s.index));
-        image(&mut out, pictures, &format!("pictures/step-{:02}.png", s.index));
+        image(&mut out, pictures, &super::step_picture_file(s.index, "before"));
+        image(&mut out, pictures, &super::step_picture_file(s.index, "after"));
     }
 
     if !h.comparisons.is_empty() {

@@ -22,6 +22,7 @@ use crate::mesh::ResultHash;
 use crate::mesh::tension::TensionStats;
 use crate::ops::Operation;
 use crate::ops::recon::Provenance as VertexProvenance;
+use crate::render::{ColorSpec, RenderOptions, RenderRequest, View};
 use crate::repo::{Repo, RepoError};
 use crate::store::{CommitId, StateId, StoreError};
 
@@ -148,7 +149,7 @@ pub struct History {
 /// A picture the report shows.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Picture {
-    /// Its file name (`pictures/step-03.png`).
+    /// Its file name (`img/step-03-after.png`).
     pub file: String,
     /// What it shows.
     pub caption: String,
@@ -195,8 +196,40 @@ fn activities(op: &Operation, measurements: &[Measurement]) -> Vec<&'static str>
     }
 }
 
+/// The size of the report's pictures (width, height in pixels).
+pub const PICTURE_SIZE: (u32, u32) = (480, 360);
+
+/// The render options of a report picture: the iso view in the state's anatomical frame (or
+/// the armature's), [`PICTURE_SIZE`].
+fn picture_options(axes: Option<crate::store::Axes>, caption: String) -> RenderOptions {
+    RenderOptions {
+        width: PICTURE_SIZE.0,
+        height: PICTURE_SIZE.1,
+        view: View::Iso,
+        axes,
+        caption: Some(caption),
+        ..Default::default()
+    }
+}
+
+fn png_picture(file: String, caption: String, img: &crate::render::Image) -> Picture {
+    Picture { file, caption, png: crate::render::encode_png(img) }
+}
+
 /// Gathers the report's data for `rev` and the `compare` revisions.
 pub fn collect(repo: &Repo, rev: &str, compare: &[String]) -> ReportResult<History> {
+    Ok(gather(repo, rev, compare, false)?.0)
+}
+
+/// Gathers the report's data and, when `pictures` is set, renders its pictures: before and
+/// after each step that changes the result (one framing for the pair), the final tension and
+/// provenance maps, and a distance heatmap per comparison.
+fn gather(
+    repo: &Repo,
+    rev: &str,
+    compare: &[String],
+    pictures: bool,
+) -> ReportResult<(History, Vec<Picture>)> {
     let head = repo.resolve(rev)?;
     let mut others = Vec::new();
     for name in compare {
@@ -211,9 +244,12 @@ pub fn collect(repo: &Repo, rev: &str, compare: &[String]) -> ReportResult<Histo
     chain.reverse();
     let mut steps: Vec<Step> = Vec::with_capacity(chain.len());
     let mut parent_arm: Option<crate::ops::retro::Armature> = None;
+    let mut pics: Vec<Picture> = Vec::new();
+    let mut previous: Option<crate::mesh::Mesh> = None;
     for (index, (id, c)) in chain.iter().enumerate() {
         let state = crate::store::read_state(store, &c.state)?;
         let (mesh, prov, base) = crate::ops::evaluate_with_provenance(store, &state)?;
+        let changes_result = index == 0 || steps.last().is_some_and(|p| p.result != c.result);
         let arm = crate::ops::retro::armature(store, &state)?;
         let mut measurements = Vec::new();
         if let Some(a) = &arm {
@@ -250,13 +286,42 @@ pub fn collect(repo: &Repo, rev: &str, compare: &[String]) -> ReportResult<Histo
             },
             reconstructed_share: if area > 0.0 { recon_area / area } else { 0.0 },
             result: c.result,
-            changes_result: index == 0 || steps.last().is_some_and(|p| p.result != c.result),
+            changes_result,
             vertices: mesh.vertex_count() as u64,
             triangles: mesh.triangle_count() as u64,
             area,
             activities,
         });
         parent_arm = arm;
+        if pictures && changes_result {
+            let first = c.message.lines().next().unwrap_or("");
+            let opts = picture_options(state.axes, String::new());
+            let meshes: Vec<&crate::mesh::Mesh> = previous.iter().chain([&mesh]).collect();
+            let framing = crate::render::fit_all(&meshes, &opts, &[]);
+            let shot = |m: &crate::mesh::Mesh, when: &str| {
+                let o = RenderOptions {
+                    caption: Some(format!("step {index} {when} - {}", id.0.short(12))),
+                    framing: Some(framing),
+                    ..opts.clone()
+                };
+                crate::render::render(m, None, &o)
+            };
+            if let Some(p) = &previous {
+                pics.push(png_picture(
+                    step_picture_file(index, "before"),
+                    format!("Step {index} before: {first}"),
+                    &shot(p, "before"),
+                ));
+            }
+            pics.push(png_picture(
+                step_picture_file(index, "after"),
+                format!("Step {index} after: {first}"),
+                &shot(&mesh, "after"),
+            ));
+        }
+        if pictures {
+            previous = Some(mesh);
+        }
     }
     let (specimen, source) = match chain.first().map(|(_, c)| &c.op) {
         Some(Operation::Delineation(d)) => (
@@ -265,11 +330,52 @@ pub fn collect(repo: &Repo, rev: &str, compare: &[String]) -> ReportResult<Histo
         ),
         _ => ("specimen".to_string(), (String::new(), String::new(), 0)),
     };
+    drop(previous);
+    if pictures {
+        let maps = [
+            (ColorSpec::Tension, "img/tension.png", "Tension map of the restored mesh"),
+            (ColorSpec::Provenance, "img/provenance.png", "Provenance of the restored mesh"),
+        ];
+        for (spec, file, caption) in maps {
+            let req = RenderRequest {
+                view: View::Iso,
+                color: Some(spec),
+                width: PICTURE_SIZE.0,
+                height: PICTURE_SIZE.1,
+                turntable: None,
+            };
+            let p = crate::render::render_commit(repo, &head, &req).map_err(|e| match e {
+                crate::render::colors::ColorError::Repo(r) => ReportError::Repo(r),
+                crate::render::colors::ColorError::Store(s) => ReportError::Store(s),
+                other => ReportError::Encode(file.into(), other.to_string()),
+            })?;
+            if let Some(img) = p.images.first() {
+                pics.push(png_picture(file.into(), caption.into(), img));
+            }
+        }
+    }
     let mut comparisons = Vec::new();
     for (name, id) in others {
-        comparisons.push(Comparison { name, diff: compare_with(repo, head, id)?.0 });
+        let (diff, mb, b_to_a) = compare_with(repo, head, id)?;
+        if pictures {
+            let axes = crate::store::read_state(store, &repo.commit(&id)?.state)?.axes;
+            let (colors, legend) = crate::render::colors::distance_map(
+                &b_to_a,
+                format!("distance to {} ({})", head.0.short(12), rev),
+            );
+            let o = RenderOptions {
+                legend: Some(legend),
+                ..picture_options(axes, format!("{name} - {} - iso view", id.0.short(12)))
+            };
+            pics.push(png_picture(
+                heatmap_file(&name),
+                format!("{name} coloured by its distance to this restoration"),
+                &crate::render::render(&mb, Some(&colors), &o),
+            ));
+        }
+        comparisons.push(Comparison { name, diff });
     }
-    Ok(History {
+    let history = History {
         specimen,
         source,
         rev: rev.to_string(),
@@ -277,7 +383,8 @@ pub fn collect(repo: &Repo, rev: &str, compare: &[String]) -> ReportResult<Histo
         steps,
         comparisons,
         relic_version: crate::VERSION.to_string(),
-    })
+    };
+    Ok((history, pics))
 }
 
 /// The total surface area and its reconstructed part (see [`Step::reconstructed_share`]).
@@ -335,13 +442,23 @@ fn compare_with(repo: &Repo, a: CommitId, b: CommitId) -> ReportResult<(Diff, cr
 
 /// Builds the report of `rev` in memory: the files to write into the output folder.
 pub fn build(repo: &Repo, rev: &str, opts: &ReportOptions) -> ReportResult<Vec<OutputFile>> {
-    let history = collect(repo, rev, &opts.compare)?;
-    let pictures: Vec<Picture> = Vec::new();
+    let (history, pictures) = gather(repo, rev, &opts.compare, true)?;
     Ok(match opts.format {
         ReportFormat::Html => {
+            let opts = crate::animate::AnimateOptions::default();
+            let glb = match crate::animate::build_glb(repo.store(), history.head, &opts) {
+                Ok(glb) => Ok(glb),
+                Err(crate::animate::AnimateError::Store(e)) => return Err(e.into()),
+                Err(e) => Err(e.to_string()),
+            };
+            let animation = glb.as_ref().map(|g| html::Animation {
+                glb: g,
+                seconds_per_step: f64::from(opts.seconds_per_step),
+                note: None,
+            });
             vec![OutputFile {
                 path: "index.html".into(),
-                bytes: html::page(&history, &pictures, None).into_bytes(),
+                bytes: html::page(&history, &pictures, animation.map_err(Clone::clone)).into_bytes(),
             }]
         }
         ReportFormat::Markdown => {
@@ -436,7 +553,12 @@ fn heatmap_file(name: &str) -> String {
         .chars()
         .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '.' { c } else { '_' })
         .collect();
-    format!("pictures/compare-{safe}.png")
+    format!("img/compare-{safe}.png")
+}
+
+/// The file of a step's picture: `img/step-03-before.png`, `img/step-03-after.png`.
+fn step_picture_file(index: usize, when: &str) -> String {
+    format!("img/step-{index:02}-{when}.png")
 }
 
 /// The file of a distinct result mesh in the RO-Crate.

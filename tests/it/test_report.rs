@@ -115,10 +115,62 @@ fn html_report_lists_every_step_with_its_hashes_and_is_deterministic() {
             && html.contains(&format!("{h:.4}").trim_end_matches('0').to_string())
     );
     assert!(html.contains("relic verify --all") && html.contains("relic clone"));
-    // No network at view time: nothing is fetched from anywhere.
-    for needle in ["src=\"http", "href=\"http", "import(", "fetch("] {
-        assert!(!html.contains(needle), "the page refers to the network: {needle}");
+    // Pictures, inlined as PNG data: before and after every step that changes the result (the
+    // delineation has only its "after"), the final tension and provenance maps, the heatmap.
+    let changing: Vec<usize> = {
+        let mut last = "";
+        let mut out = Vec::new();
+        for (k, s) in log.iter().enumerate() {
+            let r = s["result"].as_str().expect("result");
+            if k == 0 || r != last {
+                out.push(k);
+            }
+            last = r;
+        }
+        out
+    };
+    assert!(changing.len() >= 4 && changing.len() < log.len(), "{changing:?}");
+    let images = html.matches("src=\"data:image/png;base64,iVBORw0KGgo").count();
+    assert_eq!(images, 2 * changing.len() - 1 + 2 + 1, "pictures in the page");
+    for k in 0..log.len() {
+        let article = html.find(&format!("id=\"step-{k}\"")).expect("article");
+        let end = html[article..].find("</article>").expect("end") + article;
+        let body = &html[article..end];
+        let pictures = body.matches("<img ").count();
+        let want = if k == 0 {
+            1
+        } else if changing.contains(&k) {
+            2
+        } else {
+            0
+        };
+        assert_eq!(pictures, want, "step {k}");
+        if want == 2 {
+            assert!(body.contains(&format!("Step {k} before")) && body.contains(&format!("Step {k} after")));
+        }
     }
+    assert!(
+        html.contains("alt=\"Tension map of the restored mesh\"") && html.contains("alt=\"Provenance of")
+    );
+    let compare = html.find("id=\"compare\"").expect("compare");
+    assert!(html[compare..].contains("alt=\"team-b coloured by its distance"));
+    // The retroanimation: the .glb inline, with the bundled three.js.
+    assert!(html.contains("glb: \"Z2xURg"), "no inline .glb (base64 of \"glTF\")");
+    assert!(html.contains("three.js 0.187.0") && html.contains("id=\"relic-viewer\""));
+    // No network at view time: the markup names nothing elsewhere (the bundled three.js has a
+    // loader that could fetch; the Chromium test runs the page with the network off).
+    let mut markup = String::new();
+    let mut rest = html.as_str();
+    while let Some(i) = rest.find("<script>") {
+        markup.push_str(&rest[..i]);
+        rest = &rest[i..];
+        rest = &rest[rest.find("</script>").expect("script end")..];
+    }
+    markup.push_str(rest);
+    for needle in ["src=\"http", "href=\"http", "src=\"//", "href=\"//", "url(http", "<link", "<iframe"] {
+        assert!(!markup.contains(needle), "the page refers to the network: {needle}");
+    }
+    assert!(!markup.contains("<script src"));
     // The same history and options give the same bytes.
     env.run(&["report", "-o", "again", "--compare", "team-b"]).ok();
     assert_eq!(html, read(&env.path().join("again/index.html")));
@@ -135,12 +187,26 @@ fn markdown_report_has_the_steps_and_its_pictures_beside_it() {
         assert!(md.contains(s["result"].as_str().expect("result")));
     }
     assert!(md.contains("## How to verify") && md.contains("relic verify --all"));
-    // Every picture the page names is a PNG file beside it.
+    // Every picture the page names is a PNG file beside it, and every PNG there is named.
+    let mut named = Vec::new();
     for line in md.lines().filter(|l| l.starts_with("![")) {
         let file = &line[line.find("](").expect("link") + 2..line.len() - 1];
         let bytes = std::fs::read(env.path().join("md").join(file)).expect("picture file");
         assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{file}");
+        named.push(file.to_string());
     }
+    assert!(named.contains(&"img/step-00-after.png".to_string()), "{named:?}");
+    assert!(
+        named.contains(&"img/tension.png".to_string()) && named.contains(&"img/provenance.png".to_string())
+    );
+    assert!(named.iter().any(|f| f.ends_with("-before.png")));
+    let mut files: Vec<String> = std::fs::read_dir(env.path().join("md/img"))
+        .expect("img")
+        .map(|e| format!("img/{}", e.expect("entry").file_name().to_string_lossy()))
+        .collect();
+    files.sort();
+    named.sort();
+    assert_eq!(files, named);
 }
 
 #[test]
@@ -182,6 +248,19 @@ fn ro_crate_parses_with_rocrate_and_prov() {
         assert_eq!(file["identifier"], s["result"]);
         let hash = env.run(&["hash", &dir.join(&mesh).display().to_string()]);
         assert!(hash.ok().starts_with(s["result"].as_str().expect("result")));
+    }
+    // The pictures are data entities of the root and files of the crate.
+    let root = graph.iter().find(|e| e["@id"] == "./").expect("root");
+    let parts: Vec<&str> =
+        root["hasPart"].as_array().expect("parts").iter().map(|p| p["@id"].as_str().expect("id")).collect();
+    let pngs: Vec<&Value> = graph.iter().filter(|e| e["encodingFormat"] == "image/png").collect();
+    assert!(pngs.len() >= 5, "{} pictures", pngs.len());
+    for p in &pngs {
+        let file = p["@id"].as_str().expect("id");
+        assert!(parts.contains(&file), "{file} is not part of the crate");
+        let bytes = std::fs::read(dir.join(file)).expect("picture");
+        assert_eq!(p["contentSize"], bytes.len().to_string());
+        assert_eq!(&bytes[..4], b"\x89PNG");
     }
     let relic = graph.iter().find(|e| e["@id"] == "#relic").expect("relic");
     assert_eq!(relic["@type"], "SoftwareApplication");
@@ -235,7 +314,7 @@ fn chromium_open(browser: &Path, page: &Path, profile: &Path, png: &Path, ms: u3
             "--disable-extensions",
             // No network: every host resolves nowhere.
             "--host-resolver-rules=MAP * ~NOTFOUND",
-            "--window-size=1200,1000",
+            "--window-size=1200,2400",
         ])
         .arg(format!("--user-data-dir={}", profile.display()))
         .arg(format!("--virtual-time-budget={ms}"))
@@ -262,9 +341,59 @@ fn html_report_loads_in_chromium_without_errors() {
     restored(&env);
     env.run(&["report", "-o", "report"]).ok();
     let page = env.path().join("report/index.html");
-    let dom = chromium_open(&browser, &page, &env.path().join("profile"), &env.path().join("shot.png"), 4000);
+    let shot = env.path().join("shot.png");
+    let dom = chromium_open(&browser, &page, &env.path().join("profile"), &shot, 6000);
     assert!(dom.contains("data-errors=\"0\""), "the page recorded errors:\n{}", &dom[..dom.len().min(3000)]);
+    assert!(dom.contains("data-viewer=\"drawn\""), "the viewer did not draw: {}", viewer_state(&dom));
     for s in steps(&env) {
+        assert!(dom.contains(s["id"].as_str().expect("id")), "the page lacks a step's commit");
         assert!(dom.contains(s["result"].as_str().expect("result")), "the page lacks a step's result hash");
     }
+    // The WebGL canvas draws the bone: within the region of the viewer's background colour,
+    // many pixels are something else.
+    let (w, h, px) = decode_png(&shot);
+    let bg = [0xf4, 0xf1, 0xea];
+    let near =
+        |p: [u8; 3], q: [u8; 3], tol: i32| (0..3).all(|i| (i32::from(p[i]) - i32::from(q[i])).abs() <= tol);
+    let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
+    for y in 0..h {
+        for x in 0..w {
+            if near(px[y * w + x], bg, 3) {
+                (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+            }
+        }
+    }
+    assert!(x1 > x0 + 200 && y1 > y0 + 200, "no viewer region in the screenshot ({x0},{y0})..({x1},{y1})");
+    let region = (x1 - x0 + 1) * (y1 - y0 + 1);
+    let drawn = (y0..=y1)
+        .flat_map(|y| (x0..=x1).map(move |x| (x, y)))
+        .filter(|&(x, y)| !near(px[y * w + x], bg, 24))
+        .count();
+    assert!(
+        drawn * 100 > region,
+        "the canvas is blank: {drawn} of {region} pixels differ from its background"
+    );
+}
+
+fn viewer_state(dom: &str) -> &str {
+    dom.find("data-viewer=\"").map_or("(no data-viewer)", |i| &dom[i..dom.len().min(i + 300)])
+}
+
+/// Decodes an RGB or RGBA PNG: width, height and RGB pixels, row-major.
+fn decode_png(path: &Path) -> (usize, usize, Vec<[u8; 3]>) {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut dec = png::Decoder::new(std::io::BufReader::new(file));
+    dec.set_transformations(png::Transformations::EXPAND);
+    let mut reader = dec.read_info().expect("png header");
+    let mut buf = vec![0; reader.output_buffer_size().expect("size")];
+    let info = reader.next_frame(&mut buf).expect("png data");
+    let channels = info.color_type.samples();
+    assert!(
+        info.bit_depth == png::BitDepth::Eight && channels >= 3,
+        "{:?} {:?}",
+        info.color_type,
+        info.bit_depth
+    );
+    let px = buf[..info.buffer_size()].chunks(channels).map(|c| [c[0], c[1], c[2]]).collect();
+    (info.width as usize, info.height as usize, px)
 }
