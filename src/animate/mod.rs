@@ -38,7 +38,7 @@ pub mod glb;
 
 use crate::history::walk;
 use crate::mesh::Mesh;
-use crate::ops::colors::{self, ColorError, ColorMode};
+use crate::render::colors::{self, ColorError, ColorSpec};
 use crate::rig::math::M4;
 use crate::rig::weights::VertexWeights;
 use crate::store::{self, CommitId, ObjectStore, State, StoreError};
@@ -54,13 +54,14 @@ pub struct AnimateOptions {
     pub from: Option<CommitId>,
     /// Seconds between keyframes.
     pub seconds_per_step: f32,
-    /// Vertex colours of the final result.
-    pub color: ColorMode,
+    /// Vertex colours of the final result (a map of the result alone: tension, provenance or
+    /// weights), or none.
+    pub color: Option<ColorSpec>,
 }
 
 impl Default for AnimateOptions {
     fn default() -> Self {
-        AnimateOptions { from: None, seconds_per_step: 1.0, color: ColorMode::Provenance }
+        AnimateOptions { from: None, seconds_per_step: 1.0, color: Some(ColorSpec::Provenance) }
     }
 }
 
@@ -655,7 +656,10 @@ pub fn build(
 
     // The final result, its colours and its rig.
     let traced = crate::ops::evaluate_traced(store, last)?;
-    let colors = colors::vertex_colors(store, last, &opts.color, &traced)?.map(|c| c.colors);
+    let colors = match &opts.color {
+        Some(spec) => Some(colors::result_colors(store, last, &traced, spec)?.colors),
+        None => None,
+    };
     let (fin, base) = (traced.result, traced.base);
     let nf = fin.vertex_count();
     let skin_rig = match (last.rig, last.weights, last.pose) {

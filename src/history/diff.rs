@@ -203,3 +203,58 @@ pub fn surface_distances(a: &Mesh, b: &Mesh) -> (f64, f64, Vec<f64>) {
     let m = (mean(ba, b.vertex_count()) + mean(a_to_b, a.vertex_count())) / 2.0;
     (h, m, b_to_a)
 }
+
+/// A comparison of two commits: what `relic diff` reports, B's result, and per vertex of B its
+/// distance to A's surface (for the heatmap).
+#[derive(Debug, Clone)]
+pub struct Compared {
+    /// The difference.
+    pub diff: Diff,
+    /// B's result.
+    pub b_mesh: Mesh,
+    /// B's state.
+    pub b_state: crate::store::State,
+    /// Per vertex of B, its distance to A's surface (mm).
+    pub b_to_a: Vec<f64>,
+}
+
+/// Compares commit `a` with commit `b`: their steps, their poses segment by segment, and their
+/// results (per vertex when they share the delineated mesh, vertices displaced by more than
+/// `threshold_mm` counted; always the surface distances).
+pub fn compare(
+    store: &dyn ObjectStore,
+    a: CommitId,
+    b: CommitId,
+    threshold_mm: f64,
+) -> Result<Compared, crate::ops::retro::StepError> {
+    let sa = crate::store::read_state(store, &crate::store::read_commit(store, &a)?.state)?;
+    let sb = crate::store::read_state(store, &crate::store::read_commit(store, &b)?.state)?;
+    let ops = ops_diff(store, a, b)?;
+    let arm_a = crate::ops::retro::armature(store, &sa)?;
+    let arm_b = crate::ops::retro::armature(store, &sb)?;
+    let names = |x: &Armature| x.rig.segments.iter().map(|s| s.name.clone()).collect();
+    let (segments, segments_only_a, segments_only_b) = match (&arm_a, &arm_b) {
+        (Some(x), Some(y)) => segment_diffs(x, y),
+        (Some(x), None) => (vec![], names(x), vec![]),
+        (None, Some(y)) => (vec![], vec![], names(y)),
+        (None, None) => (vec![], vec![], vec![]),
+    };
+    let ma = crate::ops::evaluate(store, &sa)?;
+    let mb = crate::ops::evaluate(store, &sb)?;
+    let vertices = if sa.base == sb.base { vertex_diff(&ma, &mb, threshold_mm) } else { None };
+    let (hausdorff_mm, mean_distance_mm, b_to_a) = surface_distances(&ma, &mb);
+    let diff = Diff {
+        a,
+        b,
+        ops,
+        segments,
+        segments_only_a,
+        segments_only_b,
+        same_rig: sa.rig == sb.rig,
+        same_weights: sa.weights == sb.weights,
+        vertices,
+        hausdorff_mm,
+        mean_distance_mm,
+    };
+    Ok(Compared { diff, b_mesh: mb, b_state: sb, b_to_a })
+}

@@ -5,6 +5,7 @@
 
 pub mod bisect;
 pub mod blame;
+pub mod describe;
 pub mod diff;
 pub mod merge;
 pub mod refname;

@@ -5,7 +5,6 @@
 //! (docs/cli.md, "Determinism"); any transcendental value an operation
 //! needs is computed when it is recorded and stored in it.
 
-pub mod colors;
 pub mod recon;
 pub mod retro;
 

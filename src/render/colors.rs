@@ -1,8 +1,9 @@
 //! Colour maps of a result: the tension map, provenance, a segment's weights, blame and the
 //! distance to another revision, each with the legend that states its mapping.
 //!
-//! `relic export --color`, `relic blame`, `relic diff --heatmap` and `relic render --color` all
-//! colour through this module, so a vertex has the same colour in a PLY, a picture and a glTF.
+//! `relic export --color`, `relic blame`, `relic diff --heatmap`, `relic render --color`,
+//! `relic animate --color` and the pictures of `relic report` all colour through this module,
+//! so a vertex has the same colour in a PLY, a picture and a glTF.
 
 use crate::history::blame::Blame;
 use crate::mesh::Mesh;
@@ -32,6 +33,17 @@ pub enum ColorSpec {
 }
 
 impl ColorSpec {
+    /// Parses `none` (no colour map: `None`) or a map as [`ColorSpec::parse`] reads it.
+    pub fn parse_or_none(s: &str) -> Result<Option<ColorSpec>, String> {
+        if s == "none" { Ok(None) } else { ColorSpec::parse(s).map(Some) }
+    }
+
+    /// Whether the map is of the result alone (tension, provenance, weights), not of its
+    /// history (blame) or of another revision (diff).
+    pub fn of_result(&self) -> bool {
+        matches!(self, ColorSpec::Tension | ColorSpec::Provenance | ColorSpec::Weights(_))
+    }
+
     /// Parses `tension`, `provenance`, `weights:SEGMENT`, `blame` or `diff:REV`.
     pub fn parse(s: &str) -> Result<ColorSpec, String> {
         match s {
@@ -239,10 +251,45 @@ pub fn colored(repo: &Repo, id: &CommitId, spec: Option<&ColorSpec>) -> Result<C
                 distance_map(&to_a, format!("distance to {} ({})", other.0.short(12), rev));
             Ok(Colored { mesh, colors: Some(colors), legend: Some(legend), axes, notes: Vec::new() })
         }
+        spec => {
+            let traced = crate::ops::evaluate_traced(repo.store(), &state)?;
+            let m = result_colors(repo.store(), &state, &traced, spec)?;
+            Ok(Colored {
+                mesh: traced.result,
+                colors: Some(m.colors),
+                legend: Some(m.legend),
+                axes,
+                notes: m.notes,
+            })
+        }
+    }
+}
+
+/// A colour map of one result.
+#[derive(Debug, Clone)]
+pub struct ResultColors {
+    /// One colour per vertex of the result.
+    pub colors: Vec<Rgb>,
+    /// What the colours mean.
+    pub legend: Legend,
+    /// What a user should know about the map (e.g. vertices it does not cover).
+    pub notes: Vec<String>,
+}
+
+/// Colours `traced`, the evaluated result of `state`, by a map of the result alone (tension,
+/// provenance or a segment's weights; see [`ColorSpec::of_result`]); the maps of a history
+/// (blame, diff) are a [`ColorError::Input`] here — [`colored`] makes them.
+pub fn result_colors(
+    store: &dyn store::ObjectStore,
+    state: &store::State,
+    traced: &crate::ops::Traced,
+    spec: &ColorSpec,
+) -> Result<ResultColors, ColorError> {
+    let (mesh, prov, base) = (&traced.result, &traced.lineage.provenance, &traced.base);
+    match spec {
         ColorSpec::Provenance => {
-            let (mesh, prov, _) = crate::ops::evaluate_with_provenance(repo.store(), &state)?;
             let mut counts = [0u64; 3];
-            for p in &prov {
+            for p in prov {
                 counts[*p as usize] += 1;
             }
             let colors = prov.iter().map(|&p| provenance_color(p)).collect();
@@ -263,10 +310,9 @@ pub fn colored(repo: &Repo, id: &CommitId, spec: Option<&ColorSpec>) -> Result<C
                     ),
                 ]),
             };
-            Ok(Colored { mesh, colors: Some(colors), legend: Some(legend), axes, notes: Vec::new() })
+            Ok(ResultColors { colors, legend, notes: Vec::new() })
         }
         ColorSpec::Tension => {
-            let traced = crate::ops::evaluate_traced(repo.store(), &state)?;
             let (per_vertex, st) = traced.tension();
             let colors = per_vertex.iter().map(|&r| tension_color_or_gray(r)).collect();
             let mut legend = tension_legend();
@@ -280,26 +326,28 @@ pub fn colored(repo: &Repo, id: &CommitId, spec: Option<&ColorSpec>) -> Result<C
                 ));
                 legend.title = format!("{} (gray: added, {added})", legend.title);
             }
-            Ok(Colored { mesh: traced.result, colors: Some(colors), legend: Some(legend), axes, notes })
+            Ok(ResultColors { colors, legend, notes })
         }
         ColorSpec::Weights(seg) => {
-            let (mesh, _, base) = crate::ops::evaluate_with_provenance(repo.store(), &state)?;
-            let arm = crate::ops::retro::armature(repo.store(), &state)
-                .map_err(|e| ColorError::Input(e.to_string()))?
+            let arm = crate::ops::retro::armature(store, state)
+                .map_err(|e| match e {
+                    crate::ops::retro::StepError::Store(s) => ColorError::Store(s),
+                    other => ColorError::Input(other.to_string()),
+                })?
                 .ok_or_else(|| ColorError::Input("--color weights:SEGMENT needs an armature".into()))?;
             let s = arm.rig.index_of(seg).ok_or_else(|| {
                 let names: Vec<&str> = arm.rig.segments.iter().map(|s| s.name.as_str()).collect();
                 ColorError::Input(format!("no segment named {seg:?} (segments: {})", names.join(", ")))
             })?;
             let w = match state.weights {
-                Some(w) => store::read_weights(repo.store(), &w)?.0,
+                Some(w) => store::read_weights(store, &w)?.0,
                 None => return Err(ColorError::Input("--color weights:SEGMENT needs weights".into())),
             };
             if mesh.vertex_count() != base.vertex_count() {
                 return Err(ColorError::Input(
-                            "--color weights: this result has a new topology; weights belong to the delineated mesh's vertices"
-                                .into(),
-                        ));
+                    "--color weights: this result has a new topology; weights belong to the delineated mesh's vertices"
+                        .into(),
+                ));
             }
             let vw = crate::rig::weights::VertexWeights::build(&arm.rig, &w, mesh.vertex_count());
             let colors = vw.normalized_for(s as u32).iter().map(|&x| weight_color(x)).collect();
@@ -310,8 +358,13 @@ pub fn colored(repo: &Repo, id: &CommitId, spec: Option<&ColorSpec>) -> Result<C
                     labels: vec![(0.0, "0".into()), (0.5, "0.5".into()), (1.0, "1".into())],
                 },
             };
-            Ok(Colored { mesh, colors: Some(colors), legend: Some(legend), axes, notes: Vec::new() })
+            Ok(ResultColors { colors, legend, notes: Vec::new() })
         }
+        ColorSpec::Blame | ColorSpec::Diff(_) => Err(ColorError::Input(
+            "this colour map is of the history (blame) or of another revision (diff:REV); use tension, provenance \
+             or weights:SEGMENT"
+                .into(),
+        )),
     }
 }
 

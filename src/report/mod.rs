@@ -3,8 +3,9 @@
 //! comparisons with other lines of restoration, and how to verify it — as one self-contained
 //! HTML page, as Markdown with PNG files beside it, or as an RO-Crate with W3C PROV.
 //!
-//! [`collect`] gathers the history's data from the store (the same library code `relic show`
-//! and `relic diff` use); [`build`] turns it into files in memory. Nothing here writes to disk:
+//! [`collect`] gathers the history's data from the store (through
+//! [`crate::history::describe`] and [`crate::history::diff::compare`], as `relic show` and
+//! `relic diff`); [`build`] turns it into files in memory. Nothing here writes to disk:
 //! the caller writes the returned files, after everything has been computed, so a failure
 //! writes nothing.
 //!
@@ -16,7 +17,7 @@ mod markdown;
 mod prov;
 mod rocrate;
 
-use crate::history::diff::{self, Diff};
+use crate::history::diff::Diff;
 use crate::json::{Measurement, Provenance, format_time};
 use crate::mesh::ResultHash;
 use crate::mesh::tension::TensionStats;
@@ -95,8 +96,8 @@ pub struct Step {
     pub summary: String,
     /// Per moved segment, the motion (with anatomical words when `relic axes` is set).
     pub measurements: Vec<Measurement>,
-    /// Edge-length ratios against the delineated mesh, when the result is deformed and keeps
-    /// the delineated vertices.
+    /// Edge-length ratios against the delineated mesh, when the state deforms (weights) or
+    /// reconstructs (as `relic show` states them).
     pub tension: Option<TensionStats>,
     /// Vertex counts by provenance.
     pub provenance: Provenance,
@@ -247,23 +248,17 @@ fn gather(
     let mut pics: Vec<Picture> = Vec::new();
     let mut previous: Option<crate::mesh::Mesh> = None;
     for (index, (id, c)) in chain.iter().enumerate() {
-        let state = crate::store::read_state(store, &c.state)?;
-        let (mesh, prov, base) = crate::ops::evaluate_with_provenance(store, &state)?;
+        let facts = crate::history::describe::describe(store, c, parent_arm.as_ref())?;
+        let crate::history::describe::StepFacts {
+            state,
+            traced,
+            armature,
+            measurements,
+            provenance,
+            tension,
+        } = facts;
+        let (mesh, prov) = (traced.result, traced.lineage.provenance);
         let changes_result = index == 0 || steps.last().is_some_and(|p| p.result != c.result);
-        let arm = crate::ops::retro::armature(store, &state)?;
-        let mut measurements = Vec::new();
-        if let Some(a) = &arm {
-            for seg in c.op.posed_segments() {
-                let before = parent_arm.as_ref().map(|p| (&p.rig, &p.pose));
-                if let Some(m) = crate::rig::measure::segment_motion(before, (&a.rig, &a.pose), &seg) {
-                    measurements.push(Measurement::new(&m, state.axes.as_ref()));
-                }
-            }
-        }
-        let count = |p: VertexProvenance| prov.iter().filter(|&&x| x == p).count() as u64;
-        let tension = (mesh.vertex_count() == base.vertex_count()
-            && (state.weights.is_some() || !state.recon.is_empty()))
-        .then(|| crate::mesh::tension::tension(&base, &mesh).1);
         let (area, recon_area) = surface_shares(&mesh, &prov);
         let activities = activities(&c.op, &measurements);
         steps.push(Step {
@@ -279,11 +274,7 @@ fn gather(
             summary: c.op.summary(),
             measurements,
             tension,
-            provenance: Provenance {
-                original: count(VertexProvenance::Original),
-                moved: count(VertexProvenance::Moved),
-                reconstructed: count(VertexProvenance::Reconstructed),
-            },
+            provenance,
             reconstructed_share: if area > 0.0 { recon_area / area } else { 0.0 },
             result: c.result,
             changes_result,
@@ -292,7 +283,7 @@ fn gather(
             area,
             activities,
         });
-        parent_arm = arm;
+        parent_arm = armature;
         if pictures && changes_result {
             let first = c.message.lines().next().unwrap_or("");
             let opts = picture_options(state.axes, String::new());
@@ -356,9 +347,10 @@ fn gather(
     }
     let mut comparisons = Vec::new();
     for (name, id) in others {
-        let (diff, mb, b_to_a) = compare_with(repo, head, id)?;
+        let crate::history::diff::Compared { diff, b_mesh: mb, b_state, b_to_a } =
+            crate::history::diff::compare(store, head, id, 0.1)?;
         if pictures {
-            let axes = crate::store::read_state(store, &repo.commit(&id)?.state)?.axes;
+            let axes = b_state.axes;
             let (colors, legend) = crate::render::colors::distance_map(
                 &b_to_a,
                 format!("distance to {} ({})", head.0.short(12), rev),
@@ -402,42 +394,6 @@ fn surface_shares(mesh: &crate::mesh::Mesh, prov: &[VertexProvenance]) -> (f64, 
         recon += area * k as f64 / 3.0;
     }
     (total, recon)
-}
-
-/// `relic diff A B` as the report needs it: the difference, B's result and B's per-vertex
-/// distances to A (for the heatmap).
-fn compare_with(repo: &Repo, a: CommitId, b: CommitId) -> ReportResult<(Diff, crate::mesh::Mesh, Vec<f64>)> {
-    let store = repo.store();
-    let sa = crate::store::read_state(store, &repo.commit(&a)?.state)?;
-    let sb = crate::store::read_state(store, &repo.commit(&b)?.state)?;
-    let ops = diff::ops_diff(store, a, b)?;
-    let arm_a = crate::ops::retro::armature(store, &sa)?;
-    let arm_b = crate::ops::retro::armature(store, &sb)?;
-    let names = |x: &crate::ops::retro::Armature| x.rig.segments.iter().map(|s| s.name.clone()).collect();
-    let (segments, only_a, only_b) = match (&arm_a, &arm_b) {
-        (Some(x), Some(y)) => diff::segment_diffs(x, y),
-        (Some(x), None) => (vec![], names(x), vec![]),
-        (None, Some(y)) => (vec![], vec![], names(y)),
-        (None, None) => (vec![], vec![], vec![]),
-    };
-    let ma = crate::ops::evaluate(store, &sa)?;
-    let mb = crate::ops::evaluate(store, &sb)?;
-    let vertices = if sa.base == sb.base { diff::vertex_diff(&ma, &mb, 0.1) } else { None };
-    let (hausdorff_mm, mean_distance_mm, b_to_a) = diff::surface_distances(&ma, &mb);
-    let d = Diff {
-        a,
-        b,
-        ops,
-        segments,
-        segments_only_a: only_a,
-        segments_only_b: only_b,
-        same_rig: sa.rig == sb.rig,
-        same_weights: sa.weights == sb.weights,
-        vertices,
-        hausdorff_mm,
-        mean_distance_mm,
-    };
-    Ok((d, mb, b_to_a))
 }
 
 /// Builds the report of `rev` in memory: the files to write into the output folder.

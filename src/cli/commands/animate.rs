@@ -1,10 +1,10 @@
 //! `relic animate`: the retroanimation as glTF 2.0 (`.glb` or a self-contained `.gltf`).
 
 use crate::cli::Env;
+use crate::cli::commands::export::{ExportColor, parse_color};
 use crate::cli::error::{CliError, CliResult};
 use clap::Args;
 use relic::animate::{AnimateError, AnimateOptions};
-use relic::ops::colors::ColorMode;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -23,8 +23,8 @@ pub struct AnimateArgs {
     #[arg(long, value_name = "S", default_value_t = 1.0)]
     pub seconds_per_step: f32,
     /// Vertex colours of the final result: none, tension, provenance, weights:SEGMENT
-    #[arg(long, value_parser = relic::ops::colors::ColorMode::parse, default_value = "provenance")]
-    pub color: ColorMode,
+    #[arg(long, value_parser = parse_color, default_value = "provenance")]
+    pub color: ExportColor,
 }
 
 /// Runs `relic animate`.
@@ -40,10 +40,16 @@ pub fn animate(env: &Env, args: AnimateArgs) -> CliResult<ExitCode> {
             )));
         }
     };
+    if args.color.0.as_ref().is_some_and(|c| !c.of_result()) {
+        return Err(CliError::usage(
+            "--color: relic animate colours the final result by none, tension, provenance or weights:SEGMENT \
+             (blame and diff:REV are maps of the history and of another revision)",
+        ));
+    }
     let repo = env.repo()?;
     let rev = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
     let from = args.from.as_deref().map(|f| repo.resolve(f)).transpose()?;
-    let opts = AnimateOptions { from, seconds_per_step: args.seconds_per_step, color: args.color };
+    let opts = AnimateOptions { from, seconds_per_step: args.seconds_per_step, color: args.color.0 };
     let anim = relic::animate::build(repo.store(), rev, &opts).map_err(animate_error)?;
     let bytes = if gltf { anim.to_gltf() } else { anim.to_glb() }.map_err(animate_error)?;
     let out = if args.output.is_absolute() { args.output.clone() } else { env.cwd.join(&args.output) };

@@ -14,8 +14,9 @@ use std::process::ExitCode;
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ExportColor(pub Option<ColorSpec>);
 
-fn parse_color(s: &str) -> Result<ExportColor, String> {
-    if s == "none" { Ok(ExportColor(None)) } else { ColorSpec::parse(s).map(|c| ExportColor(Some(c))) }
+/// Parses `--color` of `relic export` and `relic animate`.
+pub fn parse_color(s: &str) -> Result<ExportColor, String> {
+    ColorSpec::parse_or_none(s).map(ExportColor)
 }
 
 /// Arguments of `relic export`.

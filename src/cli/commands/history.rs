@@ -4,7 +4,7 @@ use crate::cli::Env;
 use crate::cli::commands::retro::{head_state, record, step_err};
 use crate::cli::error::{CliError, CliResult};
 use clap::Args;
-use relic::history::diff::{self, Diff};
+use relic::history::diff;
 use relic::history::refs::{HEAD, HEADS};
 use relic::ops::Operation;
 use relic::repo::{Head, RefChange, Repo};
@@ -44,40 +44,15 @@ pub fn diff(env: &Env, args: DiffArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     let a = repo.resolve(&args.a)?;
     let b = repo.resolve(&args.b)?;
-    let (sa, sb) = (state_of(&repo, &a)?, state_of(&repo, &b)?);
-    let ops = diff::ops_diff(repo.store(), a, b)?;
-    let arm_a = relic::ops::retro::armature(repo.store(), &sa).map_err(step_err)?;
-    let arm_b = relic::ops::retro::armature(repo.store(), &sb).map_err(step_err)?;
-    let (segments, only_a, only_b) = match (&arm_a, &arm_b) {
-        (Some(x), Some(y)) => diff::segment_diffs(x, y),
-        (Some(x), None) => (vec![], x.rig.segments.iter().map(|s| s.name.clone()).collect(), vec![]),
-        (None, Some(y)) => (vec![], vec![], y.rig.segments.iter().map(|s| s.name.clone()).collect()),
-        (None, None) => (vec![], vec![], vec![]),
-    };
-    let ma = relic::ops::evaluate(repo.store(), &sa)?;
-    let mb = relic::ops::evaluate(repo.store(), &sb)?;
-    let vertices = if sa.base == sb.base { diff::vertex_diff(&ma, &mb, args.threshold) } else { None };
-    let (hausdorff_mm, mean_distance_mm, b_to_a) = diff::surface_distances(&ma, &mb);
-    let d = Diff {
-        a,
-        b,
-        ops,
-        segments,
-        segments_only_a: only_a,
-        segments_only_b: only_b,
-        same_rig: sa.rig == sb.rig,
-        same_weights: sa.weights == sb.weights,
-        vertices,
-        hausdorff_mm,
-        mean_distance_mm,
-    };
+    let diff::Compared { diff: d, b_mesh: mb, b_to_a, .. } =
+        diff::compare(repo.store(), a, b, args.threshold).map_err(step_err)?;
     if let Some(path) = &args.heatmap {
         let path = if path.is_absolute() { path.clone() } else { env.cwd.join(path) };
         if relic::io::Format::from_path(&path) != Some(relic::io::Format::Ply) {
             return Err(CliError::usage(format!("--heatmap {}: the heatmap is a .ply file", path.display())));
         }
-        let scale = hausdorff_mm.max(1e-9);
-        let colors: Vec<_> = b_to_a.iter().map(|&x| relic::render::colors::heat_color(x, scale)).collect();
+        let (colors, _) = relic::render::colors::distance_map(&b_to_a, String::new());
+        let scale = b_to_a.iter().copied().fold(0.0f64, f64::max);
         relic::io::atomic_write(&path, |w| {
             relic::io::write_mesh(w, &mb, relic::io::Format::Ply, Some(&colors))
         })?;
@@ -139,9 +114,10 @@ pub fn diff(env: &Env, args: DiffArgs) -> CliResult<ExitCode> {
         out!("surfaces: Hausdorff {:.4} mm, mean distance {:.4} mm", d.hausdorff_mm, d.mean_distance_mm);
     }
     if let Some(limit) = args.fail_over {
-        if hausdorff_mm > limit {
+        if d.hausdorff_mm > limit {
             return Err(CliError::check(format!(
-                "the Hausdorff distance {hausdorff_mm:.4} mm exceeds {limit} mm"
+                "the Hausdorff distance {:.4} mm exceeds {limit} mm",
+                d.hausdorff_mm
             )));
         }
     }

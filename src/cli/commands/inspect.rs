@@ -3,7 +3,7 @@
 use crate::cli::Env;
 use crate::cli::error::CliResult;
 use clap::Args;
-use relic::json::{LogEntry, Provenance, ShowOutput, StatusOutput, format_time};
+use relic::json::{LogEntry, ShowOutput, StatusOutput, format_time};
 use relic::repo::Head;
 use relic::store::RefTarget;
 use std::process::ExitCode;
@@ -195,30 +195,12 @@ pub fn show(env: &Env, args: ShowArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     let id = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
     let c = repo.commit(&id)?;
-    let state = relic::store::read_state(repo.store(), &c.state)?;
-    let traced = relic::ops::evaluate_traced(repo.store(), &state)?;
-    let (mesh, prov) = (&traced.result, &traced.lineage.provenance);
-    let stats = relic::mesh::stats(mesh);
     let internal = |e: relic::ops::retro::StepError| crate::cli::error::CliError::internal(e.into());
-    let arm = relic::ops::retro::armature(repo.store(), &state).map_err(internal)?;
-    let parent_arm = match c.parents.first() {
-        Some(p) => {
-            let ps = relic::store::read_state(repo.store(), &repo.commit(p)?.state)?;
-            relic::ops::retro::armature(repo.store(), &ps).map_err(internal)?
-        }
-        None => None,
-    };
-    let mut measurements = Vec::new();
-    if let Some(a) = &arm {
-        for seg in c.op.posed_segments() {
-            let before = parent_arm.as_ref().map(|p| (&p.rig, &p.pose));
-            if let Some(m) = relic::rig::measure::segment_motion(before, (&a.rig, &a.pose), &seg) {
-                measurements.push(relic::json::Measurement::new(&m, state.axes.as_ref()));
-            }
-        }
-    }
-    let count = |p: relic::ops::recon::Provenance| prov.iter().filter(|&&x| x == p).count() as u64;
-    let tension = (state.weights.is_some() || !state.recon.is_empty()).then(|| traced.tension().1);
+    let parent_arm = relic::history::describe::parent_armature(repo.store(), &c).map_err(internal)?;
+    let facts =
+        relic::history::describe::describe(repo.store(), &c, parent_arm.as_ref()).map_err(internal)?;
+    let stats = relic::mesh::stats(&facts.traced.result);
+    let arm = facts.armature;
     let segments = arm
         .as_ref()
         .map(|a| {
@@ -238,14 +220,10 @@ pub fn show(env: &Env, args: ShowArgs) -> CliResult<ExitCode> {
         commit: LogEntry::new(id, &c),
         state: c.state,
         relic_version: c.relic_version.clone(),
-        measurements,
-        provenance: Provenance {
-            original: count(relic::ops::recon::Provenance::Original),
-            moved: count(relic::ops::recon::Provenance::Moved),
-            reconstructed: count(relic::ops::recon::Provenance::Reconstructed),
-        },
+        measurements: facts.measurements,
+        provenance: facts.provenance,
         mesh: stats,
-        tension,
+        tension: facts.tension,
         segments,
     };
     if env.json {
