@@ -35,6 +35,8 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod glb;
+pub mod play;
+pub mod video;
 
 use crate::history::walk;
 use crate::mesh::Mesh;
@@ -129,6 +131,8 @@ pub struct Retroanimation {
     pub bin: Vec<u8>,
     /// What it holds.
     pub summary: AnimateSummary,
+    /// The written values, to play it without a viewer (the frames of `--frames`).
+    pub playback: play::Playback,
 }
 
 impl Retroanimation {
@@ -1384,7 +1388,30 @@ pub fn build(
         late_triangles: late.len(),
         influence_sets: if nj > 0 { sets } else { 0 },
     };
-    Ok(Retroanimation { root, bin: bin.data, summary })
+    let mut triangles = early;
+    triangles.extend((0..late.len() as u32).map(|j| {
+        let g = nf as u32 + 3 * j;
+        [g, g + 1, g + 2]
+    }));
+    let playback = play::Playback {
+        times,
+        parents: (0..nj)
+            .map(|i| match (flat[i], skin_rig.as_ref().and_then(|r| r.parent_of(i))) {
+                (false, Some(p)) => Some(p),
+                _ => None,
+            })
+            .collect(),
+        trs,
+        ibm: ibm_f32,
+        influences,
+        bind: bindp,
+        targets,
+        triangles,
+        colors: colors
+            .map(|cs| (0..ng).map(|g| gcolor[g].map_or([235, 225, 200], |f| cs[f as usize])).collect()),
+        axes: last.axes,
+    };
+    Ok(Retroanimation { root, bin: bin.data, summary, playback })
 }
 
 #[cfg(test)]

@@ -205,7 +205,7 @@ fn animate_refuses_bad_input_and_writes_nothing() {
     let env = TestEnv::new();
     let dir = demo(&env);
     env.run_in(&dir, &["animate", "-o", "a.glb", "--seconds-per-step", "0"]).fails(2, "--seconds-per-step");
-    env.run_in(&dir, &["animate", "-o", "a.obj"]).fails(2, "use .glb or .gltf");
+    env.run_in(&dir, &["animate", "-o", "a.obj"]).fails(2, "use .glb, .gltf, .mp4 or .gif");
     env.run_in(&dir, &["animate", "HEAD~3", "--from", "HEAD", "-o", "a.glb"])
         .fails(2, "not on the first-parent history");
     env.run_in(&dir, &["animate", "-o", "a.glb", "--color", "weights:nope"]).fails(2, "no segment named");
@@ -389,5 +389,163 @@ print("RELIC_BLENDER " + json.dumps(out))
     assert!(
         keys.as_array().expect("as written by relic").iter().any(|k| k == "smooth the rebuilt patches"),
         "{r}"
+    );
+}
+
+/// The rib oracle case: rig, weights, anatomical axes (anterior +X, dorsal +Z), a rotation, a
+/// translation and a smoothing — no step changes the topology, so every frame shows every
+/// triangle of every commit.
+fn rib(env: &TestEnv) -> Vec<String> {
+    let dir = crate::common::fixture("blender/rib");
+    let d = |f: &str| dir.join(f).display().to_string();
+    env.run(&["init", &d("base.obj")]).ok();
+    env.run(&["rig", "import", "--format", "blender", &d("rig.json")]).ok();
+    env.run(&["weights", "import", "--format", "blender", &d("weights.json")]).ok();
+    env.run(&["axes", "--anterior", "+X", "--dorsal", "+Z"]).ok();
+    env.run(&["pose", "seg4", "--rotate", "dorsal:8", "-m", "rotate fragment 4"]).ok();
+    env.run(&["pose", "seg2", "--translate", "0.5,0,0", "--space", "anatomical", "-m", "move fragment 2"])
+        .ok();
+    env.run(&["smooth", "--region", "60,0,0,8", "--iterations", "2", "-m", "smooth the broken end"]).ok();
+    chain(env, env.path())
+}
+
+fn decode_png(bytes: &[u8]) -> relic::render::Image {
+    let dec = png::Decoder::new(std::io::Cursor::new(bytes));
+    let mut reader = dec.read_info().expect("png header");
+    let mut buf = vec![0; reader.output_buffer_size().expect("size")];
+    let info = reader.next_frame(&mut buf).expect("png frame");
+    let pixels = buf[..info.buffer_size()].chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
+    relic::render::Image { width: info.width, height: info.height, pixels }
+}
+
+/// The share of pixels that differ by more than 8 in some channel.
+fn differing(a: &relic::render::Image, b: &relic::render::Image) -> f64 {
+    assert_eq!((a.width, a.height), (b.width, b.height));
+    let n = a
+        .pixels
+        .iter()
+        .zip(&b.pixels)
+        .filter(|(p, q)| (0..3).any(|c| (i32::from(p[c]) - i32::from(q[c])).abs() > 8))
+        .count();
+    n as f64 / a.pixels.len() as f64
+}
+
+#[test]
+fn animate_frames_go_from_a_render_of_the_first_commit_to_a_render_of_rev() {
+    let env = TestEnv::new();
+    let ids = rib(&env);
+    let fps = 3;
+    let args = [
+        "animate", "-o", "a.glb", "--frames", "frames", "--fps", "3", "--color", "none", "--size", "240,180",
+    ];
+    env.run(&args).ok();
+    // One frame at t = 0 and one every 1/fps s up to the last commit (1 s per step).
+    let duration = ids.len() - 1;
+    let mut names: Vec<String> = std::fs::read_dir(env.path().join("frames"))
+        .expect("frames")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let want: Vec<String> = (0..duration * fps + 1).map(|i| format!("frame-{i:05}.png")).collect();
+    assert_eq!(names, want);
+    let frame =
+        |i: usize| decode_png(&std::fs::read(env.path().join("frames").join(&want[i])).expect("frame"));
+    // References: `relic export` of every commit, drawn in one framing of all of them, with
+    // the options of the frames (iso view in the final anatomical frame, bone colour).
+    let meshes: Vec<relic::mesh::Mesh> = ids
+        .iter()
+        .enumerate()
+        .map(|(k, id)| {
+            let f = format!("k{k}.ply");
+            env.run(&["export", id, "-o", &f]).ok();
+            relic::io::read_mesh(&env.path().join(&f)).expect("mesh").0
+        })
+        .collect();
+    let axes =
+        relic::store::Axes { anterior: [1.0, 0.0, 0.0], dorsal: [0.0, 0.0, 1.0], lateral: [0.0, -1.0, 0.0] };
+    let opts = relic::render::RenderOptions {
+        width: 240,
+        height: 180,
+        axes: Some(axes),
+        ..relic::animate::play::frame_options()
+    };
+    let refs: Vec<&relic::mesh::Mesh> = meshes.iter().collect();
+    let framing = relic::render::fit_all(&refs, &opts, &[]);
+    let o = relic::render::RenderOptions { framing: Some(framing), ..opts };
+    let first = relic::render::render(&meshes[0], None, &o);
+    let last = relic::render::render(&meshes[duration], None, &o);
+    // The restoration visibly moves the bone, and the frames match the commits up to the
+    // float32 rounding of the glTF values (a few edge pixels).
+    let moved = differing(&first, &last);
+    assert!(moved > 0.01, "the first and last commits look alike ({moved})");
+    let d0 = differing(&frame(0), &first);
+    let d1 = differing(&frame(want.len() - 1), &last);
+    assert!(d0 < 0.002, "frame 0 differs from the first commit in {d0} of its pixels");
+    assert!(d1 < 0.002, "the last frame differs from REV in {d1} of its pixels");
+    // A frame between two keyframes is neither.
+    let mid = frame(fps * 4 + 1);
+    assert!(differing(&mid, &frame(0)) > 0.0 && differing(&mid, &last) > 0.0);
+    // The same history gives the same frames.
+    env.run(&[
+        "animate", "-o", "b.glb", "--frames", "again", "--fps", "3", "--color", "none", "--size", "240,180",
+    ])
+    .ok();
+    for n in &want {
+        assert_eq!(
+            std::fs::read(env.path().join("frames").join(n)).expect("frame"),
+            std::fs::read(env.path().join("again").join(n)).expect("frame"),
+            "{n}"
+        );
+    }
+    // Bad input writes nothing: a folder that is not empty, a bad rate.
+    env.run(&["animate", "-o", "c.glb", "--frames", "frames", "--fps", "3"])
+        .fails(2, "not a new or empty folder");
+    env.run(&["animate", "-o", "c.glb", "--frames", "new", "--fps", "0"]).fails(2, "--fps");
+    assert!(!env.path().join("c.glb").exists() && !env.path().join("new").exists());
+}
+
+#[test]
+fn animate_encodes_mp4_and_gif_with_ffmpeg() {
+    let env = TestEnv::new();
+    let ids = rib(&env);
+    // Without ffmpeg on PATH: a clear error, exit 2, nothing written.
+    let empty = env.path().join("no-bin");
+    std::fs::create_dir(&empty).expect("dir");
+    let out =
+        env.run_with(env.path(), &["animate", "-o", "a.mp4"], &[("PATH", empty.to_str().expect("path"))]);
+    out.fails(2, "needs ffmpeg on PATH");
+    assert!(!env.path().join("a.mp4").exists());
+    if relic::animate::video::ffmpeg().is_none() {
+        missing::<()>("ffmpeg", "install it with `apt-get install ffmpeg`");
+        return;
+    }
+    env.run(&["animate", "-o", "a.mp4", "--fps", "4", "--size", "240,180"]).ok();
+    env.run(&["animate", "-o", "a.gif", "--fps", "2", "--size", "120,90"]).ok();
+    let mp4 = std::fs::read(env.path().join("a.mp4")).expect("mp4");
+    assert_eq!(&mp4[4..8], b"ftyp");
+    let gif = std::fs::read(env.path().join("a.gif")).expect("gif");
+    assert_eq!(&gif[..6], b"GIF89a");
+    // ffprobe counts the frames when it is there (it comes with ffmpeg).
+    let probe = Command::new("ffprobe")
+        .args([
+            "-v",
+            "error",
+            "-count_frames",
+            "-select_streams",
+            "v:0",
+            "-show_entries",
+            "stream=nb_read_frames",
+        ])
+        .args(["-of", "csv=p=0"])
+        .arg(env.path().join("a.mp4"))
+        .output();
+    if let Some(p) = probe.ok().filter(|p| p.status.success()) {
+        let n: usize = String::from_utf8_lossy(&p.stdout).trim().parse().expect("count");
+        assert_eq!(n, (ids.len() - 1) * 4 + 1);
+    }
+    assert!(
+        !std::fs::read_dir(env.path())
+            .expect("dir")
+            .any(|e| { e.expect("entry").file_name().to_string_lossy().contains("relic-tmp") })
     );
 }

@@ -9,7 +9,8 @@ use relic::render::{ColorSpec, RenderRequest, View};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-fn parse_size(s: &str) -> Result<(u32, u32), String> {
+/// Parses `--size W,H`.
+pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let bad = || format!("{s:?} is not a size; give W,H in pixels, e.g. 1600,1200");
     let (w, h) = s.split_once(',').ok_or_else(bad)?;
     let w: u32 = w.trim().parse().map_err(|_| bad())?;
