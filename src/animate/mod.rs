@@ -59,11 +59,19 @@ pub struct AnimateOptions {
     /// Vertex colours of the final result (a map of the result alone: tension, provenance or
     /// weights), or none.
     pub color: Option<ColorSpec>,
+    /// A preview of at most about this many vertices of the final topology (see [`decimate`]);
+    /// `None` writes every vertex.
+    pub preview_vertices: Option<usize>,
 }
 
 impl Default for AnimateOptions {
     fn default() -> Self {
-        AnimateOptions { from: None, seconds_per_step: 1.0, color: Some(ColorSpec::Provenance) }
+        AnimateOptions {
+            from: None,
+            seconds_per_step: 1.0,
+            color: Some(ColorSpec::Provenance),
+            preview_vertices: None,
+        }
     }
 }
 
@@ -120,6 +128,8 @@ pub struct AnimateSummary {
     pub late_triangles: usize,
     /// JOINTS_n/WEIGHTS_n sets per vertex.
     pub influence_sets: usize,
+    /// For a preview: the vertices of the final topology it keeps (`vertices` is the full count).
+    pub preview_vertices: Option<usize>,
 }
 
 /// A built retroanimation: the glTF document and its binary buffer.
@@ -619,6 +629,55 @@ fn key_matrices(
     Ok(res)
 }
 
+/// Vertex clustering for a preview: a grid over the positions whose cell size is adjusted until
+/// at most about `max` cells are occupied; each vertex's representative is the first vertex in
+/// its cell (so the representatives keep their index order). Returns each vertex's
+/// representative.
+pub fn decimate(positions: &[[f32; 3]], max: usize) -> Vec<u32> {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in positions {
+        for c in 0..3 {
+            lo[c] = lo[c].min(f64::from(p[c]));
+            hi[c] = hi[c].max(f64::from(p[c]));
+        }
+    }
+    let diag = (0..3).map(|c| (hi[c] - lo[c]).max(0.0).powi(2)).sum::<f64>().sqrt().max(1e-9);
+    let max = max.max(1);
+    let cluster = |cell: f64| -> (Vec<u32>, usize) {
+        let mut first: rustc_hash::FxHashMap<[i64; 3], u32> = Default::default();
+        let rep = positions
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let key: [i64; 3] =
+                    std::array::from_fn(|c| ((f64::from(p[c]) - lo[c]) / cell).floor() as i64);
+                *first.entry(key).or_insert(i as u32)
+            })
+            .collect();
+        (rep, first.len())
+    };
+    // The smallest cell (of a bisection between one with too many cells and one with few
+    // enough) that leaves at most `max` cells occupied.
+    let (mut small, mut big) = (0.0f64, diag / (max as f64).sqrt());
+    let mut best = cluster(big);
+    while best.1 > max {
+        small = big;
+        big *= 2.0;
+        best = cluster(big);
+    }
+    for _ in 0..8 {
+        let mid = (small + big) / 2.0;
+        let c = cluster(mid);
+        if c.1 <= max {
+            big = mid;
+            best = c;
+        } else {
+            small = mid;
+        }
+    }
+    best.0
+}
+
 /// Whether the op adds a reconstruction step (its morph target is the step itself; any other
 /// step's target corrects what skinning alone does not reproduce).
 fn is_recon(op: &crate::ops::Operation) -> bool {
@@ -1035,6 +1094,55 @@ pub fn build(
         targets.push((k, entries));
     }
 
+    // A preview keeps some vertices of the final topology (each moving exactly as in the full
+    // animation) and re-forms its triangles over them.
+    let (mut bindp, mut influences, mut gcolor, mut targets, mut early) =
+        (bindp, influences, gcolor, targets, early);
+    let full_nf = nf;
+    let mut preview = None;
+    let (nf, ng) = match opts.preview_vertices.filter(|&m| nf > m) {
+        Some(max) => {
+            let rep = decimate(&bindp[..nf], max);
+            let mut newi = vec![NONE; nf];
+            let mut kept = 0u32;
+            for g in 0..nf {
+                if rep[g] as usize == g {
+                    newi[g] = kept;
+                    kept += 1;
+                }
+            }
+            let renumber = |g: u32| -> u32 {
+                if (g as usize) < nf { newi[rep[g as usize] as usize] } else { g - nf as u32 + kept }
+            };
+            let keep = |g: usize| g >= nf || rep[g] as usize == g;
+            fn pick<T>(v: &mut Vec<T>, keep: &dyn Fn(usize) -> bool) {
+                let mut g = 0;
+                v.retain(|_| {
+                    g += 1;
+                    keep(g - 1)
+                });
+            }
+            pick(&mut bindp, &keep);
+            pick(&mut influences, &keep);
+            pick(&mut gcolor, &keep);
+            for (_, e) in targets.iter_mut() {
+                e.retain(|(g, _)| keep(*g as usize));
+                for (g, _) in e.iter_mut() {
+                    *g = renumber(*g);
+                }
+            }
+            targets.retain(|(_, e)| !e.is_empty());
+            early = early
+                .iter()
+                .map(|t| t.map(renumber))
+                .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+                .collect();
+            preview = Some(kept as usize);
+            (kept as usize, kept as usize + (ng - nf))
+        }
+        None => (nf, ng),
+    };
+
     // ----- the document
     let mut bin = Bin { data: Vec::new(), views: Vec::new(), accessors: Vec::new() };
     let mut root = json::Root {
@@ -1383,10 +1491,11 @@ pub fn build(
             })
             .unwrap_or_default(),
         morph_targets: names,
-        vertices: nf,
+        vertices: full_nf,
         triangles: tris.len(),
         late_triangles: late.len(),
         influence_sets: if nj > 0 { sets } else { 0 },
+        preview_vertices: preview,
     };
     let mut triangles = early;
     triangles.extend((0..late.len() as u32).map(|j| {

@@ -197,6 +197,10 @@ fn activities(op: &Operation, measurements: &[Measurement]) -> Vec<&'static str>
     }
 }
 
+/// The most vertices of the final topology the embedded retroanimation shows; a larger result
+/// gets a preview (the HTML page would otherwise grow by tens of bytes per vertex).
+pub const PREVIEW_VERTICES: usize = 100_000;
+
 /// The size of the report's pictures (width, height in pixels).
 pub const PICTURE_SIZE: (u32, u32) = (480, 360);
 
@@ -401,16 +405,27 @@ pub fn build(repo: &Repo, rev: &str, opts: &ReportOptions) -> ReportResult<Vec<O
     let (history, pictures) = gather(repo, rev, &opts.compare, true)?;
     Ok(match opts.format {
         ReportFormat::Html => {
-            let opts = crate::animate::AnimateOptions::default();
-            let glb = match crate::animate::build_glb(repo.store(), history.head, &opts) {
-                Ok(glb) => Ok(glb),
+            let opts = crate::animate::AnimateOptions {
+                preview_vertices: Some(PREVIEW_VERTICES),
+                ..Default::default()
+            };
+            let built = match crate::animate::build(repo.store(), history.head, &opts) {
+                Ok(a) => a.to_glb().map(|glb| (glb, a.summary)).map_err(|e| e.to_string()),
                 Err(crate::animate::AnimateError::Store(e)) => return Err(e.into()),
                 Err(e) => Err(e.to_string()),
             };
-            let animation = glb.as_ref().map(|g| html::Animation {
-                glb: g,
+            let last = history.steps.last().map(|s| s.result.to_string()).unwrap_or_default();
+            let animation = built.as_ref().map(|(glb, summary)| html::Animation {
+                glb,
                 seconds_per_step: f64::from(opts.seconds_per_step),
-                note: None,
+                note: summary.preview_vertices.map(|kept| {
+                    format!(
+                        "A preview: {kept} of the restored mesh's {} vertices (each moves exactly as in the full \
+                         animation; the triangles are re-formed over them), so that the page stays small. The \
+                         full-resolution result has the hash {last}; relic animate writes the full animation.",
+                        summary.vertices
+                    )
+                }),
             });
             vec![OutputFile {
                 path: "index.html".into(),

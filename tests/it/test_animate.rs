@@ -258,8 +258,8 @@ fn animate_gives_a_vertex_of_many_segments_several_influence_sets() {
 
 /// Runs the validator and the independent skinning on `dir/file` against `relic export` of every
 /// keyframe's commit.
-fn check_externally(env: &TestEnv, dir: &Path, file: &str) {
-    let glb = dir.join(file);
+/// The Khronos validator finds no error in `glb` (skipped without node and gltf-validator).
+fn validate(glb: &Path) {
     if let Some(v) = validator() {
         let script = format!(
             "const v=require({:?});const fs=require('fs');const f=process.argv[1];\
@@ -279,6 +279,11 @@ fn check_externally(env: &TestEnv, dir: &Path, file: &str) {
             String::from_utf8_lossy(&o.stderr)
         );
     }
+}
+
+fn check_externally(env: &TestEnv, dir: &Path, file: &str) {
+    let glb = dir.join(file);
+    validate(&glb);
     if let Some(py) = python_with_numpy() {
         let j = glb_json(&glb);
         let steps = j["animations"][0]["extras"]["steps"].as_array().expect("as written by relic").clone();
@@ -548,4 +553,40 @@ fn animate_encodes_mp4_and_gif_with_ffmpeg() {
             .expect("dir")
             .any(|e| { e.expect("entry").file_name().to_string_lossy().contains("relic-tmp") })
     );
+}
+
+#[test]
+fn a_preview_keeps_some_vertices_moving_as_in_the_full_animation_and_is_valid() {
+    let env = TestEnv::new();
+    let dir = demo(&env);
+    let repo = relic::repo::Repo::discover(&dir).expect("repo");
+    let head = repo.resolve("HEAD").expect("head");
+    let full = relic::animate::build(repo.store(), head, &Default::default()).expect("full");
+    let opts = relic::animate::AnimateOptions { preview_vertices: Some(800), ..Default::default() };
+    let a = relic::animate::build(repo.store(), head, &opts).expect("preview");
+    assert_eq!(full.summary.preview_vertices, None);
+    let kept = a.summary.preview_vertices.expect("a preview");
+    assert!(kept <= 800 && kept > 500, "{kept} vertices kept");
+    assert_eq!(a.summary.vertices, full.summary.vertices);
+    assert_eq!(a.summary.keyframes, full.summary.keyframes);
+    let glb = a.to_glb().expect("glb");
+    assert!(glb.len() * 2 < full.to_glb().expect("glb").len());
+    // Every vertex the preview keeps is where the full animation puts one, at every keyframe.
+    for k in &full.summary.keyframes {
+        let t = f64::from(k.time);
+        let (p, f) = (a.playback.mesh_at(t).expect("preview"), full.playback.mesh_at(t).expect("full"));
+        let mut all: Vec<[f32; 3]> = f.positions().to_vec();
+        all.sort_by(|x, y| x.partial_cmp(y).expect("finite"));
+        for v in &p.positions()[..kept] {
+            let i = all.partition_point(|x| x[0] < v[0] - 1e-4);
+            let near = all[i..]
+                .iter()
+                .take_while(|x| x[0] <= v[0] + 1e-4)
+                .any(|x| (0..3).all(|c| (x[c] - v[c]).abs() <= 1e-4));
+            assert!(near, "preview vertex {v:?} at {t} s is not a vertex of the full animation");
+        }
+    }
+    let path = dir.join("preview.glb");
+    std::fs::write(&path, &glb).expect("write");
+    validate(&path);
 }

@@ -98,7 +98,12 @@ pub fn animate(env: &Env, args: AnimateArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     let rev = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
     let from = args.from.as_deref().map(|f| repo.resolve(f)).transpose()?;
-    let opts = AnimateOptions { from, seconds_per_step: args.seconds_per_step, color: args.color.0 };
+    let opts = AnimateOptions {
+        from,
+        seconds_per_step: args.seconds_per_step,
+        color: args.color.0,
+        preview_vertices: None,
+    };
     let anim = relic::animate::build(repo.store(), rev, &opts).map_err(animate_error)?;
     let out = if args.output.is_absolute() { args.output.clone() } else { env.cwd.join(&args.output) };
     let pngs: Vec<Vec<u8>> = if frames_dir.is_some() || video.is_some() {
