@@ -5,7 +5,7 @@
 use super::BridgeError;
 use crate::history::walk;
 use crate::io::Format;
-use crate::ops::colors::{self, ColorMode};
+use crate::render::colors::{self, ColorSpec};
 use crate::rig::math::{self, M4};
 use crate::rig::{Channel, Rig, Weights};
 use crate::store::{self, CommitId, ObjectStore, PoseId, RigId, WeightsId};
@@ -328,7 +328,7 @@ pub const OPEN_ARMATURE: &str = "Armature";
 /// Builds the inputs of `relic blender open REV`: the revision's rig and weights, the history's
 /// pose steps that use that rig (the last is the revision's pose), the evaluated result when
 /// reconstruction changed it, per result vertex the tension and provenance colours of
-/// `ops::colors` (`colors.bin`: u32 LE count, then count × RGB tension, then count × RGB
+/// `render::colors` (`colors.bin`: u32 LE count, then count × RGB tension, then count × RGB
 /// provenance), and `open.json` (object names, counts, the revision).
 pub fn open_inputs(store: &dyn ObjectStore, rev: CommitId) -> Result<OpenInputs, BridgeError> {
     let c = store::read_commit(store, &rev)?;
@@ -408,12 +408,12 @@ pub fn open_inputs(store: &dyn ObjectStore, rev: CommitId) -> Result<OpenInputs,
         files.push(("result.obj".into(), obj));
     }
     let mut maps = Vec::new();
-    for mode in [ColorMode::Tension, ColorMode::Provenance] {
-        let vc = colors::vertex_colors(store, &state, &mode, &traced).map_err(|e| match e {
+    for spec in [ColorSpec::Tension, ColorSpec::Provenance] {
+        let vc = colors::result_colors(store, &state, &traced, &spec).map_err(|e| match e {
             colors::ColorError::Store(s) => BridgeError::Store(s),
             other => BridgeError::Input(other.to_string()),
         })?;
-        maps.push(vc.map(|v| v.colors).unwrap_or_default());
+        maps.push(vc.colors);
     }
     let nr = traced.result.vertex_count();
     let mut bin = Vec::with_capacity(4 + 6 * nr);

@@ -3,8 +3,9 @@
 //! comparisons with other lines of restoration, and how to verify it — as one self-contained
 //! HTML page, as Markdown with PNG files beside it, or as an RO-Crate with W3C PROV.
 //!
-//! [`collect`] gathers the history's data from the store (the same library code `relic show`
-//! and `relic diff` use); [`build`] turns it into files in memory. Nothing here writes to disk:
+//! [`collect`] gathers the history's data from the store (through
+//! [`crate::history::describe`] and [`crate::history::diff::compare`], as `relic show` and
+//! `relic diff`); [`build`] turns it into files in memory. Nothing here writes to disk:
 //! the caller writes the returned files, after everything has been computed, so a failure
 //! writes nothing.
 //!
@@ -16,12 +17,13 @@ mod markdown;
 mod prov;
 mod rocrate;
 
-use crate::history::diff::{self, Diff};
+use crate::history::diff::Diff;
 use crate::json::{Measurement, Provenance, format_time};
 use crate::mesh::ResultHash;
 use crate::mesh::tension::TensionStats;
 use crate::ops::Operation;
 use crate::ops::recon::Provenance as VertexProvenance;
+use crate::render::{ColorSpec, RenderOptions, RenderRequest, View};
 use crate::repo::{Repo, RepoError};
 use crate::store::{CommitId, StateId, StoreError};
 
@@ -94,8 +96,8 @@ pub struct Step {
     pub summary: String,
     /// Per moved segment, the motion (with anatomical words when `relic axes` is set).
     pub measurements: Vec<Measurement>,
-    /// Edge-length ratios against the delineated mesh, when the result is deformed and keeps
-    /// the delineated vertices.
+    /// Edge-length ratios against the delineated mesh, when the state deforms (weights) or
+    /// reconstructs (as `relic show` states them).
     pub tension: Option<TensionStats>,
     /// Vertex counts by provenance.
     pub provenance: Provenance,
@@ -148,7 +150,7 @@ pub struct History {
 /// A picture the report shows.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Picture {
-    /// Its file name (`pictures/step-03.png`).
+    /// Its file name (`img/step-03-after.png`).
     pub file: String,
     /// What it shows.
     pub caption: String,
@@ -195,8 +197,44 @@ fn activities(op: &Operation, measurements: &[Measurement]) -> Vec<&'static str>
     }
 }
 
+/// The most vertices of the final topology the embedded retroanimation shows; a larger result
+/// gets a preview (the HTML page would otherwise grow by tens of bytes per vertex).
+pub const PREVIEW_VERTICES: usize = 100_000;
+
+/// The size of the report's pictures (width, height in pixels).
+pub const PICTURE_SIZE: (u32, u32) = (480, 360);
+
+/// The render options of a report picture: the iso view in the state's anatomical frame (or
+/// the armature's), [`PICTURE_SIZE`].
+fn picture_options(axes: Option<crate::store::Axes>, caption: String) -> RenderOptions {
+    RenderOptions {
+        width: PICTURE_SIZE.0,
+        height: PICTURE_SIZE.1,
+        view: View::Iso,
+        axes,
+        caption: Some(caption),
+        ..Default::default()
+    }
+}
+
+fn png_picture(file: String, caption: String, img: &crate::render::Image) -> Picture {
+    Picture { file, caption, png: crate::render::encode_png(img) }
+}
+
 /// Gathers the report's data for `rev` and the `compare` revisions.
 pub fn collect(repo: &Repo, rev: &str, compare: &[String]) -> ReportResult<History> {
+    Ok(gather(repo, rev, compare, false)?.0)
+}
+
+/// Gathers the report's data and, when `pictures` is set, renders its pictures: before and
+/// after each step that changes the result (one framing for the pair), the final tension and
+/// provenance maps, and a distance heatmap per comparison.
+fn gather(
+    repo: &Repo,
+    rev: &str,
+    compare: &[String],
+    pictures: bool,
+) -> ReportResult<(History, Vec<Picture>)> {
     let head = repo.resolve(rev)?;
     let mut others = Vec::new();
     for name in compare {
@@ -211,23 +249,20 @@ pub fn collect(repo: &Repo, rev: &str, compare: &[String]) -> ReportResult<Histo
     chain.reverse();
     let mut steps: Vec<Step> = Vec::with_capacity(chain.len());
     let mut parent_arm: Option<crate::ops::retro::Armature> = None;
+    let mut pics: Vec<Picture> = Vec::new();
+    let mut previous: Option<crate::mesh::Mesh> = None;
     for (index, (id, c)) in chain.iter().enumerate() {
-        let state = crate::store::read_state(store, &c.state)?;
-        let (mesh, prov, base) = crate::ops::evaluate_with_provenance(store, &state)?;
-        let arm = crate::ops::retro::armature(store, &state)?;
-        let mut measurements = Vec::new();
-        if let Some(a) = &arm {
-            for seg in c.op.posed_segments() {
-                let before = parent_arm.as_ref().map(|p| (&p.rig, &p.pose));
-                if let Some(m) = crate::rig::measure::segment_motion(before, (&a.rig, &a.pose), &seg) {
-                    measurements.push(Measurement::new(&m, state.axes.as_ref()));
-                }
-            }
-        }
-        let count = |p: VertexProvenance| prov.iter().filter(|&&x| x == p).count() as u64;
-        let tension = (mesh.vertex_count() == base.vertex_count()
-            && (state.weights.is_some() || !state.recon.is_empty()))
-        .then(|| crate::mesh::tension::tension(&base, &mesh).1);
+        let facts = crate::history::describe::describe(store, c, parent_arm.as_ref())?;
+        let crate::history::describe::StepFacts {
+            state,
+            traced,
+            armature,
+            measurements,
+            provenance,
+            tension,
+        } = facts;
+        let (mesh, prov) = (traced.result, traced.lineage.provenance);
+        let changes_result = index == 0 || steps.last().is_some_and(|p| p.result != c.result);
         let (area, recon_area) = surface_shares(&mesh, &prov);
         let activities = activities(&c.op, &measurements);
         steps.push(Step {
@@ -243,20 +278,45 @@ pub fn collect(repo: &Repo, rev: &str, compare: &[String]) -> ReportResult<Histo
             summary: c.op.summary(),
             measurements,
             tension,
-            provenance: Provenance {
-                original: count(VertexProvenance::Original),
-                moved: count(VertexProvenance::Moved),
-                reconstructed: count(VertexProvenance::Reconstructed),
-            },
+            provenance,
             reconstructed_share: if area > 0.0 { recon_area / area } else { 0.0 },
             result: c.result,
-            changes_result: index == 0 || steps.last().is_some_and(|p| p.result != c.result),
+            changes_result,
             vertices: mesh.vertex_count() as u64,
             triangles: mesh.triangle_count() as u64,
             area,
             activities,
         });
-        parent_arm = arm;
+        parent_arm = armature;
+        if pictures && changes_result {
+            let first = c.message.lines().next().unwrap_or("");
+            let opts = picture_options(state.axes, String::new());
+            let meshes: Vec<&crate::mesh::Mesh> = previous.iter().chain([&mesh]).collect();
+            let framing = crate::render::fit_all(&meshes, &opts, &[]);
+            let shot = |m: &crate::mesh::Mesh, when: &str| {
+                let o = RenderOptions {
+                    caption: Some(format!("step {index} {when} - {}", id.0.short(12))),
+                    framing: Some(framing),
+                    ..opts.clone()
+                };
+                crate::render::render(m, None, &o)
+            };
+            if let Some(p) = &previous {
+                pics.push(png_picture(
+                    step_picture_file(index, "before"),
+                    format!("Step {index} before: {first}"),
+                    &shot(p, "before"),
+                ));
+            }
+            pics.push(png_picture(
+                step_picture_file(index, "after"),
+                format!("Step {index} after: {first}"),
+                &shot(&mesh, "after"),
+            ));
+        }
+        if pictures {
+            previous = Some(mesh);
+        }
     }
     let (specimen, source) = match chain.first().map(|(_, c)| &c.op) {
         Some(Operation::Delineation(d)) => (
@@ -265,11 +325,53 @@ pub fn collect(repo: &Repo, rev: &str, compare: &[String]) -> ReportResult<Histo
         ),
         _ => ("specimen".to_string(), (String::new(), String::new(), 0)),
     };
+    drop(previous);
+    if pictures {
+        let maps = [
+            (ColorSpec::Tension, "img/tension.png", "Tension map of the restored mesh"),
+            (ColorSpec::Provenance, "img/provenance.png", "Provenance of the restored mesh"),
+        ];
+        for (spec, file, caption) in maps {
+            let req = RenderRequest {
+                view: View::Iso,
+                color: Some(spec),
+                width: PICTURE_SIZE.0,
+                height: PICTURE_SIZE.1,
+                turntable: None,
+            };
+            let p = crate::render::render_commit(repo, &head, &req).map_err(|e| match e {
+                crate::render::colors::ColorError::Repo(r) => ReportError::Repo(r),
+                crate::render::colors::ColorError::Store(s) => ReportError::Store(s),
+                other => ReportError::Encode(file.into(), other.to_string()),
+            })?;
+            if let Some(img) = p.images.first() {
+                pics.push(png_picture(file.into(), caption.into(), img));
+            }
+        }
+    }
     let mut comparisons = Vec::new();
     for (name, id) in others {
-        comparisons.push(Comparison { name, diff: compare_with(repo, head, id)?.0 });
+        let crate::history::diff::Compared { diff, b_mesh: mb, b_state, b_to_a } =
+            crate::history::diff::compare(store, head, id, 0.1)?;
+        if pictures {
+            let axes = b_state.axes;
+            let (colors, legend) = crate::render::colors::distance_map(
+                &b_to_a,
+                format!("distance to {} ({})", head.0.short(12), rev),
+            );
+            let o = RenderOptions {
+                legend: Some(legend),
+                ..picture_options(axes, format!("{name} - {} - iso view", id.0.short(12)))
+            };
+            pics.push(png_picture(
+                heatmap_file(&name),
+                format!("{name} coloured by its distance to this restoration"),
+                &crate::render::render(&mb, Some(&colors), &o),
+            ));
+        }
+        comparisons.push(Comparison { name, diff });
     }
-    Ok(History {
+    let history = History {
         specimen,
         source,
         rev: rev.to_string(),
@@ -277,7 +379,8 @@ pub fn collect(repo: &Repo, rev: &str, compare: &[String]) -> ReportResult<Histo
         steps,
         comparisons,
         relic_version: crate::VERSION.to_string(),
-    })
+    };
+    Ok((history, pics))
 }
 
 /// The total surface area and its reconstructed part (see [`Step::reconstructed_share`]).
@@ -297,51 +400,36 @@ fn surface_shares(mesh: &crate::mesh::Mesh, prov: &[VertexProvenance]) -> (f64, 
     (total, recon)
 }
 
-/// `relic diff A B` as the report needs it: the difference, B's result and B's per-vertex
-/// distances to A (for the heatmap).
-fn compare_with(repo: &Repo, a: CommitId, b: CommitId) -> ReportResult<(Diff, crate::mesh::Mesh, Vec<f64>)> {
-    let store = repo.store();
-    let sa = crate::store::read_state(store, &repo.commit(&a)?.state)?;
-    let sb = crate::store::read_state(store, &repo.commit(&b)?.state)?;
-    let ops = diff::ops_diff(store, a, b)?;
-    let arm_a = crate::ops::retro::armature(store, &sa)?;
-    let arm_b = crate::ops::retro::armature(store, &sb)?;
-    let names = |x: &crate::ops::retro::Armature| x.rig.segments.iter().map(|s| s.name.clone()).collect();
-    let (segments, only_a, only_b) = match (&arm_a, &arm_b) {
-        (Some(x), Some(y)) => diff::segment_diffs(x, y),
-        (Some(x), None) => (vec![], names(x), vec![]),
-        (None, Some(y)) => (vec![], vec![], names(y)),
-        (None, None) => (vec![], vec![], vec![]),
-    };
-    let ma = crate::ops::evaluate(store, &sa)?;
-    let mb = crate::ops::evaluate(store, &sb)?;
-    let vertices = if sa.base == sb.base { diff::vertex_diff(&ma, &mb, 0.1) } else { None };
-    let (hausdorff_mm, mean_distance_mm, b_to_a) = diff::surface_distances(&ma, &mb);
-    let d = Diff {
-        a,
-        b,
-        ops,
-        segments,
-        segments_only_a: only_a,
-        segments_only_b: only_b,
-        same_rig: sa.rig == sb.rig,
-        same_weights: sa.weights == sb.weights,
-        vertices,
-        hausdorff_mm,
-        mean_distance_mm,
-    };
-    Ok((d, mb, b_to_a))
-}
-
 /// Builds the report of `rev` in memory: the files to write into the output folder.
 pub fn build(repo: &Repo, rev: &str, opts: &ReportOptions) -> ReportResult<Vec<OutputFile>> {
-    let history = collect(repo, rev, &opts.compare)?;
-    let pictures: Vec<Picture> = Vec::new();
+    let (history, pictures) = gather(repo, rev, &opts.compare, true)?;
     Ok(match opts.format {
         ReportFormat::Html => {
+            let opts = crate::animate::AnimateOptions {
+                preview_vertices: Some(PREVIEW_VERTICES),
+                ..Default::default()
+            };
+            let built = match crate::animate::build(repo.store(), history.head, &opts) {
+                Ok(a) => a.to_glb().map(|glb| (glb, a.summary)).map_err(|e| e.to_string()),
+                Err(crate::animate::AnimateError::Store(e)) => return Err(e.into()),
+                Err(e) => Err(e.to_string()),
+            };
+            let last = history.steps.last().map(|s| s.result.to_string()).unwrap_or_default();
+            let animation = built.as_ref().map(|(glb, summary)| html::Animation {
+                glb,
+                seconds_per_step: f64::from(opts.seconds_per_step),
+                note: summary.preview_vertices.map(|kept| {
+                    format!(
+                        "A preview: {kept} of the restored mesh's {} vertices (each moves exactly as in the full \
+                         animation; the triangles are re-formed over them), so that the page stays small. The \
+                         full-resolution result has the hash {last}; relic animate writes the full animation.",
+                        summary.vertices
+                    )
+                }),
+            });
             vec![OutputFile {
                 path: "index.html".into(),
-                bytes: html::page(&history, &pictures, None).into_bytes(),
+                bytes: html::page(&history, &pictures, animation.map_err(Clone::clone)).into_bytes(),
             }]
         }
         ReportFormat::Markdown => {
@@ -436,7 +524,12 @@ fn heatmap_file(name: &str) -> String {
         .chars()
         .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '.' { c } else { '_' })
         .collect();
-    format!("pictures/compare-{safe}.png")
+    format!("img/compare-{safe}.png")
+}
+
+/// The file of a step's picture: `img/step-03-before.png`, `img/step-03-after.png`.
+fn step_picture_file(index: usize, when: &str) -> String {
+    format!("img/step-{index:02}-{when}.png")
 }
 
 /// The file of a distinct result mesh in the RO-Crate.
