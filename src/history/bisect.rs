@@ -17,6 +17,43 @@ pub struct Bisect {
     pub original: RefTarget,
     /// What happened, one line each.
     pub log: Vec<String>,
+    /// Per chain position, whether its result hash equals the one before it (its first
+    /// parent's): such a commit did not change the result, so it is judged with its parent and
+    /// is never the first bad commit.
+    #[serde(default)]
+    pub unchanged: Vec<bool>,
+}
+
+/// Why `relic bisect run` refuses to bisect: an end of the range does not judge as it should.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum EndsError {
+    /// The good end is already bad.
+    GoodIsBad(CommitId),
+    /// The bad end is good.
+    BadIsGood(CommitId),
+    /// The check could not judge this end (a command's exit 125).
+    Unjudged(CommitId),
+}
+
+impl std::fmt::Display for EndsError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            EndsError::GoodIsBad(id) => write!(
+                f,
+                "the good end {} already fails the check: bisect from an older good commit \
+                 (`relic bisect reset`, then `relic bisect start BAD GOOD`)",
+                id.0.short(12)
+            ),
+            EndsError::BadIsGood(id) => write!(
+                f,
+                "the bad end {} passes the check: nothing between good and bad fails it",
+                id.0.short(12)
+            ),
+            EndsError::Unjudged(id) => {
+                write!(f, "the check cannot judge the end {} (it skipped it)", id.0.short(12))
+            }
+        }
+    }
 }
 
 /// Where a bisection stands.
@@ -39,16 +76,30 @@ impl Bisect {
         original: RefTarget,
     ) -> StoreResult<Result<Bisect, String>> {
         let mut chain = Vec::new();
-        for (id, _) in crate::history::walk::first_parents(store, bad)? {
+        let mut results = Vec::new();
+        for (id, c) in crate::history::walk::first_parents(store, bad)? {
             chain.push(id);
+            results.push(c.result);
             if id == good {
                 chain.reverse();
+                results.reverse();
+                if results[0] == results[results.len() - 1] {
+                    return Ok(Err(format!(
+                        "the bad commit {} has the same result as the good one {} ({}): \
+                         a deterministic check judges them alike",
+                        bad.0.short(12),
+                        good.0.short(12),
+                        results[0]
+                    )));
+                }
                 let n = chain.len();
-                let mut verdicts = vec![None; n];
-                verdicts[0] = Some(false);
-                verdicts[n - 1] = Some(true);
+                let unchanged = (0..n).map(|i| i > 0 && results[i] == results[i - 1]).collect();
                 let log = vec![format!("bad {bad}"), format!("good {good}")];
-                return Ok(Ok(Bisect { chain, verdicts, skipped: vec![], original, log }));
+                let mut b =
+                    Bisect { chain, verdicts: vec![None; n], skipped: vec![], original, log, unchanged };
+                b.set(0, Some(false));
+                b.set(n - 1, Some(true));
+                return Ok(Ok(b));
             }
         }
         Ok(Err(format!(
@@ -56,6 +107,48 @@ impl Bisect {
             good.0.short(12),
             bad.0.short(12)
         )))
+    }
+
+    fn is_unchanged(&self, i: usize) -> bool {
+        self.unchanged.get(i).copied().unwrap_or(false)
+    }
+
+    /// The positions with the same result as `i` around it (consecutive unchanged commits).
+    fn run_of(&self, i: usize) -> std::ops::RangeInclusive<usize> {
+        let mut start = i;
+        while start > 0 && self.is_unchanged(start) {
+            start -= 1;
+        }
+        let mut end = i;
+        while end + 1 < self.chain.len() && self.is_unchanged(end + 1) {
+            end += 1;
+        }
+        start..=end
+    }
+
+    /// Records a verdict at position `i` and on every commit with the same result next to it.
+    fn set(&mut self, i: usize, bad: Option<bool>) {
+        for j in self.run_of(i) {
+            match bad {
+                Some(b) => self.verdicts[j] = Some(b),
+                None => {
+                    if !self.skipped.contains(&j) {
+                        self.skipped.push(j);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The good end (oldest) and the bad end of the range.
+    pub fn ends(&self) -> (CommitId, CommitId) {
+        (self.chain[0], self.chain[self.chain.len() - 1])
+    }
+
+    /// The commits between the ends whose result hash equals their parent's, oldest first:
+    /// bisection passes over them.
+    pub fn unchanged_commits(&self) -> Vec<CommitId> {
+        (1..self.chain.len()).filter(|&i| self.is_unchanged(i)).map(|i| self.chain[i]).collect()
     }
 
     fn bounds(&self) -> (usize, usize) {
@@ -68,12 +161,14 @@ impl Bisect {
     /// What to do next.
     pub fn next(&self) -> Next {
         let (lo, hi) = self.bounds();
-        let open: Vec<usize> = (lo + 1..hi).filter(|i| !self.skipped.contains(i)).collect();
+        let open: Vec<usize> =
+            (lo + 1..hi).filter(|&i| !self.skipped.contains(&i) && !self.is_unchanged(i)).collect();
         if open.is_empty() {
-            if hi - lo == 1 {
-                return Next::FirstBad(self.chain[hi]);
+            let candidates: Vec<usize> = (lo + 1..=hi).filter(|&i| !self.is_unchanged(i)).collect();
+            if let [only] = candidates[..] {
+                return Next::FirstBad(self.chain[only]);
             }
-            return Next::OnlySkipped((lo + 1..=hi).map(|i| self.chain[i]).collect());
+            return Next::OnlySkipped(candidates.into_iter().map(|i| self.chain[i]).collect());
         }
         // The untested position nearest the middle (ties: the older one).
         let mid = (lo + hi) / 2;
@@ -88,24 +183,58 @@ impl Bisect {
             .iter()
             .position(|c| *c == id)
             .ok_or("that commit is not between the good and the bad one")?;
-        match bad {
-            Some(b) => self.verdicts[i] = Some(b),
-            None => self.skipped.push(i),
-        }
+        self.record(i, bad);
+        Ok(())
+    }
+
+    fn record(&mut self, i: usize, bad: Option<bool>) {
+        self.set(i, bad);
         self.log.push(format!(
-            "{} {id}",
+            "{} {}",
             match bad {
                 Some(true) => "bad",
                 Some(false) => "good",
                 None => "skip",
-            }
+            },
+            self.chain[i]
         ));
-        Ok(())
     }
 
     /// Steps between good and bad.
     pub fn steps(&self) -> usize {
         self.chain.len() - 1
+    }
+
+    /// Runs the bisection with `judge` (bad, good or `None` for untestable): first the two
+    /// ends, which must judge good and bad, then commit by commit until the first bad one is
+    /// known. `judged` hears of every verdict (after it is recorded) and may save the state.
+    /// Returns how it ended and the number of commits judged.
+    pub fn run<E>(
+        &mut self,
+        mut judge: impl FnMut(CommitId) -> Result<Option<bool>, E>,
+        mut judged: impl FnMut(&Bisect, CommitId, Option<bool>) -> Result<(), E>,
+    ) -> Result<Result<(Next, usize), EndsError>, E> {
+        let (good, bad) = self.ends();
+        match judge(good)? {
+            Some(false) => {}
+            Some(true) => return Ok(Err(EndsError::GoodIsBad(good))),
+            None => return Ok(Err(EndsError::Unjudged(good))),
+        }
+        match judge(bad)? {
+            Some(true) => {}
+            Some(false) => return Ok(Err(EndsError::BadIsGood(bad))),
+            None => return Ok(Err(EndsError::Unjudged(bad))),
+        }
+        let mut evaluations = 2;
+        while let Next::Test(id) = self.next() {
+            let verdict = judge(id)?;
+            evaluations += 1;
+            if let Some(i) = self.chain.iter().position(|c| *c == id) {
+                self.record(i, verdict);
+            }
+            judged(self, id, verdict)?;
+        }
+        Ok(Ok((self.next(), evaluations)))
     }
 }
 

@@ -208,7 +208,15 @@ fn bisect_finds_the_step_that_pushed_tension_over_the_bound() {
     run.ok();
     let last = run.stdout.lines().last().expect("line");
     assert_eq!(last, format!("{} is the first bad commit", ids[12]));
-    let evaluations = run.stdout.lines().filter(|l| l.contains(" good ") || l.contains(" bad ")).count();
+    // Verdict lines between the ends start with the commit's id (the ends are checked first).
+    let evaluations = run
+        .stdout
+        .lines()
+        .filter(|l| {
+            l.starts_with(|c: char| c.is_ascii_hexdigit()) && (l.contains(" good ") || l.contains(" bad "))
+        })
+        .count();
+    assert!(run.stdout.contains("the bad end"), "{}", run.stdout);
     assert!(evaluations <= (20f64).log2().ceil() as usize + 1, "{evaluations} evaluations:\n{}", run.stdout);
     env.run(&["bisect", "log"]).ok();
     env.run(&["bisect", "reset"]).ok();

@@ -66,3 +66,108 @@ fn a_closed_pipe_ends_quietly() {
         assert!(!stderr.contains("Broken pipe"), "{args:?}: {stderr}");
     }
 }
+
+fn json(out: &str) -> serde_json::Value {
+    serde_json::from_str(out).expect("valid JSON")
+}
+
+/// The rib oracle case, rigged and weighted, at rest.
+fn rigged(env: &TestEnv) {
+    let dir = crate::common::fixture("blender/rib");
+    let d = |f: &str| dir.join(f).display().to_string();
+    env.run(&["init", &d("base.obj")]).ok();
+    env.run(&["rig", "import", "--format", "blender", &d("rig.json")]).ok();
+    env.run(&["weights", "import", "--format", "blender", &d("weights.json")]).ok();
+}
+
+fn head(env: &TestEnv) -> String {
+    env.run(&["rev-parse", "HEAD"]).ok().trim().to_string()
+}
+
+/// A history whose fourth step pushes tension over 1.2, with steps that leave the result as it
+/// was (the anatomical frame changes only the wording) before and after it. Returns the good
+/// commit and the commit ids of the six steps.
+fn tension_history(env: &TestEnv) -> (String, Vec<String>) {
+    rigged(env);
+    let good = head(env);
+    let steps: [&[&str]; 6] = [
+        &["pose", "seg5", "--rotate", "Z:0.5", "-m", "s1"],
+        &["axes", "--anterior", "+X", "--dorsal", "+Z", "-m", "s2"],
+        &["axes", "--anterior", "-X", "--dorsal", "+Z", "-m", "s3"],
+        &["pose", "seg3", "--scale", "1,1.5,1", "-m", "s4"],
+        &["axes", "--anterior", "+X", "--dorsal", "+Z", "-m", "s5"],
+        &["pose", "seg5", "--rotate", "Z:0.5", "-m", "s6"],
+    ];
+    let mut ids = Vec::new();
+    for s in steps {
+        env.run(s).ok();
+        ids.push(head(env));
+    }
+    (good, ids)
+}
+
+#[test]
+fn bisect_run_passes_over_commits_that_did_not_change_the_result() {
+    let env = TestEnv::new();
+    let (good, ids) = tension_history(&env);
+    env.run(&["bisect", "start", "HEAD", &good]).ok();
+    let run = env.run(&["bisect", "run", "--check", "tension>1.2"]);
+    run.ok();
+    assert!(run.stdout.contains("skipping 3 commits whose result equals its parent's"), "{}", run.stdout);
+    assert_eq!(run.stdout.lines().last().expect("line"), format!("{} is the first bad commit", ids[3]));
+    // The unchanged commits (s2, s3, s5) are never judged: each verdict line starts with the id.
+    for unchanged in [&ids[1], &ids[2], &ids[4]] {
+        let short = &unchanged[..12];
+        assert!(
+            !run.stdout
+                .lines()
+                .any(|l| l.starts_with(short) && (l.contains(" good ") || l.contains(" bad "))),
+            "{short} was judged:\n{}",
+            run.stdout
+        );
+    }
+    assert!(run.stdout.contains(&format!("the good end {} passes the check", &good[..12])), "{}", run.stdout);
+    env.run(&["bisect", "reset"]).ok();
+
+    // A command judging by the file: the same first bad commit.
+    let script = env.path().join("check.sh");
+    std::fs::write(
+        &script,
+        format!(
+            "#!/bin/sh\nh=$(\"{}\" hash \"$1\" | cut -c1-64)\nif grep -q \"$h\" bad.txt; then exit 1; fi\nexit 0\n",
+            env!("CARGO_BIN_EXE_relic")
+        ),
+    )
+    .expect("script");
+    let bad: Vec<String> = ids[3..]
+        .iter()
+        .map(|id| json(env.run(&["show", id, "--json"]).ok())["result"].as_str().expect("r").to_string())
+        .collect();
+    std::fs::write(env.path().join("bad.txt"), bad.join("\n") + "\n").expect("bad list");
+    env.run(&["bisect", "start", "HEAD", &good]).ok();
+    let run = env.run(&["bisect", "run", "--", "sh", script.to_str().expect("p"), "{mesh}"]);
+    run.ok();
+    assert_eq!(run.stdout.lines().last().expect("line"), format!("{} is the first bad commit", ids[3]));
+}
+
+#[test]
+fn bisect_run_checks_both_ends_first() {
+    let env = TestEnv::new();
+    let (_, ids) = tension_history(&env);
+    // The good end already fails the check: no culprit after it can be named.
+    env.run(&["bisect", "start", "HEAD", &ids[3]]).ok();
+    let before = head(&env);
+    let run = env.run(&["bisect", "run", "--check", "tension>1.2"]);
+    run.fails(2, "already fails the check");
+    assert!(!run.stdout.contains("is the first bad commit"), "{}", run.stdout);
+    assert_eq!(head(&env), before, "HEAD moved");
+    env.run(&["bisect", "reset"]).ok();
+    // Ends with the same result cannot be told apart.
+    env.run(&["bisect", "start", &ids[2], &ids[0]]).fails(2, "has the same result as the good one");
+    // The bad end passes the check: nothing fails in between.
+    env.run(&["bisect", "start", &ids[1], "HEAD~6"]).ok();
+    let run = env.run(&["bisect", "run", "--check", "tension>1.2"]);
+    run.fails(2, "passes the check");
+    assert!(!run.stdout.contains("is the first bad commit"), "{}", run.stdout);
+    env.run(&["bisect", "reset"]).ok();
+}

@@ -114,6 +114,13 @@ pub fn run(env: &Env, cmd: BisectCommand) -> CliResult<ExitCode> {
             let (bad, good) = (repo.resolve(&bad)?, repo.resolve(&good)?);
             let original = repo.read_ref(HEAD)?.ok_or_else(|| CliError::usage("HEAD is missing"))?;
             let b = Bisect::start(repo.store(), bad, good, original)?.map_err(CliError::usage)?;
+            let unchanged = b.unchanged_commits().len() as u64;
+            if unchanged > 0 {
+                env.note(format!(
+                    "skipping {} whose result equals its parent's (never the first bad commit)",
+                    relic::ops::plural(unchanged, "commit")
+                ));
+            }
             advance(env, &repo, &b)?;
         }
         BisectCommand::Good | BisectCommand::Bad | BisectCommand::Skip => {
@@ -160,21 +167,29 @@ fn run_auto(env: &Env, repo: &Repo, args: RunArgs) -> CliResult<ExitCode> {
         }
         _ => None,
     };
-    let mut evaluations = 0;
-    let bound = (b.steps() as f64).log2().ceil() as usize + 1;
-    while let Next::Test(id) = b.next() {
+    let unchanged = b.unchanged_commits();
+    if !unchanged.is_empty() {
+        out!(
+            "skipping {} whose result equals its parent's (it cannot be the first bad commit):",
+            relic::ops::plural(unchanged.len() as u64, "commit")
+        );
+        for id in &unchanged {
+            out!("  {} {}", id.0.short(12), repo.commit(id)?.message.lines().next().unwrap_or(""));
+        }
+    }
+    let (good, bad) = b.ends();
+    let before = repo.read_ref(HEAD)?;
+    let judge = |id: CommitId| -> CliResult<Option<bool>> {
         checkout(env, repo, id)?;
-        evaluations += 1;
         let c = repo.commit(&id)?;
         let state = relic::store::read_state(repo.store(), &c.state)?;
         let traced = relic::ops::evaluate_traced(repo.store(), &state)?;
-        let mesh = &traced.result;
         let verdict = match &check {
             Some(ch) => Some(bisect::is_bad(ch, &traced, reference.as_ref())),
             None => {
                 let file = repo.dot_dir().join("bisect-result.ply");
                 relic::io::atomic_write(&file, |w| {
-                    relic::io::write_mesh(w, mesh, relic::io::Format::Ply, None)
+                    relic::io::write_mesh(w, &traced.result, relic::io::Format::Ply, None)
                 })?;
                 let argv: Vec<String> =
                     args.command.iter().map(|a| a.replace("{mesh}", &file.display().to_string())).collect();
@@ -197,6 +212,20 @@ fn run_auto(env: &Env, repo: &Repo, args: RunArgs) -> CliResult<ExitCode> {
                 }
             }
         };
+        if id == good || id == bad {
+            let (end, expected) = if id == good { ("good", Some(false)) } else { ("bad", Some(true)) };
+            if verdict == expected {
+                out!(
+                    "the {end} end {} {} the check",
+                    id.0.short(12),
+                    if id == good { "passes" } else { "fails" }
+                );
+            }
+        }
+        Ok(verdict)
+    };
+    let judged = |b: &Bisect, id: CommitId, verdict: Option<bool>| -> CliResult<()> {
+        let c = repo.commit(&id)?;
         out!(
             "{} {} {}",
             id.0.short(12),
@@ -207,10 +236,25 @@ fn run_auto(env: &Env, repo: &Repo, args: RunArgs) -> CliResult<ExitCode> {
             },
             c.message.lines().next().unwrap_or("")
         );
-        b.mark(id, verdict).map_err(CliError::usage)?;
-        save(env, repo, &b, None)?;
-    }
-    env.note(format!("{evaluations} evaluation(s) for {} steps (at most {bound} needed)", b.steps()));
+        save(env, repo, b, None)
+    };
+    let bound = (b.steps() as f64).log2().ceil() as usize + 1;
+    let evaluations = match b.run(judge, judged)? {
+        Ok((_, n)) => n,
+        Err(e) => {
+            // Back to where `bisect run` found HEAD; the bisection stays as it was.
+            let mut tx = repo.begin(&env.context()?)?;
+            tx.set_transient();
+            tx.set_ref(HEAD, before)?;
+            tx.commit()?;
+            return Err(CliError::usage(e.to_string()));
+        }
+    };
+    env.note(format!(
+        "{evaluations} evaluations: the two ends and {} between them, for {} steps (at most {bound} needed)",
+        evaluations - 2,
+        b.steps()
+    ));
     advance(env, repo, &b)?;
     Ok(ExitCode::SUCCESS)
 }
