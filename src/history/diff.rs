@@ -21,9 +21,12 @@ pub struct StepName {
     pub kind: String,
     /// Its op in words.
     pub summary: String,
+    /// The segments it concerns (posed, added or subdivided), sorted; empty for a step on the
+    /// whole mesh or state.
+    pub segments: Vec<String>,
 }
 
-/// A step both sides took with different parameters.
+/// A step both sides took (the same kind on the same segments) with different parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct ChangedStep {
     /// A's version.
@@ -39,7 +42,8 @@ pub struct OpsDiff {
     pub only_a: Vec<StepName>,
     /// Steps only B's history has.
     pub only_b: Vec<StepName>,
-    /// Steps both took, differently.
+    /// Steps both took, differently: paired by kind and segments (the same message first, then
+    /// in history order), never by position alone.
     pub changed: Vec<ChangedStep>,
 }
 
@@ -101,44 +105,77 @@ pub struct Diff {
     pub mean_distance_mm: f64,
 }
 
-fn name(id: CommitId, c: &Commit) -> StepName {
-    StepName { id, message: c.message.clone(), kind: c.op.kind().into(), summary: c.op.summary() }
+/// The segments a step concerns, sorted: those it posed, added or subdivided.
+pub fn step_segments(c: &Commit) -> Vec<String> {
+    use crate::ops::Operation;
+    let mut out = match &c.op {
+        Operation::RigAdd(r) => vec![r.segment.name.clone()],
+        Operation::RigSubdivide(r) => vec![r.segment.clone()],
+        op => op.posed_segments(),
+    };
+    out.sort();
+    out.dedup();
+    out
 }
 
-/// The op-level difference of two histories: commits each reaches that the other does not,
-/// pairing those of the same kind and message (or the same kind in the same position) as
-/// changed when their parameters differ.
+fn name(id: CommitId, c: &Commit) -> StepName {
+    StepName {
+        id,
+        message: c.message.clone(),
+        kind: c.op.kind().into(),
+        summary: c.op.summary(),
+        segments: step_segments(c),
+    }
+}
+
+/// The op-level difference of two histories: commits each reaches that the other does not.
+/// A step of A pairs with a step of B of the same kind on the same segments — the one with the
+/// same message if there is one, else the oldest unpaired — and is listed as changed when
+/// their parameters differ; steps with no such partner are only in A or only in B.
 pub fn ops_diff(store: &dyn ObjectStore, a: CommitId, b: CommitId) -> StoreResult<OpsDiff> {
     let ha = crate::history::walk::ancestors(store, &[a])?;
     let hb = crate::history::walk::ancestors(store, &[b])?;
     let ia: BTreeSet<CommitId> = ha.iter().map(|(i, _)| *i).collect();
     let ib: BTreeSet<CommitId> = hb.iter().map(|(i, _)| *i).collect();
-    // Oldest first, so positions pair up.
-    let mut only_a: Vec<(CommitId, Commit)> = ha.into_iter().filter(|(i, _)| !ib.contains(i)).collect();
-    let mut only_b: Vec<(CommitId, Commit)> = hb.into_iter().filter(|(i, _)| !ia.contains(i)).collect();
-    only_a.reverse();
-    only_b.reverse();
-    let mut changed = Vec::new();
+    // Oldest first.
+    let side = |h: &[(CommitId, Commit)],
+                other: &BTreeSet<CommitId>|
+     -> Vec<(StepName, crate::ops::Operation)> {
+        h.iter().rev().filter(|(i, _)| !other.contains(i)).map(|(i, c)| (name(*i, c), c.op.clone())).collect()
+    };
+    let (only_a, only_b) = (side(&ha, &ib), side(&hb, &ia));
+    let mut partner: Vec<Option<usize>> = vec![None; only_a.len()];
     let mut used_b = vec![false; only_b.len()];
-    let mut keep_a = Vec::new();
-    for (k, (ida, ca)) in only_a.iter().enumerate() {
-        let same_msg = only_b
-            .iter()
-            .enumerate()
-            .position(|(j, (_, cb))| !used_b[j] && cb.op.kind() == ca.op.kind() && cb.message == ca.message);
-        let same_pos = only_b.get(k).filter(|(_, cb)| !used_b[k] && cb.op.kind() == ca.op.kind()).map(|_| k);
-        match same_msg.or(same_pos) {
-            Some(j) => {
-                used_b[j] = true;
-                let (idb, cb) = &only_b[j];
-                if cb.op != ca.op {
-                    changed.push(ChangedStep { a: name(*ida, ca), b: name(*idb, cb) });
-                }
+    let same = |x: &StepName, y: &StepName| x.kind == y.kind && x.segments == y.segments;
+    // First the same kind, segments and message; then the same kind and segments, in order.
+    for by_message in [true, false] {
+        for (k, (sa, _)) in only_a.iter().enumerate() {
+            if partner[k].is_some() {
+                continue;
             }
-            None => keep_a.push(name(*ida, ca)),
+            let j = only_b.iter().enumerate().position(|(j, (sb, _))| {
+                !used_b[j] && same(sa, sb) && (!by_message || sa.message == sb.message)
+            });
+            if let Some(j) = j {
+                used_b[j] = true;
+                partner[k] = Some(j);
+            }
         }
     }
-    let keep_b = only_b.iter().zip(&used_b).filter(|(_, u)| !**u).map(|((i, c), _)| name(*i, c)).collect();
+    let mut changed = Vec::new();
+    let mut keep_a = Vec::new();
+    for ((sa, op_a), p) in only_a.into_iter().zip(partner) {
+        match p {
+            Some(j) => {
+                let (sb, op_b) = &only_b[j];
+                if op_a != *op_b {
+                    changed.push(ChangedStep { a: sa, b: sb.clone() });
+                }
+            }
+            None => keep_a.push(sa),
+        }
+    }
+    let keep_b = only_b.into_iter().zip(used_b).filter(|(_, u)| !*u).map(|((s, _), _)| s).collect();
     Ok(OpsDiff { only_a: keep_a, only_b: keep_b, changed })
 }
 

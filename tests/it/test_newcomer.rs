@@ -171,3 +171,32 @@ fn bisect_run_checks_both_ends_first() {
     assert!(!run.stdout.contains("is the first bad commit"), "{}", run.stdout);
     env.run(&["bisect", "reset"]).ok();
 }
+
+#[test]
+fn diff_pairs_steps_by_kind_and_segment_not_by_position() {
+    let env = TestEnv::new();
+    rigged(&env);
+    env.run(&["branch", "b"]).ok();
+    env.run(&["pose", "seg2", "--rotate", "X:3", "-m", "twist prox"]).ok();
+    env.run(&["pose", "seg3", "--translate", "0.1,0,0", "-m", "nudge"]).ok();
+    env.run(&["switch", "b"]).ok();
+    env.run(&["pose", "seg3", "--translate", "0.2,0,0", "-m", "move seg3"]).ok();
+    env.run(&["pose", "seg4", "--rotate", "Y:2", "-m", "correct valgus"]).ok();
+    let d = json(env.run(&["diff", "main", "b", "--json"]).ok());
+    let messages = |v: &serde_json::Value| -> Vec<String> {
+        v.as_array().expect("list").iter().map(|s| s["message"].as_str().expect("m").to_string()).collect()
+    };
+    assert_eq!(messages(&d["ops"]["only_a"]), ["twist prox"], "{d:#}");
+    assert_eq!(messages(&d["ops"]["only_b"]), ["correct valgus"], "{d:#}");
+    let changed = d["ops"]["changed"].as_array().expect("changed");
+    assert_eq!(changed.len(), 1, "{d:#}");
+    assert_eq!(
+        (changed[0]["a"]["message"].as_str(), changed[0]["b"]["message"].as_str()),
+        (Some("nudge"), Some("move seg3"))
+    );
+    assert_eq!(changed[0]["a"]["segments"], serde_json::json!(["seg3"]));
+    let text = env.run(&["diff", "main", "b"]).ok().to_string();
+    assert!(text.contains("only in A: ") && text.contains("twist prox"), "{text}");
+    assert!(text.contains("only in B: ") && text.contains("correct valgus"), "{text}");
+    assert_eq!(text.matches("changed:").count(), 1, "{text}");
+}
