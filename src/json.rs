@@ -289,10 +289,204 @@ pub struct FragmentsOutput {
     pub fragments: Vec<crate::rig::fragments::Fragment>,
 }
 
+/// A ref's value in `relic oplog --json`: a commit id (64 hex digits) or `ref: NAME` for a
+/// symbolic ref (`HEAD` on a branch); none when the ref did not exist (before) or was deleted
+/// (after).
+pub fn ref_value(t: &Option<crate::store::RefTarget>) -> Option<String> {
+    match t {
+        None => None,
+        Some(crate::store::RefTarget::Commit(c)) => Some(c.to_string()),
+        Some(crate::store::RefTarget::Symbolic(s)) => Some(format!("ref: {s}")),
+    }
+}
+
+/// One ref a command moved, in `relic oplog --json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct OplogUpdate {
+    /// The ref (`HEAD`, `refs/heads/main`, `refs/tags/v1`).
+    pub name: String,
+    /// Its value before: a commit id or `ref: NAME`; none when it did not exist.
+    pub old: Option<String>,
+    /// Its value after; none when the command deleted it.
+    pub new: Option<String>,
+}
+
+/// One entry of `relic oplog --json` (newest first).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct OplogEntry {
+    /// The entry's id.
+    pub id: crate::store::OpEntryId,
+    /// RFC 3339 time.
+    pub time: String,
+    /// `Name <email>`.
+    pub author: String,
+    /// The command as typed.
+    pub command: String,
+    /// Every ref it moved.
+    pub updates: Vec<OplogUpdate>,
+    /// The entry it took back (`relic undo`), if any.
+    pub undoes: Option<crate::store::OpEntryId>,
+    /// A bisection's move of HEAD, which `relic undo` passes over.
+    pub transient: bool,
+}
+
+impl OplogEntry {
+    /// Builds the entry `id`.
+    pub fn new(id: crate::store::OpEntryId, e: &crate::store::OpEntry) -> Self {
+        OplogEntry {
+            id,
+            time: format_time(e.time),
+            author: e.author.to_string(),
+            command: e.command.clone(),
+            updates: e
+                .updates
+                .iter()
+                .map(|u| OplogUpdate { name: u.name.clone(), old: ref_value(&u.old), new: ref_value(&u.new) })
+                .collect(),
+            undoes: e.undoes,
+            transient: e.transient,
+        }
+    }
+}
+
+/// One branch in `relic branch --json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct BranchEntry {
+    /// The branch name (without `refs/heads/`).
+    pub name: String,
+    /// The commit it points at.
+    pub commit: CommitId,
+    /// Whether it is the current branch.
+    pub current: bool,
+    /// The first line of that commit's message.
+    pub message: String,
+}
+
+/// What `relic branch --json` writes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct BranchList {
+    /// The commit of a detached HEAD; none when HEAD is on a branch.
+    pub detached: Option<CommitId>,
+    /// Every branch, by name.
+    pub branches: Vec<BranchEntry>,
+}
+
+/// One tag in `relic tag --json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct TagEntry {
+    /// The tag name (without `refs/tags/`).
+    pub name: String,
+    /// The commit it names.
+    pub commit: CommitId,
+}
+
+/// One step of the legend of `relic blame --json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct BlameStep {
+    /// The step's colour in the PLY, `#rrggbb`.
+    pub color: String,
+    /// Vertices it changed last.
+    pub vertices: u64,
+    /// The step's commit.
+    pub commit: CommitId,
+    /// The first line of its message.
+    pub message: String,
+}
+
+/// What `relic blame --json` writes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct BlameOutput {
+    /// The commit blamed.
+    pub commit: CommitId,
+    /// The PLY written.
+    pub file: String,
+    /// The steps (first parents, oldest first) that changed at least one vertex last.
+    pub steps: Vec<BlameStep>,
+}
+
+/// What `relic export --json` writes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct ExportOutput {
+    /// The exported commit.
+    pub commit: CommitId,
+    /// Its result hash.
+    pub result: ResultHash,
+    /// The file written.
+    pub file: String,
+    /// `stl`, `ply` or `obj`.
+    pub format: String,
+    /// Vertices written.
+    pub vertices: u64,
+    /// Triangles written.
+    pub triangles: u64,
+    /// The colour map (`tension`, `provenance`, `weights:SEG`, `blame`, `diff:REV`), if any.
+    pub color: Option<String>,
+    /// What the file cannot keep (STL welding, vertex order), one sentence each.
+    pub warnings: Vec<String>,
+}
+
+/// What `relic rev-parse --json` writes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct RevParseOutput {
+    /// The revision as given.
+    pub rev: String,
+    /// The full commit id.
+    pub id: CommitId,
+}
+
+/// What `relic gc --json` writes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct GcOutput {
+    /// Objects removed.
+    pub removed: u64,
+    /// Their size on disk (bytes).
+    pub bytes: u64,
+    /// Objects kept (reachable).
+    pub kept: u64,
+    /// Operation-log entries cut off (`--keep-ops`).
+    pub dropped_ops: u64,
+}
+
+/// One remote in `relic remote --json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct RemoteEntry {
+    /// Its name.
+    pub name: String,
+    /// The git URL or path.
+    pub url: String,
+}
+
+/// One recorded step of `relic demo --json`, scored against the ground truth.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct DemoStep {
+    /// The workflow step.
+    pub step: String,
+    /// Its commit.
+    pub id: CommitId,
+    /// RMS distance of the delineated vertices to their true positions (mm).
+    pub rms_mm: f64,
+    /// Largest such distance (mm).
+    pub max_mm: f64,
+    /// Mean distance of the complete bone in life to the result's surface (mm).
+    pub surface_mean_mm: f64,
+    /// Largest such distance (mm).
+    pub surface_max_mm: f64,
+}
+
+/// What `relic demo --json` writes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct DemoOutput {
+    /// The repository's folder.
+    pub dir: String,
+    /// The recorded steps, in order.
+    pub commits: Vec<DemoStep>,
+}
+
 /// Every schema relic publishes: `(file name in schema/, schema)`.
 pub fn schemas() -> Vec<(&'static str, schemars::Schema)> {
     vec![
         ("log.schema.json", schemars::schema_for!(Vec<LogEntry>)),
+        ("commit.schema.json", schemars::schema_for!(LogEntry)),
         ("show.schema.json", schemars::schema_for!(ShowOutput)),
         ("status.schema.json", schemars::schema_for!(StatusOutput)),
         ("verify.schema.json", schemars::schema_for!(Vec<VerifyEntry>)),
@@ -307,5 +501,14 @@ pub fn schemas() -> Vec<(&'static str, schemars::Schema)> {
         ("relic-commit.schema.json", schemars::schema_for!(crate::remote::git::RelicJson)),
         ("rig-show.schema.json", schemars::schema_for!(RigShowOutput)),
         ("fragments.schema.json", schemars::schema_for!(FragmentsOutput)),
+        ("oplog.schema.json", schemars::schema_for!(Vec<OplogEntry>)),
+        ("branch.schema.json", schemars::schema_for!(BranchList)),
+        ("tag.schema.json", schemars::schema_for!(Vec<TagEntry>)),
+        ("blame.schema.json", schemars::schema_for!(BlameOutput)),
+        ("export.schema.json", schemars::schema_for!(ExportOutput)),
+        ("rev-parse.schema.json", schemars::schema_for!(RevParseOutput)),
+        ("gc.schema.json", schemars::schema_for!(GcOutput)),
+        ("remote.schema.json", schemars::schema_for!(Vec<RemoteEntry>)),
+        ("demo.schema.json", schemars::schema_for!(DemoOutput)),
     ]
 }

@@ -324,7 +324,72 @@ pub fn main() -> ExitCode {
     }
 }
 
+/// The commands that write no JSON: `--json` on them is refused (exit 2) rather than ignored.
+/// Each names itself as the refusal says it. Every other command writes the JSON described by
+/// its schema in `schema/` (docs/cli.md lists which).
+fn refuses_json(command: &Command) -> Option<&'static str> {
+    use commands::retro::RigCommand;
+    match command {
+        Command::Branch(a) if a.name.is_some() || a.delete.is_some() => Some("branch NAME / branch -d"),
+        Command::Tag(a) if a.name.is_some() || a.delete.is_some() => Some("tag NAME / tag -d"),
+        Command::Remote(a) if a.command.is_some() => Some("remote add / remote remove"),
+        Command::Rig(RigCommand::Export { .. }) => Some("rig export"),
+        Command::Switch(_) => Some("switch"),
+        Command::Checkout(_) => Some("checkout"),
+        Command::Merge(_) => Some("merge"),
+        Command::Resolve(_) => Some("resolve"),
+        Command::Bisect(_) => Some("bisect"),
+        Command::Reset(_) => Some("reset"),
+        Command::Undo => Some("undo"),
+        Command::Push(_) => Some("push"),
+        Command::Fetch(_) => Some("fetch"),
+        Command::Pull(_) => Some("pull"),
+        Command::Clone(_) => Some("clone"),
+        Command::Report(_) => Some("report"),
+        Command::Animate(_) => Some("animate"),
+        Command::Blender(commands::blender::BlenderCommand::Import { .. }) => None,
+        Command::Blender(_) => Some("blender export"),
+        Command::Init(_)
+        | Command::Status
+        | Command::Log(_)
+        | Command::Show(_)
+        | Command::RevParse(_)
+        | Command::Export(_)
+        | Command::Hash(_)
+        | Command::Verify(_)
+        | Command::Fsck(_)
+        | Command::Gc(_)
+        | Command::Branch(_)
+        | Command::Tag(_)
+        | Command::Oplog
+        | Command::Rig(_)
+        | Command::Weights(_)
+        | Command::Pose(_)
+        | Command::Axes(_)
+        | Command::Commit(_)
+        | Command::FillHoles(_)
+        | Command::Smooth(_)
+        | Command::RemoveIslands(_)
+        | Command::Reflect(_)
+        | Command::Diff(_)
+        | Command::Revert(_)
+        | Command::Blame(_)
+        | Command::Remote(_)
+        | Command::Render(_)
+        | Command::Fragments(_)
+        | Command::Demo(_) => None,
+    }
+}
+
 fn run(env: &Env, command: Command) -> CliResult<ExitCode> {
+    if env.json {
+        if let Some(name) = refuses_json(&command) {
+            return Err(CliError::usage(format!(
+                "--json: `relic {name}` writes no JSON (its output is for reading); run it without --json \
+                 (`relic status --json` or `relic log --json` give the state it leaves)"
+            )));
+        }
+    }
     if !env.cwd.is_dir() {
         return Err(CliError::usage(format!("-C {}: no such folder", env.cwd.display())));
     }

@@ -200,3 +200,136 @@ fn diff_pairs_steps_by_kind_and_segment_not_by_position() {
     assert!(text.contains("only in B: ") && text.contains("correct valgus"), "{text}");
     assert_eq!(text.matches("changed:").count(), 1, "{text}");
 }
+
+/// Whether two JSON values have the same shape and contents: the same keys, array lengths,
+/// strings and booleans, and numbers equal to parsing precision (a printed `f64` reads back
+/// within an ulp or so; an `f32` widens to `f64`).
+fn same_json(a: &serde_json::Value, b: &serde_json::Value, at: &str) -> Result<(), String> {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            let (kx, ky): (Vec<_>, Vec<_>) = (x.keys().collect(), y.keys().collect());
+            if kx != ky {
+                return Err(format!("{at}: fields {kx:?} against {ky:?}"));
+            }
+            x.iter().try_for_each(|(k, v)| same_json(v, &y[k], &format!("{at}.{k}")))
+        }
+        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => {
+            x.iter().zip(y).enumerate().try_for_each(|(i, (p, q))| same_json(p, q, &format!("{at}[{i}]")))
+        }
+        (Value::Number(x), Value::Number(y)) => {
+            let (p, q) = (x.as_f64().unwrap_or(f64::NAN), y.as_f64().unwrap_or(f64::NAN));
+            if p == q || (p - q).abs() <= 1e-6 * p.abs().max(q.abs()) {
+                Ok(())
+            } else {
+                Err(format!("{at}: {p} against {q}"))
+            }
+        }
+        _ if a == b => Ok(()),
+        _ => Err(format!("{at}: {a} against {b}")),
+    }
+}
+
+/// Checks that `out` is what relic writes for a `T`: it parses into the type and prints back
+/// to the same JSON (so no field is unknown, missing or of another type), and `T`'s schema is
+/// published as `schema/NAME`.
+#[track_caller]
+fn conforms<T: serde::Serialize + serde::de::DeserializeOwned>(what: &str, out: &str, schema: &str) {
+    let value: T =
+        serde_json::from_str(out).unwrap_or_else(|e| panic!("{what}: not a {schema} value: {e}\n{out}"));
+    let again = serde_json::to_value(&value).expect("serialise");
+    if let Err(e) = same_json(&json(out), &again, what) {
+        panic!("{what}: the output is not exactly a {schema} value: {e}");
+    }
+    assert!(
+        relic::json::schemas().iter().any(|(name, _)| *name == schema),
+        "{what}: {schema} is not among relic::json::schemas()"
+    );
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("schema").join(schema);
+    assert!(path.is_file(), "{what}: {} is missing", path.display());
+}
+
+#[test]
+fn every_data_printing_command_writes_json_of_its_schema() {
+    use relic::json::*;
+    let env = TestEnv::new();
+    let demo = env.run(&["--json", "demo", "rib", "--vertices", "3000"]);
+    conforms::<DemoOutput>("demo", demo.ok(), "demo.schema.json");
+    let dir = env.path().join("rib");
+    let run = |args: &[&str]| -> String {
+        let mut all = vec!["--json"];
+        all.extend_from_slice(args);
+        env.run_in(&dir, &all).ok().to_string()
+    };
+    env.run_in(&dir, &["tag", "submitted"]).ok();
+    env.run_in(&dir, &["branch", "team-b"]).ok();
+    env.run_in(&dir, &["remote", "add", "origin", "/nowhere/rib.git"]).ok();
+    conforms::<StatusOutput>("status", &run(&["status"]), "status.schema.json");
+    conforms::<Vec<LogEntry>>("log", &run(&["log"]), "log.schema.json");
+    conforms::<ShowOutput>("show", &run(&["show"]), "show.schema.json");
+    conforms::<ShowOutput>("show HEAD~2", &run(&["show", "HEAD~2"]), "show.schema.json");
+    let rp = run(&["rev-parse", "HEAD~1"]);
+    conforms::<RevParseOutput>("rev-parse", &rp, "rev-parse.schema.json");
+    assert_eq!(json(&rp)["id"].as_str().map(str::len), Some(64), "{rp}");
+    let ex = run(&["export", "-o", "r.ply", "--color", "tension"]);
+    conforms::<ExportOutput>("export", &ex, "export.schema.json");
+    assert_eq!(json(&ex)["color"], "tension", "{ex}");
+    conforms::<HashOutput>("hash", &run(&["hash", "r.ply"]), "hash.schema.json");
+    conforms::<Vec<VerifyEntry>>("verify", &run(&["verify", "--all"]), "verify.schema.json");
+    conforms::<FsckOutput>("fsck", &run(&["fsck"]), "fsck.schema.json");
+    let branches = run(&["branch"]);
+    conforms::<BranchList>("branch", &branches, "branch.schema.json");
+    assert_eq!(json(&branches)["branches"].as_array().map(Vec::len), Some(2), "{branches}");
+    let tags = run(&["tag"]);
+    conforms::<Vec<TagEntry>>("tag", &tags, "tag.schema.json");
+    assert_eq!(json(&tags)[0]["name"], "submitted", "{tags}");
+    let oplog = run(&["oplog"]);
+    conforms::<Vec<OplogEntry>>("oplog", &oplog, "oplog.schema.json");
+    assert_eq!(json(&oplog)[0]["command"], "relic branch team-b", "{oplog}");
+    conforms::<Vec<RemoteEntry>>("remote", &run(&["remote"]), "remote.schema.json");
+    conforms::<BlameOutput>("blame", &run(&["blame", "-o", "b.ply"]), "blame.schema.json");
+    conforms::<relic::history::diff::Diff>("diff", &run(&["diff", "HEAD~3", "HEAD"]), "diff.schema.json");
+    conforms::<RigShowOutput>("rig show", &run(&["rig", "show"]), "rig-show.schema.json");
+    conforms::<FragmentsOutput>("fragments", &run(&["fragments"]), "fragments.schema.json");
+    conforms::<RenderOutput>(
+        "render",
+        &run(&["render", "-o", "r.png", "--size", "64,48"]),
+        "render.schema.json",
+    );
+    conforms::<GcOutput>("gc", &run(&["gc"]), "gc.schema.json");
+    // Steps: one entry (reconstruction, init) or a list (retrodeformation, revert).
+    conforms::<LogEntry>("reflect", &run(&["reflect", "--plane", "X=0"]), "commit.schema.json");
+    conforms::<Vec<LogEntry>>("revert", &run(&["revert", "HEAD"]), "log.schema.json");
+    conforms::<Vec<LogEntry>>(
+        "axes",
+        &run(&["axes", "--anterior", "+Y", "--dorsal", "+Z"]),
+        "log.schema.json",
+    );
+    env.copy_fixture("small/cube_binary.stl");
+    conforms::<LogEntry>("init", env.run(&["--json", "init", "cube_binary.stl"]).ok(), "commit.schema.json");
+}
+
+#[test]
+fn commands_without_json_refuse_the_flag() {
+    let env = TestEnv::new();
+    init_cube(&env);
+    let before = env.run(&["oplog"]).ok().to_string();
+    for args in [
+        &["tag", "v1"][..],
+        &["branch", "b"],
+        &["switch", "main"],
+        &["checkout", "HEAD"],
+        &["undo"],
+        &["bisect", "log"],
+        &["merge", "main"],
+        &["reset", "--hard", "HEAD"],
+        &["remote", "add", "origin", "/nowhere"],
+        &["rig", "export", "-o", "rig.json"],
+    ] {
+        let mut all = vec!["--json"];
+        all.extend_from_slice(args);
+        env.run(&all).fails(2, "writes no JSON");
+    }
+    assert_eq!(env.run(&["oplog"]).ok(), before, "a refused command changed the repository");
+    assert!(!env.path().join("rig.json").exists());
+}

@@ -85,7 +85,16 @@ pub fn gc(env: &Env, args: GcArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     let keep = args.keep_ops.map(|n| usize::try_from(n).unwrap_or(usize::MAX));
     let r = repo.gc(keep, &env.context()?)?;
-    out!("removed {} unreachable object(s) ({} bytes); {} kept", r.removed, r.bytes, r.kept);
+    if env.json {
+        env.print_json(&relic::json::GcOutput {
+            removed: r.removed as u64,
+            bytes: r.bytes,
+            kept: r.kept as u64,
+            dropped_ops: r.dropped_ops as u64,
+        })?;
+    } else {
+        out!("removed {} unreachable object(s) ({} bytes); {} kept", r.removed, r.bytes, r.kept);
+    }
     if r.dropped_ops > 0 {
         env.note(format!(
             "{} older operation-log entr(y/ies) cut; `relic undo` reaches the rest",

@@ -224,16 +224,18 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
     rows.push(Row { step: "smooth (Taubin, patches)".into(), id, score: score(&repo, &id)? });
 
     if env.json {
-        let commits: Vec<_> = rows
+        let commits = rows
             .iter()
-            .map(|r| {
-                serde_json::json!({
-                    "step": r.step, "id": r.id, "rms_mm": r.score.rms, "max_mm": r.score.max,
-                    "surface_mean_mm": r.score.mean_surface, "surface_max_mm": r.score.max_surface,
-                })
+            .map(|r| relic::json::DemoStep {
+                step: r.step.clone(),
+                id: r.id,
+                rms_mm: r.score.rms,
+                max_mm: r.score.max,
+                surface_mean_mm: r.score.mean_surface,
+                surface_max_mm: r.score.max_surface,
             })
             .collect();
-        env.print_json(&serde_json::json!({ "dir": dir.display().to_string(), "commits": commits }))?;
+        env.print_json(&relic::json::DemoOutput { dir: dir.display().to_string(), commits })?;
         return Ok(ExitCode::SUCCESS);
     }
     out!("distance of the rib to its ground truth: per delineated vertex (rib_truth.ply), and from");

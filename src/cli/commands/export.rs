@@ -18,6 +18,17 @@ fn parse_color(s: &str) -> Result<ExportColor, String> {
     if s == "none" { Ok(ExportColor(None)) } else { ColorSpec::parse(s).map(|c| ExportColor(Some(c))) }
 }
 
+/// The colour map as `--color` names it.
+fn color_name(c: &ColorSpec) -> String {
+    match c {
+        ColorSpec::Tension => "tension".into(),
+        ColorSpec::Provenance => "provenance".into(),
+        ColorSpec::Weights(s) => format!("weights:{s}"),
+        ColorSpec::Blame => "blame".into(),
+        ColorSpec::Diff(r) => format!("diff:{r}"),
+    }
+}
+
 /// Arguments of `relic export`.
 #[derive(Debug, Args)]
 pub struct ExportArgs {
@@ -59,13 +70,14 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
     }
     let (mesh, colors) = (&colored.mesh, colored.colors);
     let out = if args.output.is_absolute() { args.output.clone() } else { env.cwd.join(&args.output) };
+    let mut warnings = Vec::new();
     let welded = (format == Format::Stl).then(|| mesh.stl_round_trip());
     if let Some(w) = welded.as_ref().filter(|w| w.vertex_count() < mesh.vertex_count()) {
         let used = mesh.vertices_used().iter().filter(|&&u| u).count();
         if w.vertex_count() < used {
             let (before, after) = (relic::mesh::stats(mesh).components, relic::mesh::stats(w).components);
-            env.note(format!(
-                "warning: {} of this mesh share their positions bit for bit with others and weld \
+            warnings.push(format!(
+                "{} of this mesh share their positions bit for bit with others and weld \
                  in STL, which stores triangle corners only: the STL reads back as {} instead of {}, \
                  {} instead of {}. Export .ply or .obj to keep them apart.",
                 relic::ops::plural((used - w.vertex_count()) as u64, "vertex"),
@@ -77,11 +89,15 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
         }
     }
     if format == Format::Stl && !mesh.is_stl_order() {
-        env.note(
-            "warning: this mesh's vertex order (or an unused vertex) cannot survive STL, which stores \
+        warnings.push(
+            "this mesh's vertex order (or an unused vertex) cannot survive STL, which stores \
              triangles only; `relic hash` of the STL will differ from the result hash. Export .ply or \
-             .obj to keep it.",
+             .obj to keep it."
+                .to_string(),
         );
+    }
+    for w in &warnings {
+        env.note(format!("warning: {w}"));
     }
     relic::io::atomic_write(&out, |w| relic::io::write_mesh(w, mesh, format, colors.as_deref()))
         .map_err(|e| CliError::input(anyhow::anyhow!("{}: cannot write: {e}", out.display())))?;
@@ -92,7 +108,20 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
         mesh.triangle_count(),
         id.0.short(12)
     ));
-    out!("{}", c.result);
+    if env.json {
+        env.print_json(&relic::json::ExportOutput {
+            commit: id,
+            result: c.result,
+            file: out.display().to_string(),
+            format: format.name().to_string(),
+            vertices: mesh.vertex_count() as u64,
+            triangles: mesh.triangle_count() as u64,
+            color: args.color.0.as_ref().map(color_name),
+            warnings,
+        })?;
+    } else {
+        out!("{}", c.result);
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -228,7 +228,8 @@ pub fn revert(env: &Env, args: RevertArgs) -> CliResult<ExitCode> {
     let op = Operation::Revert(relic::ops::retro::RevertOp { reverted: id, message: c.message.clone() });
     let msg =
         args.message.unwrap_or_else(|| format!("revert \"{}\"", c.message.lines().next().unwrap_or("")));
-    record(env, &repo, op, &next, &msg)?;
+    let id = record(env, &repo, op, &next, &msg)?;
+    super::retro::print_json_commit(env, &repo, &[id])?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -283,6 +284,30 @@ pub fn blame(env: &Env, args: BlameArgs) -> CliResult<ExitCode> {
     relic::io::atomic_write(&out_path, |w| {
         relic::io::write_mesh(w, &b.mesh, relic::io::Format::Ply, Some(&colors))
     })?;
+    if env.json {
+        let steps = b
+            .steps
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| b.counts[*k] > 0)
+            .map(|(k, (id, c))| {
+                let [r, g, bl] = relic::render::colors::step_color(k);
+                relic::json::BlameStep {
+                    color: format!("#{r:02x}{g:02x}{bl:02x}"),
+                    vertices: b.counts[k],
+                    commit: *id,
+                    message: c.message.lines().next().unwrap_or("").to_string(),
+                }
+            })
+            .collect();
+        env.print_json(&relic::json::BlameOutput {
+            commit: tip,
+            file: out_path.display().to_string(),
+            steps,
+        })?;
+        env.note(format!("wrote {}", out_path.display()));
+        return Ok(ExitCode::SUCCESS);
+    }
     out!("legend (colour, vertices, step):");
     for (k, (id, c)) in b.steps.iter().enumerate() {
         if b.counts[k] > 0 {

@@ -354,7 +354,11 @@ pub fn show(env: &Env, args: ShowArgs) -> CliResult<ExitCode> {
 /// Runs `relic rev-parse`.
 pub fn rev_parse(env: &Env, args: RevParseArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
-    out!("{}", repo.resolve(&args.rev)?);
+    let id = repo.resolve(&args.rev)?;
+    if env.json {
+        return env.print_json(&relic::json::RevParseOutput { rev: args.rev, id }).map(|_| ExitCode::SUCCESS);
+    }
+    out!("{id}");
     Ok(ExitCode::SUCCESS)
 }
 
@@ -366,7 +370,12 @@ pub fn oplog(env: &Env) -> CliResult<ExitCode> {
         Some(RefTarget::Commit(c)) => c.0.short(12),
         Some(RefTarget::Symbolic(s)) => format!("ref: {s}"),
     };
-    for (id, e) in repo.oplog()? {
+    let log = repo.oplog()?;
+    if env.json {
+        let entries: Vec<_> = log.iter().map(|(id, e)| relic::json::OplogEntry::new(*id, e)).collect();
+        return env.print_json(&entries).map(|_| ExitCode::SUCCESS);
+    }
+    for (id, e) in log {
         out!("{} {} {}", id.0.short(12), format_time(e.time), e.command);
         for u in &e.updates {
             out!("    {}: {} -> {}", u.name, show(&u.old), show(&u.new));

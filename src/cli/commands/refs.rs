@@ -75,6 +75,18 @@ pub fn branch(env: &Env, args: BranchArgs) -> CliResult<ExitCode> {
             Head::Branch(b, _) => Some(b.clone()),
             Head::Detached(_) => None,
         };
+        if env.json {
+            let mut branches = Vec::new();
+            for (full, c) in repo.list_refs(HEADS)? {
+                let name = full.trim_start_matches(HEADS).to_string();
+                let message = repo.commit(&c)?.message.lines().next().unwrap_or("").to_string();
+                let current = current.as_deref() == Some(name.as_str());
+                branches.push(relic::json::BranchEntry { name, commit: c, current, message });
+            }
+            let detached = current.is_none().then(|| head.commit());
+            env.print_json(&relic::json::BranchList { detached, branches })?;
+            return Ok(ExitCode::SUCCESS);
+        }
         if current.is_none() {
             out!("* (HEAD detached at {})", head.commit().0.short(12));
         }
@@ -179,6 +191,18 @@ pub fn tag(env: &Env, args: TagArgs) -> CliResult<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     let Some(name) = args.name else {
+        if env.json {
+            let tags: Vec<_> = repo
+                .list_refs(TAGS)?
+                .into_iter()
+                .map(|(full, commit)| relic::json::TagEntry {
+                    name: full.trim_start_matches(TAGS).to_string(),
+                    commit,
+                })
+                .collect();
+            env.print_json(&tags)?;
+            return Ok(ExitCode::SUCCESS);
+        }
         for (full, c) in repo.list_refs(TAGS)? {
             out!("{:<20} {}", full.trim_start_matches(TAGS), c.0.short(12));
         }

@@ -146,6 +146,13 @@ pub fn remote(env: &Env, args: RemoteArgs) -> CliResult<ExitCode> {
             }
             repo.set_remotes(&r, &env.context()?)?;
         }
+        None if env.json => {
+            let list: Vec<_> = r
+                .iter()
+                .map(|(name, url)| relic::json::RemoteEntry { name: name.clone(), url: url.clone() })
+                .collect();
+            env.print_json(&list)?;
+        }
         None => {
             for (name, url) in &r {
                 if args.verbose {

@@ -243,7 +243,7 @@ pub fn record(env: &Env, repo: &Repo, op: Operation, state: &State, message: &st
     Ok(id)
 }
 
-fn print_json_commit(env: &Env, repo: &Repo, ids: &[CommitId]) -> CliResult<()> {
+pub fn print_json_commit(env: &Env, repo: &Repo, ids: &[CommitId]) -> CliResult<()> {
     if env.json {
         let entries: Vec<_> = ids
             .iter()
