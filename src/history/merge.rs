@@ -150,6 +150,83 @@ fn touched(store: &dyn ObjectStore, step: &ReconStep) -> StoreResult<Option<BTre
     })
 }
 
+/// A direction (unit, armature space) in words: the nearest anatomical direction of `relic
+/// axes` ("anterior", "medial"; with how far off it when oblique), or the armature's axes.
+fn direction_words(v: [f64; 3], axes: Option<&Axes>) -> String {
+    let d = |a: [f32; 3]| v[0] * f64::from(a[0]) + v[1] * f64::from(a[1]) + v[2] * f64::from(a[2]);
+    let named: Vec<(&str, f64)> = match axes {
+        Some(a) => vec![
+            ("anterior", d(a.anterior)),
+            ("posterior", -d(a.anterior)),
+            ("dorsal", d(a.dorsal)),
+            ("ventral", -d(a.dorsal)),
+            ("lateral", d(a.lateral)),
+            ("medial", -d(a.lateral)),
+        ],
+        None => vec![
+            ("armature +X", v[0]),
+            ("armature -X", -v[0]),
+            ("armature +Y", v[1]),
+            ("armature -Y", -v[1]),
+            ("armature +Z", v[2]),
+            ("armature -Z", -v[2]),
+        ],
+    };
+    let (name, cos) = named.into_iter().max_by(|a, b| a.1.total_cmp(&b.1)).unwrap_or(("?", 1.0));
+    let off = libm::acos(cos.clamp(-1.0, 1.0)).to_degrees();
+    if off >= 1.0 { format!("{name} ({off:.0}° off)") } else { name.to_string() }
+}
+
+/// One part of a pose channel in words, for a conflict: the rotation's angle (degrees) and
+/// axis, the location's distance (mm) and direction, or the scale. The channel is in the
+/// segment's rest axes (`rest`, its armature-space rest matrix); directions are given in
+/// armature space, anatomically with `axes`. A report only: nothing here feeds a hash.
+fn part_words(part: Part, ch: &Channel, rest: &crate::rig::math::M4, axes: Option<&Axes>) -> String {
+    use crate::rig::measure::{rotation_of, rows};
+    // Local (rest axes) → armature space.
+    let r = rows(rest);
+    let to_armature = |v: [f64; 3]| -> [f64; 3] {
+        let w = [0, 1, 2].map(|k| r[k][0] * v[0] + r[k][1] * v[1] + r[k][2] * v[2]);
+        let n = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+        if n > 0.0 { w.map(|x| x / n) } else { w }
+    };
+    match part {
+        Part::Rotation => {
+            let m = crate::rig::pose::rotation_matrix(ch);
+            let mut m4 = [[0f64; 4]; 4];
+            for c in 0..3 {
+                for k in 0..3 {
+                    m4[k][c] = f64::from(m[c][k]);
+                }
+            }
+            m4[3][3] = 1.0;
+            let (angle, axis) = rotation_of(&m4);
+            if angle < 0.05 {
+                "0°".into()
+            } else {
+                format!("{angle:.1}° about {}", direction_words(to_armature(axis), axes))
+            }
+        }
+        Part::Location => {
+            let v = ch.location.map(f64::from);
+            let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            if n < 0.0005 {
+                "0 mm".into()
+            } else {
+                format!("{n:.3} mm towards {}", direction_words(to_armature(v), axes))
+            }
+        }
+        Part::Scale => {
+            let s = ch.scale;
+            if s[0] == s[1] && s[1] == s[2] {
+                format!("×{}", s[0])
+            } else {
+                format!("×{}, {}, {}", s[0], s[1], s[2])
+            }
+        }
+    }
+}
+
 fn channel_of(arm: &Option<retro::Armature>, name: &str) -> Channel {
     arm.as_ref()
         .and_then(|a| a.pose.channels.iter().find(|c| c.segment == name).cloned())
@@ -255,16 +332,22 @@ pub fn merge(
                 if part.same(&co, &cb) {
                     part.copy(&ct, &mut m);
                 } else {
+                    let rest =
+                        rig.index_of(&s.name).map(|i| rig.rest[i].arm_mat).unwrap_or(crate::rig::math::I4);
+                    let words = |c: &Channel| part_words(part, c, &rest, state.axes.as_ref());
                     conflicts.push(Conflict {
                         path: format!("{}.{}", s.name, part.name()),
+                        description: format!(
+                            "segment {}: {} base {}, ours {}, theirs {}",
+                            s.name,
+                            part.name(),
+                            words(&cb),
+                            words(&co),
+                            words(&ct)
+                        ),
                         base: Some(cb.clone()),
                         ours: Some(co.clone()),
                         theirs: Some(ct.clone()),
-                        description: format!(
-                            "both sides changed the {} of {} differently",
-                            part.name(),
-                            s.name
-                        ),
                     });
                 }
             }

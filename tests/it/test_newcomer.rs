@@ -333,3 +333,34 @@ fn commands_without_json_refuse_the_flag() {
     assert_eq!(env.run(&["oplog"]).ok(), before, "a refused command changed the repository");
     assert!(!env.path().join("rig.json").exists());
 }
+
+#[test]
+fn merge_conflicts_show_the_values_in_words() {
+    let env = TestEnv::new();
+    rigged(&env);
+    env.run(&["axes", "--anterior", "+X", "--dorsal", "+Z"]).ok();
+    env.run(&["branch", "team-b"]).ok();
+    env.run(&["pose", "seg4", "--rotate", "dorsal:12"]).ok();
+    env.run(&["pose", "seg1", "--translate", "1,0,0", "--space", "anatomical"]).ok();
+    env.run(&["switch", "team-b"]).ok();
+    env.run(&["pose", "seg4", "--rotate", "lateral:8.5"]).ok();
+    env.run(&["pose", "seg1", "--translate", "0,0,-0.5", "--space", "anatomical"]).ok();
+    env.run(&["switch", "main"]).ok();
+    let merge = env.run(&["merge", "team-b"]);
+    merge.fails(1, "conflict");
+    let status = env.run(&["status"]).ok().to_string();
+    for text in [&merge.stdout, &status] {
+        assert!(
+            text.contains(
+                "segment seg4: rotation base 0°, ours 12.0° about dorsal, theirs 8.5° about lateral"
+            ),
+            "{text}"
+        );
+        assert!(
+            text.contains("segment seg1: location base 0 mm, ours 1.000 mm towards anterior, theirs 0.500 mm towards medial"),
+            "{text}"
+        );
+    }
+    let st = json(env.run(&["status", "--json"]).ok());
+    assert!(st["conflicts"][0]["description"].as_str().is_some_and(|d| d.contains(" base ")), "{st:#}");
+}
