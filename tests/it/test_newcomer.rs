@@ -364,3 +364,82 @@ fn merge_conflicts_show_the_values_in_words() {
     let st = json(env.run(&["status", "--json"]).ok());
     assert!(st["conflicts"][0]["description"].as_str().is_some_and(|d| d.contains(" base ")), "{st:#}");
 }
+
+/// The subcommands and long flags a `--help` text lists: (commands, flags).
+fn help_entries(help: &str) -> (Vec<String>, Vec<String>) {
+    let (mut commands, mut flags) = (Vec::new(), Vec::new());
+    let mut section = "";
+    for line in help.lines() {
+        if !line.starts_with(' ') {
+            section = line.trim_end_matches(':');
+            continue;
+        }
+        let indent = line.len() - line.trim_start().len();
+        let body = line.trim_start();
+        match section {
+            "Commands" if indent == 2 => {
+                if let Some(name) = body.split_whitespace().next() {
+                    commands.push(name.to_string());
+                }
+            }
+            // Option lines start within the first columns; wrapped descriptions are indented further.
+            "Options" | "Arguments" if indent <= 6 && body.starts_with('-') => {
+                for token in body.split([' ', ',']).take_while(|t| t.starts_with('-') || t.starts_with('<')) {
+                    if let Some(flag) = token.strip_prefix("--").filter(|f| !f.is_empty()) {
+                        flags.push(format!("--{flag}"));
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    (commands, flags)
+}
+
+#[test]
+fn docs_cli_lists_every_command_and_flag() {
+    let env = TestEnv::new();
+    let doc = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/cli.md"))
+        .expect("docs/cli.md");
+    let section = |path: &str| -> Option<&str> {
+        let heading = format!("### `relic {path}`\n");
+        let start = doc.find(&heading)? + heading.len();
+        let end = doc[start..].find("\n### ").map_or(doc.len(), |e| start + e);
+        Some(&doc[start..end])
+    };
+    let global = ["--json", "--quiet", "--help", "--version"];
+    let (top, top_flags) = help_entries(env.run(&["--help"]).ok());
+    assert!(top.len() > 30, "too few commands parsed from relic --help: {top:?}");
+    for f in &top_flags {
+        assert!(doc.contains(f.as_str()), "docs/cli.md lacks the global option {f}");
+    }
+    let mut missing = Vec::new();
+    let mut todo: Vec<Vec<String>> = top.into_iter().map(|c| vec![c]).collect();
+    let mut seen = 0;
+    while let Some(path) = todo.pop() {
+        let name = path.join(" ");
+        seen += 1;
+        let Some(text) = section(&name) else {
+            missing.push(format!("relic {name}: no section"));
+            continue;
+        };
+        if path.last().map(String::as_str) == Some("help") {
+            continue;
+        }
+        let mut args: Vec<&str> = path.iter().map(String::as_str).collect();
+        args.push("--help");
+        let (subs, flags) = help_entries(env.run(&args).ok());
+        for f in flags.iter().filter(|f| !global.contains(&f.as_str())) {
+            if !text.contains(f.as_str()) {
+                missing.push(format!("relic {name}: {f}"));
+            }
+        }
+        for s in subs.into_iter().filter(|s| s != "help") {
+            let mut p = path.clone();
+            p.push(s);
+            todo.push(p);
+        }
+    }
+    assert!(seen > 45, "only {seen} commands walked");
+    assert!(missing.is_empty(), "docs/cli.md is missing:\n{}", missing.join("\n"));
+}
