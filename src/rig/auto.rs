@@ -22,6 +22,78 @@ fn f64v(v: V3) -> [f64; 3] {
     v.map(f64::from)
 }
 
+fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn dot3(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn lerp3(a: [f64; 3], b: [f64; 3], t: f64) -> [f64; 3] {
+    [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, a[2] + (b[2] - a[2]) * t]
+}
+
+fn unit3(a: [f64; 3]) -> Option<[f64; 3]> {
+    let l = dot3(a, a).sqrt();
+    (l > 1e-12).then(|| a.map(|x| x / l))
+}
+
+/// The closest points of segments `p1`–`q1` and `p2`–`q2` (Ericson, *Real-Time Collision
+/// Detection*, 5.1.9), in f64 with + − × ÷ only.
+fn closest_points(p1: [f64; 3], q1: [f64; 3], p2: [f64; 3], q2: [f64; 3]) -> ([f64; 3], [f64; 3]) {
+    let (d1, d2, r) = (sub3(q1, p1), sub3(q2, p2), sub3(p1, p2));
+    let (a, e, f) = (dot3(d1, d1), dot3(d2, d2), dot3(d2, r));
+    let eps = 1e-18;
+    let (s, t) = if a <= eps && e <= eps {
+        (0.0, 0.0)
+    } else if a <= eps {
+        (0.0, (f / e).clamp(0.0, 1.0))
+    } else {
+        let c = dot3(d1, r);
+        if e <= eps {
+            ((-c / a).clamp(0.0, 1.0), 0.0)
+        } else {
+            let b = dot3(d1, d2);
+            let denom = a * e - b * b;
+            let mut s = if denom > eps { ((b * f - c * e) / denom).clamp(0.0, 1.0) } else { 0.0 };
+            let mut t = (b * s + f) / e;
+            if t < 0.0 {
+                t = 0.0;
+                s = (-c / a).clamp(0.0, 1.0);
+            } else if t > 1.0 {
+                t = 1.0;
+                s = ((b - c) / a).clamp(0.0, 1.0);
+            }
+            (s, t)
+        }
+    };
+    (lerp3(p1, q1, s), lerp3(p2, q2, t))
+}
+
+/// A plane: a point on it and its unit normal (armature space, f64).
+pub type Plane = ([f64; 3], [f64; 3]);
+
+/// The plane that parts segment 1's vertices from segment 2's: a point on it and its unit
+/// normal, pointing towards segment 2. Segments apart: the plane halfway between their closest
+/// points, facing from one to the other. Segments that touch (a joint): the plane through the
+/// point of contact that bisects the angle between them (for a straight chain, the plane across
+/// the joint). `None` when the segments overlap along a line.
+pub fn parting_plane(s1: ([f64; 3], [f64; 3]), s2: ([f64; 3], [f64; 3])) -> Option<Plane> {
+    let (c1, c2) = closest_points(s1.0, s1.1, s2.0, s2.1);
+    let gap = sub3(c2, c1);
+    if dot3(gap, gap).sqrt() > 1e-6 {
+        return unit3(gap).map(|n| (lerp3(c1, c2, 0.5), n));
+    }
+    // Touching at c1: each segment's direction away from the contact, towards its far part.
+    let away = |(h, t): ([f64; 3], [f64; 3])| {
+        let mid = lerp3(h, t, 0.5);
+        unit3(sub3(mid, c1))
+    };
+    let (u1, u2) = (away(s1)?, away(s2)?);
+    unit3(sub3(u2, u1)).map(|n| (c1, n))
+}
+
 /// What [`auto_weights`] decided, for the commit record.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AutoSummary {
@@ -35,9 +107,11 @@ pub struct AutoSummary {
 
 /// Assigns weights by fragment: every connected component goes to the segment(s) whose midpoint
 /// lies nearest to one of its vertices; a component with one segment is weighted 1.0 to it, a
-/// component shared by several is split by nearest segment, blended linearly where the two
-/// nearest are within `blend_mm` of each other; a component no segment claims goes wholly to
-/// its nearest segment.
+/// component shared by several is split by nearest segment, blended linearly across a band
+/// `blend_mm` wide (in millimetres, measured across the plane that parts the two nearest
+/// segments: at a joint of a straight chain, along the chain) — from 1 : 0 at one edge of the
+/// band through 1/2 : 1/2 on the plane to 0 : 1 at the other; a component no segment claims
+/// goes wholly to its nearest segment.
 pub fn auto_weights(mesh: &Mesh, rig: &Rig, blend_mm: f64) -> Result<(Weights, AutoSummary), RigError> {
     let segs: Vec<usize> = (0..rig.segments.len()).filter(|&i| rig.segments[i].deform).collect();
     if segs.is_empty() {
@@ -87,6 +161,9 @@ pub fn auto_weights(mesh: &Mesh, rig: &Rig, blend_mm: f64) -> Result<(Weights, A
             *e = (dk, k);
         }
     }
+    // For every pair of segments, the plane that parts them.
+    let planes: Vec<Vec<Option<Plane>>> =
+        ends.iter().map(|&a| ends.iter().map(|&b| parting_plane(a, b)).collect()).collect();
     let mut entries: Vec<Vec<(u32, f32)>> = vec![Vec::new(); segs.len()];
     let mut blended = 0u64;
     for v in 0..mesh.vertex_count() {
@@ -101,19 +178,23 @@ pub fn auto_weights(mesh: &Mesh, rig: &Rig, blend_mm: f64) -> Result<(Weights, A
         }
         let mut order: Vec<(f64, usize)> = cands.iter().map(|&k| (dists[v][k], k)).collect();
         order.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-        let (d1, k1) = order[0];
-        let (d2, k2) = order[1];
-        let gap = d2 - d1;
-        if blend_mm > 0.0 && gap < blend_mm {
-            let w1 = (0.5 + gap / (2.0 * blend_mm)) as f32;
-            let w2 = 1.0 - w1;
-            entries[k1].push((v as u32, w1));
-            if w2 > 0.0 {
-                entries[k2].push((v as u32, w2));
+        let (k1, k2) = (order[0].1, order[1].1);
+        // The signed distance (mm) from the plane that parts the two nearest segments,
+        // positive on the second one's side: the blend zone is the slab |s| < blend/2.
+        let s = planes[k1][k2].map(|(o, n)| dot3(sub3(pts[v], o), n));
+        match s {
+            Some(s) if blend_mm > 0.0 && s.abs() < blend_mm / 2.0 => {
+                let w2 = (0.5 + s / blend_mm) as f32;
+                let w1 = 1.0 - w2;
+                if w1 > 0.0 {
+                    entries[k1].push((v as u32, w1));
+                }
+                if w2 > 0.0 {
+                    entries[k2].push((v as u32, w2));
+                }
+                blended += 1;
             }
-            blended += 1;
-        } else {
-            entries[k1].push((v as u32, 1.0));
+            _ => entries[k1].push((v as u32, 1.0)),
         }
     }
     let components = roots.iter().enumerate().filter(|&(v, &r)| used[v] && r as usize == v).count();

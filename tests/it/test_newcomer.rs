@@ -443,3 +443,75 @@ fn docs_cli_lists_every_command_and_flag() {
     assert!(seen > 45, "only {seen} commands walked");
     assert!(missing.is_empty(), "docs/cli.md is missing:\n{}", missing.join("\n"));
 }
+
+/// A straight tube along +X from x = 0 to `length`, radius `r`, a ring of 24 vertices every
+/// 0.25 mm: one connected component.
+fn tube(length: f32, r: f32) -> relic::mesh::Mesh {
+    let (rings, around) = ((length / 0.25) as u32 + 1, 24u32);
+    let mut positions = Vec::new();
+    for i in 0..rings {
+        for j in 0..around {
+            let a = j as f32 / around as f32 * std::f32::consts::TAU;
+            positions.push([i as f32 * 0.25, r * a.cos(), r * a.sin()]);
+        }
+    }
+    let mut triangles = Vec::new();
+    for i in 0..rings - 1 {
+        for j in 0..around {
+            let (a, b) = (i * around + j, i * around + (j + 1) % around);
+            let (c, d) = (a + around, b + around);
+            triangles.push([a, b, d]);
+            triangles.push([a, d, c]);
+        }
+    }
+    relic::mesh::Mesh::new(positions, triangles).expect("tube")
+}
+
+#[test]
+fn weights_auto_blends_over_the_width_in_millimetres() {
+    // Two segments end to end along a straight tube of radius 8 mm, the joint at x = 20.
+    let mesh = tube(40.0, 8.0);
+    let seg =
+        |name: &str, head: [f32; 3], tail: [f32; 3], parent: Option<&str>| -> relic::rig::armature::Segment {
+            serde_json::from_value(serde_json::json!({
+                "name": name, "head": head, "tail": tail, "roll": 0.0,
+                "parent": parent, "connect": parent.is_some(),
+            }))
+            .expect("segment")
+        };
+    let rig = relic::rig::Rig::new(
+        vec![
+            seg("prox", [0.0, 0.0, 0.0], [20.0, 0.0, 0.0], None),
+            seg("dist", [20.0, 0.0, 0.0], [40.0, 0.0, 0.0], Some("prox")),
+        ],
+        relic::rig::math::I4,
+        relic::rig::math::I4,
+    )
+    .expect("rig");
+    for blend in [2.0f64, 5.0] {
+        let (w, summary) = relic::rig::auto::auto_weights(&mesh, &rig, blend).expect("weights");
+        let dist = w.groups.iter().find(|g| g.name == "dist").expect("dist group");
+        let mut of_dist = vec![0f32; mesh.vertex_count()];
+        for &(v, x) in &dist.weights {
+            of_dist[v as usize] = x;
+        }
+        let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+        for (v, p) in mesh.positions().iter().enumerate() {
+            let x = p[0];
+            let expect = (0.5 + (f64::from(x) - 20.0) / blend).clamp(0.0, 1.0) as f32;
+            assert!(
+                (of_dist[v] - expect).abs() < 1e-5,
+                "blend {blend}: x = {x}: weight {} not {expect}",
+                of_dist[v]
+            );
+            if of_dist[v] > 0.0 && of_dist[v] < 1.0 {
+                lo = lo.min(x);
+                hi = hi.max(x);
+            }
+        }
+        // The blended band is as wide as asked (the rings are 0.25 mm apart), not wider.
+        let width = f64::from(hi - lo);
+        assert!(width <= blend && width >= blend - 0.5, "blend {blend}: band {lo}..{hi}");
+        assert!(summary.blended_vertices > 0);
+    }
+}

@@ -121,7 +121,8 @@ pub enum WeightsCommand {
     },
     /// Weigh each fragment (connected component) to its segment, blending across fracture zones
     Auto {
-        /// Width of the blend zone between segments sharing a fragment (mm)
+        /// Width (mm) of the blend band between segments sharing a fragment, across the plane that
+        /// parts them (at a joint, along the chain): weights go 1 → 0 over it
         #[arg(long, default_value_t = 2.0, allow_hyphen_values = true)]
         blend: f64,
         /// Commit message
