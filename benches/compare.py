@@ -624,13 +624,13 @@ def main():
         None if "point-cloud-utils" in have and "trimesh" in have else missing("point-cloud-utils"))
 
     print()
-    print(f"{'task':<30} {'relic':<28} {'peer':<46} {'peer time':<28} ratio")
+    print(f"{'task':<30} {'relic':<28} {'peer':<56} {'peer time':<28} ratio")
     for task, rt, peer, pt, why in rows:
         if why or not pt:
-            print(f"{task:<30} {fmt_s(rt):<28} {peer:<46} skipped: {why or 'it failed (see notes)'}")
+            print(f"{task:<30} {fmt_s(rt):<28} {peer:<56} skipped: {why or 'it failed (see notes)'}")
             continue
         ratio = statistics.median(pt) / statistics.median(rt) if statistics.median(rt) > 0 else float("inf")
-        print(f"{task:<30} {fmt_s(rt):<28} {peer:<46} {fmt_s(pt):<28} {ratio:.2f}×")
+        print(f"{task:<30} {fmt_s(rt):<28} {peer:<56} {fmt_s(pt):<28} {ratio:.2f}×")
     print("ratio = peer median / relic median (above 1: relic is faster).")
     print("relic is timed as a whole process (start, reading the store, writing the output); the "
           "peers inside their process, without interpreter start, imports or file loading.")
@@ -643,7 +643,8 @@ def main():
         print(f"relic LBS = export of the last pose step ({fmt_s(T['relic_export_posed'])}) minus export "
               f"of the delineation ({fmt_s(T['relic_export_base'])}), per round: reading the rig and "
               "weights, building the matrices and skinning. NumPy skins the same vertices with the "
-              "same weights (relic blender export), with one random rigid transform per segment.")
+              "same weights (relic blender export), with one random rigid transform per segment, "
+              "from arrays already in memory; relic's kernel alone: cargo bench --bench retro.")
         if "blender_arm" in extra:
             print(f"Blender: depsgraph update after a pose change (view_layer.update), rig built from "
                   f"relic blender export with tests/blender/build_scene.py's functions in "
@@ -746,9 +747,12 @@ def main():
         ("diff delineation HEAD", [relic, "-q", "-C", demo, "diff", base_id, head_id], mesh_a + mesh_b,
          "the two meshes"),
     ]
+    base_kib = peak_kib([relic, "--version"])
+    print(f"  relic --version (the binary alone)  {base_kib / 1024:5.0f} MiB")
     for name, argv, size, what in mem:
         kib = peak_kib(argv)
-        print(f"  relic {name:<24} {kib / 1024:8.0f} MiB  {kib * 1024 / size:5.1f}× {what}")
+        print(f"  relic {name:<24} {kib / 1024:8.0f} MiB  {kib * 1024 / size:5.1f}× {what} "
+              f"({(kib - base_kib) * 1024 / size:.1f}× without the binary's own)")
     for note in dict.fromkeys(notes):
         print(f"note: {note}")
     if not opts["keep"]:
