@@ -480,7 +480,7 @@ def main():
         vers.append(f"Blender {have['blender']} ({blender})")
     if "bpy module" in have:
         vers.append(f"bpy module {have['bpy module']} ({opts['bpy_python']})")
-    vers.append(first_line([zstd, "--version"]).strip("* ") if zstd else "zstd missing")
+    vers.append((first_line([zstd, "--version"]) or "zstd ?").strip("* ") if zstd else "zstd missing")
     vers.append(first_line([git, "--version"]) if git else "git missing")
     print("versions: " + "; ".join(vers))
     print(f"data: relic demo --vertices {n}; {rounds} interleaved rounds; times are medians (min–max)")
