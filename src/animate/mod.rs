@@ -241,21 +241,27 @@ struct Trs {
 
 impl Trs {
     fn matrix(&self) -> D4 {
-        let [x, y, z, w] = self.q.map(f64::from);
-        let r = [
-            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + z * w), 2.0 * (x * z - y * w)],
-            [2.0 * (x * y - z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z + x * w)],
-            [2.0 * (x * z + y * w), 2.0 * (y * z - x * w), 1.0 - 2.0 * (x * x + y * y)],
-        ];
-        let mut m = ID4;
-        for c in 0..3 {
-            for row in 0..3 {
-                m[c][row] = r[c][row] * f64::from(self.s[c]);
-            }
-            m[3][c] = f64::from(self.t[c]);
-        }
-        m
+        trs_matrix(self.t.map(f64::from), self.q.map(f64::from), self.s.map(f64::from))
     }
+}
+
+/// The matrix of translation `t`, unit quaternion `q` (x, y, z, w) and per-axis scale `s`, as
+/// glTF composes a node's transform.
+pub(crate) fn trs_matrix(t: [f64; 3], q: [f64; 4], s: [f64; 3]) -> D4 {
+    let [x, y, z, w] = q;
+    let r = [
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + z * w), 2.0 * (x * z - y * w)],
+        [2.0 * (x * y - z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z + x * w)],
+        [2.0 * (x * z + y * w), 2.0 * (y * z - x * w), 1.0 - 2.0 * (x * x + y * y)],
+    ];
+    let mut m = ID4;
+    for c in 0..3 {
+        for row in 0..3 {
+            m[c][row] = r[c][row] * s[c];
+        }
+        m[3][c] = t[c];
+    }
+    m
 }
 
 /// Splits an affine matrix into translation, rotation and per-axis scale; returns the TRS (as

@@ -7,7 +7,7 @@
 //! **Determinism:** the arithmetic is `f64` + − × ÷ √ in a fixed order on the `f32` values the
 //! file holds; the arc cosine and sines of the spherical interpolation come from `libm`.
 
-use super::{AnimateError, D4, ID4, Trs, mul};
+use super::{AnimateError, D4, Trs, mul};
 use crate::mesh::Mesh;
 use crate::render::{Image, RenderOptions, Rgb, View};
 use rayon::prelude::*;
@@ -58,23 +58,6 @@ fn slerp(a: [f32; 4], b: [f32; 4], u: f64) -> [f64; 4] {
     if n > 0.0 { q.map(|v| v / n) } else { [0.0, 0.0, 0.0, 1.0] }
 }
 
-fn trs_matrix(t: [f64; 3], q: [f64; 4], s: [f64; 3]) -> D4 {
-    let [x, y, z, w] = q;
-    let r = [
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + z * w), 2.0 * (x * z - y * w)],
-        [2.0 * (x * y - z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z + x * w)],
-        [2.0 * (x * z + y * w), 2.0 * (y * z - x * w), 1.0 - 2.0 * (x * x + y * y)],
-    ];
-    let mut m = ID4;
-    for c in 0..3 {
-        for row in 0..3 {
-            m[c][row] = r[c][row] * s[c];
-        }
-        m[3][c] = t[c];
-    }
-    m
-}
-
 impl Playback {
     /// The animation's duration (the last keyframe's time).
     pub fn duration(&self) -> f64 {
@@ -106,7 +89,7 @@ impl Playback {
         let mut global: Vec<D4> = Vec::with_capacity(self.trs.len());
         for (i, keys) in self.trs.iter().enumerate() {
             let (a, b) = (keys[k], keys[k1]);
-            let local = trs_matrix(
+            let local = super::trs_matrix(
                 std::array::from_fn(|c| lerp(a.t[c], b.t[c])),
                 slerp(a.q, b.q, u),
                 std::array::from_fn(|c| lerp(a.s[c], b.s[c])),

@@ -350,7 +350,9 @@ fn refuses_json(command: &Command) -> Option<&'static str> {
         Command::Report(_) => Some("report"),
         Command::Animate(_) => Some("animate"),
         Command::Blender(commands::blender::BlenderCommand::Import { .. }) => None,
-        Command::Blender(_) => Some("blender export"),
+        Command::Blender(commands::blender::BlenderCommand::Export { .. }) => Some("blender export"),
+        Command::Blender(commands::blender::BlenderCommand::Open { .. }) => Some("blender open"),
+        Command::Blender(commands::blender::BlenderCommand::Addon { .. }) => Some("blender addon"),
         Command::Init(_)
         | Command::Status
         | Command::Log(_)

@@ -283,5 +283,11 @@ fn bad_reconstruction_input_is_refused() {
         out.ok();
         assert!(out.stderr.contains(needle), "{args:?}: {}", out.stderr);
         assert_eq!(commits(), before, "{args:?} recorded a commit");
+        // With --json the output is still JSON: null, the commit it did not make.
+        let mut json = args.clone();
+        json.push("--json");
+        let out = env.run(&json);
+        assert_eq!(out.ok().trim(), "null", "{json:?}");
+        assert_eq!(commits(), before, "{json:?} recorded a commit");
     }
 }

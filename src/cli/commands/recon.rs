@@ -186,6 +186,10 @@ pub fn fill_holes(env: &Env, args: FillArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     let (_, state) = head_state(&repo)?;
     let Some((id, _, report)) = fill_step(env, &repo, &state, &args)? else {
+        // Nothing recorded: no commit to describe.
+        if env.json {
+            env.print_json(&serde_json::Value::Null)?;
+        }
         return Ok(ExitCode::SUCCESS);
     };
     env.note(format!(
@@ -377,6 +381,9 @@ pub fn remove_islands(env: &Env, args: IslandArgs) -> CliResult<ExitCode> {
             "nothing to remove: no component has fewer than {} triangles; nothing committed",
             args.min_triangles
         ));
+        if env.json {
+            env.print_json(&serde_json::Value::Null)?;
+        }
         return Ok(ExitCode::SUCCESS);
     }
     if report.kept_components == 0 {
