@@ -1,4 +1,5 @@
-//! Progress bars on stderr, drawn only when stderr is a terminal and `-q` is not given.
+//! Progress bars on stderr, drawn only when stderr is a terminal, and neither `-q` nor `--json`
+//! is given.
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::sync::Mutex;
@@ -26,6 +27,8 @@ impl relic::progress::Progress for Bar {
             bar.set_style(style.progress_chars("=> "));
         }
         bar.set_message(what.to_string());
+        // Redrawn while a phase works, so its elapsed time moves.
+        bar.enable_steady_tick(std::time::Duration::from_millis(250));
         if let Ok(mut b) = self.bar.lock() {
             *b = Some(bar);
         }

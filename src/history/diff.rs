@@ -263,6 +263,7 @@ pub fn compare(
     a: CommitId,
     b: CommitId,
     threshold_mm: f64,
+    progress: &dyn crate::progress::Progress,
 ) -> Result<Compared, crate::ops::retro::StepError> {
     let sa = crate::store::read_state(store, &crate::store::read_commit(store, &a)?.state)?;
     let sb = crate::store::read_state(store, &crate::store::read_commit(store, &b)?.state)?;
@@ -276,10 +277,17 @@ pub fn compare(
         (None, Some(y)) => (vec![], vec![], names(y)),
         (None, None) => (vec![], vec![], vec![]),
     };
+    progress.start("evaluating", 2);
     let ma = crate::ops::evaluate(store, &sa)?;
+    progress.advance(1);
     let mb = crate::ops::evaluate(store, &sb)?;
+    progress.advance(1);
+    progress.finish();
     let vertices = if sa.base == sb.base { vertex_diff(&ma, &mb, threshold_mm) } else { None };
+    progress.start("distances", 1);
     let (hausdorff_mm, mean_distance_mm, b_to_a) = surface_distances(&ma, &mb);
+    progress.advance(1);
+    progress.finish();
     let diff = Diff {
         a,
         b,

@@ -352,7 +352,7 @@ fn gather(
     let mut comparisons = Vec::new();
     for (name, id) in others {
         let crate::history::diff::Compared { diff, b_mesh: mb, b_state, b_to_a } =
-            crate::history::diff::compare(store, head, id, 0.1)?;
+            crate::history::diff::compare(store, head, id, 0.1, &crate::progress::NoProgress)?;
         if pictures {
             let axes = b_state.axes;
             let (colors, legend) = crate::render::colors::distance_map(

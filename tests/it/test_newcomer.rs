@@ -515,3 +515,50 @@ fn weights_auto_blends_over_the_width_in_millimetres() {
         assert!(summary.blended_vertices > 0);
     }
 }
+
+/// Runs `relic ARGS` on a terminal (a pseudo-terminal made by `script`, from util-linux);
+/// returns what the terminal showed. `None` when `script` is missing (a failure under CI=true).
+fn on_a_terminal(env: &TestEnv, args: &[&str]) -> Option<String> {
+    let script = ["/usr/bin/script", "/bin/script"].into_iter().find(|p| std::path::Path::new(p).exists());
+    let Some(script) = script else {
+        assert!(std::env::var("CI").as_deref() != Ok("true"), "CI=true: `script` (util-linux) is missing");
+        eprintln!("skipped: `script` is missing; install it with `apt-get install bsdutils`");
+        return None;
+    };
+    let line = std::iter::once(env!("CARGO_BIN_EXE_relic"))
+        .chain(args.iter().copied())
+        .map(|a| format!("'{}'", a.replace('\'', "'\\''")))
+        .collect::<Vec<_>>()
+        .join(" ");
+    let out = std::process::Command::new(script)
+        .args(["-qec", &line, "/dev/null"])
+        .current_dir(env.path())
+        .env_clear()
+        .env("PATH", std::env::var("PATH").unwrap_or_default())
+        .env("TERM", "xterm")
+        .env("RELIC_AUTHOR", AUTHOR)
+        .env("RELIC_TIMESTAMP", TIME)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .expect("run script");
+    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stdout));
+    Some(String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
+#[test]
+fn long_work_shows_progress_on_a_terminal_unless_quiet_or_json() {
+    let env = TestEnv::new();
+    rigged(&env);
+    env.run(&["pose", "seg2", "--translate", "0,1,0", "-m", "lift"]).ok();
+    let Some(shown) = on_a_terminal(&env, &["diff", "HEAD~1", "HEAD"]) else { return };
+    assert!(shown.contains("evaluating") && shown.contains("distances"), "{shown}");
+    let shown = on_a_terminal(&env, &["export", "HEAD", "-o", "out.ply"]).expect("script");
+    assert!(shown.contains("evaluating") && shown.contains("writing"), "{shown}");
+    for quiet in [vec!["-q", "diff", "HEAD~1", "HEAD"], vec!["diff", "HEAD~1", "HEAD", "--json"]] {
+        let shown = on_a_terminal(&env, &quiet).expect("script");
+        assert!(!shown.contains("evaluating"), "{quiet:?}: {shown}");
+    }
+    // Not a terminal (a pipe): no bar either.
+    let piped = env.run(&["diff", "HEAD~1", "HEAD"]);
+    assert!(!piped.stderr.contains("evaluating"), "{}", piped.stderr);
+}

@@ -44,8 +44,14 @@ pub fn diff(env: &Env, args: DiffArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     let a = repo.resolve(&args.a)?;
     let b = repo.resolve(&args.b)?;
-    let diff::Compared { diff: d, b_mesh: mb, b_to_a, .. } =
-        diff::compare(repo.store(), a, b, args.threshold).map_err(step_err)?;
+    let diff::Compared { diff: d, b_mesh: mb, b_to_a, .. } = diff::compare(
+        repo.store(),
+        a,
+        b,
+        args.threshold,
+        &crate::cli::progress::Bar::new(env.quiet || env.json),
+    )
+    .map_err(step_err)?;
     if let Some(path) = &args.heatmap {
         let path = if path.is_absolute() { path.clone() } else { env.cwd.join(path) };
         if relic::io::Format::from_path(&path) != Some(relic::io::Format::Ply) {

@@ -32,7 +32,7 @@ pub fn init_repo(env: &Env, dir: &Path, args: &InitArgs) -> CliResult<(Repo, rel
         return Err(CliError::usage("--units must not be empty"));
     }
     let mesh_path = if args.mesh.is_absolute() { args.mesh.clone() } else { env.cwd.join(&args.mesh) };
-    let bar = Bar::new(env.quiet);
+    let bar = Bar::new(env.quiet || env.json);
     bar.start("importing", 1);
     let read = super::read_mesh_arg(&mesh_path);
     bar.finish();
