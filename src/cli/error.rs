@@ -73,3 +73,13 @@ impl From<relic::store::StoreError> for CliError {
         CliError { code: 1, error: e.into() }
     }
 }
+
+impl From<relic::history::HistoryError> for CliError {
+    fn from(e: relic::history::HistoryError) -> Self {
+        match e {
+            relic::history::HistoryError::Refused(m) => CliError::usage(m),
+            relic::history::HistoryError::Store(s) => CliError::from(s),
+            other => CliError::internal(other.into()),
+        }
+    }
+}

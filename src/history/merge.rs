@@ -3,6 +3,7 @@
 //! Changes to different parts combine; the same part changed differently on both sides is a
 //! conflict, kept as data (base, ours, theirs) until resolved.
 
+use super::HistoryError;
 use crate::ops::recon::{ReconData, ReconStep};
 use crate::ops::retro;
 use crate::rig::{Channel, RotationMode};
@@ -238,14 +239,12 @@ pub fn merge(
     store: &dyn ObjectStore,
     [base, ours, theirs]: [(&State, CommitId); 3],
     message: &str,
-) -> Result<Pending, String> {
-    let err = |e: &dyn std::fmt::Display| e.to_string();
+) -> Result<Pending, HistoryError> {
     let (b, o, t) = (base.0, ours.0, theirs.0);
     if b.base != o.base || b.base != t.base {
-        return Err(
-            "the two restorations start from different delineated meshes; compare them with `relic diff`"
-                .into(),
-        );
+        return Err(HistoryError::from(
+            "the two restorations start from different delineated meshes; compare them with `relic diff`",
+        ));
     }
     let mut conflicts = Vec::new();
     let mut state = o.clone();
@@ -282,10 +281,10 @@ pub fn merge(
                 && t.recon[..nb] == b.recon[..];
             let mut merged = None;
             if prefix {
-                let sets = |steps: &[ReconStep]| -> Result<Option<BTreeSet<u32>>, String> {
+                let sets = |steps: &[ReconStep]| -> Result<Option<BTreeSet<u32>>, HistoryError> {
                     let mut all = BTreeSet::new();
                     for s in steps {
-                        match touched(store, s).map_err(|e| err(&e))? {
+                        match touched(store, s)? {
                             Some(v) => all.extend(v),
                             None => return Ok(None),
                         }
@@ -318,10 +317,10 @@ pub fn merge(
     // Pose channels, part by part, for the merged rig's segments.
     let mut channels = Vec::new();
     if let Some(rig_id) = state.rig {
-        let rig = store::read_rig(store, &rig_id).map_err(|e| err(&e))?.rig;
+        let rig = store::read_rig(store, &rig_id)?.rig;
         let arms = [b, o, t].map(|s| retro::armature(store, s));
         let [ab, ao, at] = arms;
-        let (ab, ao, at) = (ab.map_err(|e| err(&e))?, ao.map_err(|e| err(&e))?, at.map_err(|e| err(&e))?);
+        let (ab, ao, at) = (ab?, ao?, at?);
         for s in &rig.segments {
             let (cb, co, ct) = (channel_of(&ab, &s.name), channel_of(&ao, &s.name), channel_of(&at, &s.name));
             let mut m = co.clone();
@@ -386,7 +385,7 @@ pub fn resolve(
     p: &mut Pending,
     path: &str,
     choice: &Choice,
-) -> Result<usize, String> {
+) -> Result<usize, HistoryError> {
     let hits: Vec<usize> = p
         .conflicts
         .iter()
@@ -396,10 +395,10 @@ pub fn resolve(
         .collect();
     if hits.is_empty() {
         let open: Vec<&str> = p.conflicts.iter().map(|c| c.path.as_str()).collect();
-        return Err(format!(
+        return Err(HistoryError::from(format!(
             "no open conflict at {path:?} (open: {})",
             if open.is_empty() { "none".into() } else { open.join(", ") }
-        ));
+        )));
     }
     let label = match choice {
         Choice::Ours => "ours".to_string(),
@@ -431,14 +430,14 @@ pub fn resolve(
                         }
                         _ => {
                             p.conflicts.insert(i, c);
-                            return Err(format!(
+                            return Err(HistoryError::from(format!(
                                 "--value for {} needs {} numbers",
                                 part.name(),
                                 if part == Part::Rotation { 4 } else { 3 }
-                            ));
+                            )));
                         }
                     }
-                    p.channels[k].check().map_err(|e| e.to_string())?;
+                    p.channels[k].check().map_err(|e| HistoryError::Refused(e.to_string()))?;
                 }
                 (None, _) => {}
             }
@@ -449,7 +448,7 @@ pub fn resolve(
                 Choice::Base => &p.sides[0],
                 Choice::Value(_) => {
                     p.conflicts.insert(i, c);
-                    return Err(format!("{path} takes --ours, --theirs or --base"));
+                    return Err(HistoryError::from(format!("{path} takes --ours, --theirs or --base")));
                 }
             };
             match c.path.as_str() {
@@ -462,7 +461,7 @@ pub fn resolve(
             if c.path == "rig" {
                 // New rig: channels by name from the merged ones so far.
                 if let Some(r) = p.state.rig {
-                    let rig = store::read_rig(store, &r).map_err(|e| e.to_string())?.rig;
+                    let rig = store::read_rig(store, &r)?.rig;
                     p.channels = crate::rig::pose::carry_over(&rig, &p.channels);
                 }
             }
@@ -474,16 +473,16 @@ pub fn resolve(
 }
 
 /// The merged state, once no conflict is open: the pose resolved for the merged rig.
-pub fn finish(store: &dyn ObjectStore, p: &Pending) -> Result<State, String> {
+pub fn finish(store: &dyn ObjectStore, p: &Pending) -> Result<State, HistoryError> {
     if !p.conflicts.is_empty() {
-        return Err(format!("{} conflict(s) still open", p.conflicts.len()));
+        return Err(HistoryError::from(format!("{} conflict(s) still open", p.conflicts.len())));
     }
     let mut state = p.state.clone();
     if let Some(r) = state.rig {
-        let rig = store::read_rig(store, &r).map_err(|e| e.to_string())?.rig;
+        let rig = store::read_rig(store, &r)?.rig;
         let channels = crate::rig::pose::carry_over(&rig, &p.channels);
-        let pose = retro::make_pose(&rig, channels).map_err(|e| e.to_string())?;
-        state.pose = Some(store::write_pose(store, &pose).map_err(|e| e.to_string())?);
+        let pose = retro::make_pose(&rig, channels).map_err(|e| HistoryError::Refused(e.to_string()))?;
+        state.pose = Some(store::write_pose(store, &pose)?);
     }
     Ok(state)
 }

@@ -16,3 +16,36 @@ pub mod undo;
 pub mod walk;
 
 pub use refname::RefName;
+
+/// Why a history operation (merge, resolve, revert) cannot be done.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum HistoryError {
+    /// It does not apply here (bad input, exit 2); the message says why.
+    #[error("{0}")]
+    Refused(String),
+    /// The store failed or holds a corrupt object (exit 1).
+    #[error(transparent)]
+    Store(#[from] crate::store::StoreError),
+}
+
+impl From<String> for HistoryError {
+    fn from(s: String) -> Self {
+        HistoryError::Refused(s)
+    }
+}
+
+impl From<&str> for HistoryError {
+    fn from(s: &str) -> Self {
+        HistoryError::Refused(s.to_string())
+    }
+}
+
+impl From<crate::ops::retro::StepError> for HistoryError {
+    fn from(e: crate::ops::retro::StepError) -> Self {
+        match e {
+            crate::ops::retro::StepError::Store(s) => HistoryError::Store(s),
+            other => HistoryError::Refused(other.to_string()),
+        }
+    }
+}

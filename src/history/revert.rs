@@ -4,6 +4,7 @@
 //! gives back the previous ones (when no later step replaced them again); a reconstruction
 //! step leaves the stack (when no later step is built on the topology it made).
 
+use super::HistoryError;
 use crate::ops::recon::ReconData;
 use crate::ops::retro;
 use crate::rig::pose;
@@ -15,8 +16,7 @@ pub fn revert(
     before: &State,
     after: &State,
     current: &State,
-) -> Result<State, String> {
-    let err = |e: &dyn std::fmt::Display| e.to_string();
+) -> Result<State, HistoryError> {
     let mut next = current.clone();
     let mut touched = false;
     for (what, b, a, c, slot) in [
@@ -27,7 +27,9 @@ pub fn revert(
             continue;
         }
         if c != a {
-            return Err(format!("a later step changed the {what} again; revert that one first"));
+            return Err(HistoryError::from(format!(
+                "a later step changed the {what} again; revert that one first"
+            )));
         }
         match slot {
             0 => next.rig = before.rig,
@@ -37,14 +39,14 @@ pub fn revert(
     }
     if after.axes != before.axes {
         if current.axes != after.axes {
-            return Err("a later step set the anatomical axes again".into());
+            return Err(HistoryError::from("a later step set the anatomical axes again"));
         }
         next.axes = before.axes;
         touched = true;
     }
     // Pose channels the step changed go back; everything else stays as it is now.
-    let arm_before = retro::armature(store, before).map_err(|e| err(&e))?;
-    let arm_after = retro::armature(store, after).map_err(|e| err(&e))?;
+    let arm_before = retro::armature(store, before)?;
+    let arm_after = retro::armature(store, after)?;
     let mut restore: Vec<crate::rig::Channel> = Vec::new();
     if let Some(aa) = &arm_after {
         for ch in &aa.pose.channels {
@@ -64,44 +66,47 @@ pub fn revert(
     if na == nb + 1 && after.recon[..nb] == before.recon[..] {
         let step = &after.recon[nb];
         if current.recon.get(nb) != Some(step) {
-            return Err(
-                "the reconstruction stack changed below this step since; revert the later steps first".into(),
-            );
+            return Err(HistoryError::from(
+                "the reconstruction stack changed below this step since; revert the later steps first",
+            ));
         }
         let topology = matches!(step.data, ReconData::Remesh { .. } | ReconData::Reflect { .. });
         if topology && current.recon.len() > nb + 1 {
-            return Err("later reconstruction steps are built on the topology this step made".into());
+            return Err(HistoryError::from(
+                "later reconstruction steps are built on the topology this step made",
+            ));
         }
         next.recon.remove(nb);
         touched = true;
     } else if nb == na + 1 && before.recon[..na] == after.recon[..] {
         // The step cancelled a reflection: put it back on top.
         if current.recon != after.recon {
-            return Err("later reconstruction steps are built on top of this one".into());
+            return Err(HistoryError::from("later reconstruction steps are built on top of this one"));
         }
         next.recon.push(before.recon[na].clone());
         touched = true;
     } else if na != nb || after.recon != before.recon {
-        return Err("this step rewrote the reconstruction stack; relic cannot take it out alone".into());
+        return Err(HistoryError::from(
+            "this step rewrote the reconstruction stack; relic cannot take it out alone",
+        ));
     }
     // Re-resolve the pose for the rig the new state has.
     if let (Some(rig_id), Some(pose_id)) = (next.rig, next.pose) {
-        let rig = store::read_rig(store, &rig_id).map_err(|e| err(&e))?.rig;
-        let mut channels =
-            pose::carry_over(&rig, &store::read_pose(store, &pose_id).map_err(|e| err(&e))?.channels);
+        let rig = store::read_rig(store, &rig_id)?.rig;
+        let mut channels = pose::carry_over(&rig, &store::read_pose(store, &pose_id)?.channels);
         for r in &restore {
             if let Some(i) = rig.index_of(&r.segment) {
                 channels[i] = r.clone();
                 touched = true;
             }
         }
-        let p = retro::make_pose(&rig, channels).map_err(|e| err(&e))?;
-        next.pose = Some(store::write_pose(store, &p).map_err(|e| err(&e))?);
+        let p = retro::make_pose(&rig, channels).map_err(|e| HistoryError::Refused(e.to_string()))?;
+        next.pose = Some(store::write_pose(store, &p)?);
     } else if next.rig.is_none() {
         next.pose = None;
     }
     if !touched {
-        return Err("the step changed nothing that is still in place".into());
+        return Err(HistoryError::from("the step changed nothing that is still in place"));
     }
     Ok(next)
 }

@@ -562,3 +562,27 @@ fn long_work_shows_progress_on_a_terminal_unless_quiet_or_json() {
     let piped = env.run(&["diff", "HEAD~1", "HEAD"]);
     assert!(!piped.stderr.contains("evaluating"), "{}", piped.stderr);
 }
+
+/// A corrupt object met while merging or reverting is a damaged repository (exit 1, "run relic
+/// fsck"), not bad input (exit 2).
+#[test]
+fn a_corrupt_store_under_revert_and_merge_is_exit_1() {
+    let env = TestEnv::new();
+    rigged(&env);
+    env.run(&["branch", "other"]).ok();
+    env.run(&["pose", "seg2", "--translate", "0,1,0", "-m", "lift"]).ok();
+    env.run(&["switch", "other"]).ok();
+    env.run(&["pose", "seg4", "--rotate", "Z:5", "-m", "turn"]).ok();
+    env.run(&["switch", "main"]).ok();
+    let repo = relic::repo::Repo::discover(env.path()).expect("repo");
+    let head = repo.resolve("HEAD").expect("head");
+    let state =
+        relic::store::read_state(repo.store(), &repo.commit(&head).expect("commit").state).expect("state");
+    let path = repo.store().path_of(&state.pose.expect("a pose").0);
+    drop(repo);
+    std::fs::write(&path, b"not a relic object").expect("corrupt the pose");
+    let revert = env.run(&["revert", "HEAD"]);
+    assert_eq!(revert.code, 1, "revert: {}", revert.stderr);
+    let merge = env.run(&["merge", "other"]);
+    assert_eq!(merge.code, 1, "merge: {}", merge.stderr);
+}

@@ -205,8 +205,13 @@ pub fn revert(env: &Env, args: RevertArgs) -> CliResult<ExitCode> {
     let before = state_of(&repo, &parent)?;
     let after = state_of(&repo, &id)?;
     let (_, current) = head_state(&repo)?;
-    let next = relic::history::revert::revert(repo.store(), &before, &after, &current)
-        .map_err(|e| CliError::usage(format!("cannot revert {}: {e}", id.0.short(12))))?;
+    let next =
+        relic::history::revert::revert(repo.store(), &before, &after, &current).map_err(|e| match e {
+            relic::history::HistoryError::Refused(m) => {
+                CliError::usage(format!("cannot revert {}: {m}", id.0.short(12)))
+            }
+            other => CliError::from(other),
+        })?;
     let op = Operation::Revert(relic::ops::retro::RevertOp { reverted: id, message: c.message.clone() });
     let msg =
         args.message.unwrap_or_else(|| format!("revert \"{}\"", c.message.lines().next().unwrap_or("")));

@@ -70,7 +70,10 @@ fn print_conflicts(p: &Pending) -> CliResult<()> {
 }
 
 fn finish(env: &Env, repo: &Repo, p: &Pending) -> CliResult<()> {
-    let state = merge::finish(repo.store(), p).map_err(|e| CliError::internal(anyhow::anyhow!(e)))?;
+    let state = merge::finish(repo.store(), p).map_err(|e| match e {
+        relic::history::HistoryError::Refused(m) => CliError::internal(anyhow::anyhow!(m)),
+        other => CliError::from(other),
+    })?;
     let op = Operation::Merge(merge::MergeOp {
         ours: p.ours,
         theirs: p.theirs,
@@ -133,7 +136,7 @@ pub fn run(env: &Env, args: MergeArgs) -> CliResult<ExitCode> {
     let (sb, so, st) = (state(base)?, state(ours)?, state(theirs)?);
     let message = args.message.unwrap_or_else(|| format!("merge {branch}"));
     let pending = merge::merge(repo.store(), [(&sb, base), (&so, ours), (&st, theirs)], &message)
-        .map_err(CliError::usage)?;
+        .map_err(CliError::from)?;
     if pending.conflicts.is_empty() {
         finish(env, &repo, &pending)?;
         return Ok(ExitCode::SUCCESS);
@@ -166,7 +169,7 @@ pub fn resolve(env: &Env, args: ResolveArgs) -> CliResult<ExitCode> {
             _ => return Err(CliError::usage(format!("--value {v:?}: comma-separated finite numbers"))),
         }
     };
-    let n = merge::resolve(repo.store(), &mut p, &args.path, &choice).map_err(CliError::usage)?;
+    let n = merge::resolve(repo.store(), &mut p, &args.path, &choice).map_err(CliError::from)?;
     env.note(format!("resolved {n} conflict(s) at {}", args.path));
     if p.conflicts.is_empty() {
         finish(env, &repo, &p)?;
