@@ -15,6 +15,16 @@ impl Bar {
     pub fn new(quiet: bool) -> Self {
         Bar { bar: Mutex::new(None), enabled: !quiet }
     }
+
+    /// Runs `work` as one phase named `what`: the bar shows its name and elapsed time.
+    pub fn phase<T>(&self, what: &str, work: impl FnOnce() -> T) -> T {
+        use relic::progress::Progress;
+        self.start(what, 1);
+        let out = work();
+        self.advance(1);
+        self.finish();
+        out
+    }
 }
 
 impl relic::progress::Progress for Bar {

@@ -104,7 +104,9 @@ pub fn animate(env: &Env, args: AnimateArgs) -> CliResult<ExitCode> {
         color: args.color.0,
         preview_vertices: None,
     };
-    let anim = relic::animate::build(repo.store(), rev, &opts).map_err(animate_error)?;
+    let bar = crate::cli::progress::Bar::new(env.quiet || env.json);
+    let anim =
+        bar.phase("animating", || relic::animate::build(repo.store(), rev, &opts)).map_err(animate_error)?;
     let out = if args.output.is_absolute() { args.output.clone() } else { env.cwd.join(&args.output) };
     let pngs: Vec<Vec<u8>> = if frames_dir.is_some() || video.is_some() {
         let count = anim.playback.frame_count(args.fps);
@@ -119,8 +121,7 @@ pub fn animate(env: &Env, args: AnimateArgs) -> CliResult<ExitCode> {
             height: args.size.1,
             ..relic::animate::play::frame_options()
         };
-        anim.playback
-            .frames(args.fps, &o)
+        bar.phase("rendering frames", || anim.playback.frames(args.fps, &o))
             .map_err(animate_error)?
             .iter()
             .map(relic::render::encode_png)
@@ -151,7 +152,8 @@ pub fn animate(env: &Env, args: AnimateArgs) -> CliResult<ExitCode> {
             b.len()
         }
         (None, Some(format), Some(ff)) => {
-            relic::animate::video::encode(ff, &pngs, args.fps, format, &out).map_err(animate_error)?;
+            bar.phase("encoding", || relic::animate::video::encode(ff, &pngs, args.fps, format, &out))
+                .map_err(animate_error)?;
             std::fs::metadata(&out).map(|m| m.len() as usize).unwrap_or(0)
         }
         _ => 0,

@@ -195,9 +195,13 @@ fn import(
         armature.unwrap_or_default().into(),
         steps.map(|s| s.name()).unwrap_or_default().into(),
     ];
-    blender::run_blender(&exe, Some(&scene), &scratch.0, "extract.py", blender::EXTRACT_SCRIPT, &args)
-        .map_err(bridge_err)?;
-    let plan = blender::import::plan(&scratch.0, &name, &bytes).map_err(bridge_err)?;
+    let bar = crate::cli::progress::Bar::new(env.quiet || env.json);
+    bar.phase("Blender reading the scene", || {
+        blender::run_blender(&exe, Some(&scene), &scratch.0, "extract.py", blender::EXTRACT_SCRIPT, &args)
+    })
+    .map_err(bridge_err)?;
+    let plan =
+        bar.phase("checking", || blender::import::plan(&scratch.0, &name, &bytes)).map_err(bridge_err)?;
     let r = &plan.report;
     env.note(format!("found ({}): {}", r.blender_version, r.found));
     env.note(format!(

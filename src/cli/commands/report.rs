@@ -65,8 +65,12 @@ pub fn run(env: &Env, args: ReportArgs) -> CliResult<ExitCode> {
         FormatArg::RoCrate => ReportFormat::RoCrate,
     };
     let opts = ReportOptions { format, compare: args.compare.clone() };
-    let files =
-        relic::report::build(&repo, args.rev.as_deref().unwrap_or("HEAD"), &opts).map_err(report_err)?;
+    let bar = crate::cli::progress::Bar::new(env.quiet || env.json);
+    let files = bar
+        .phase("building the report", || {
+            relic::report::build(&repo, args.rev.as_deref().unwrap_or("HEAD"), &opts)
+        })
+        .map_err(report_err)?;
     // Everything is computed; now write.
     let mut total = 0usize;
     for f in &files {
