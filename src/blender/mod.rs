@@ -164,6 +164,9 @@ pub fn open_scene(
         let _ = std::fs::remove_file(PathBuf::from(at));
     };
     let args = [work.as_os_str().to_owned(), tmp.as_os_str().to_owned()];
+    // open.py imports extract.py's OBJ reader from beside itself.
+    let extract = work.join("extract.py");
+    std::fs::write(&extract, EXTRACT_SCRIPT).map_err(BridgeError::io(&extract))?;
     let run = match run_blender(exe, None, work, "open.py", OPEN_SCRIPT, &args) {
         Ok(r) => r,
         Err(e) => {

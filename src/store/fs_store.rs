@@ -97,7 +97,8 @@ impl FsStore {
 
 impl ObjectStore for FsStore {
     fn is_shallow_boundary(&self, id: &ObjectId) -> bool {
-        !self.contains(id) && self.shallow.read().is_ok_and(|s| s.contains(id))
+        // The set first: it is empty in a whole history, so walks cost no file lookups.
+        self.shallow.read().is_ok_and(|s| s.contains(id)) && !self.contains(id)
     }
 
     fn read_bytes(&self, id: &ObjectId) -> StoreResult<Vec<u8>> {

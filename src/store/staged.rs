@@ -150,7 +150,7 @@ impl RepoStore {
 
 impl ObjectStore for RepoStore {
     fn is_shallow_boundary(&self, id: &ObjectId) -> bool {
-        !self.contains(id) && self.disk.is_shallow_boundary(id)
+        self.disk.is_shallow_boundary(id) && !self.contains(id)
     }
 
     fn read_bytes(&self, id: &ObjectId) -> StoreResult<Vec<u8>> {

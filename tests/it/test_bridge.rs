@@ -37,16 +37,29 @@ fn script(name: &str) -> PathBuf {
 
 /// Runs a helper script in Blender; panics with its output on failure.
 pub fn run_blender_script(exe: &Path, script_name: &str, args: &[&str]) -> String {
+    run_blender_with(exe, None, script_name, args)
+}
+
+/// Runs a helper script in Blender, on `blend` when given; panics with its output on failure.
+fn run_blender_with(exe: &Path, blend: Option<&Path>, script_name: &str, args: &[&str]) -> String {
     let out = Command::new(exe)
-        .args(["-b", "--factory-startup", "--python-exit-code", "1", "--python"])
+        .args(["-b", "--factory-startup"])
+        .args(blend)
+        .args(["--python-exit-code", "1", "--python"])
         .arg(script(script_name))
         .arg("--")
         .args(args)
         .stdin(std::process::Stdio::null())
         .output()
         .expect("run blender");
-    let text = format!("{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
-    assert!(out.status.success(), "blender {script_name} failed:\n{text}");
+    let text = format!(
+        "{}
+{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let on = blend.map(|b| format!(" on {}", b.display())).unwrap_or_default();
+    assert!(out.status.success(), "blender {script_name}{on} failed:\n{text}");
     text
 }
 
@@ -331,19 +344,7 @@ fn fragments_of_a_demo_are_its_pieces() {
 
 /// Runs a helper script in Blender on a .blend; panics with its output on failure.
 pub fn run_blender_on(exe: &Path, blend: &Path, script_name: &str, args: &[&str]) -> String {
-    let out = Command::new(exe)
-        .args(["-b", "--factory-startup"])
-        .arg(blend)
-        .args(["--python-exit-code", "1", "--python"])
-        .arg(script(script_name))
-        .arg("--")
-        .args(args)
-        .stdin(std::process::Stdio::null())
-        .output()
-        .expect("run blender");
-    let text = format!("{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
-    assert!(out.status.success(), "blender {script_name} on {} failed:\n{text}", blend.display());
-    text
+    run_blender_with(exe, Some(blend), script_name, args)
 }
 
 /// Blender's evaluation of `mesh` in `blend` (tests/blender/evaluate.py): its info.json.

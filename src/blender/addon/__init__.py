@@ -114,17 +114,6 @@ def fan(faces):
     return [(f[0], f[k], f[k + 1]) for f in faces for k in range(1, len(f) - 1)]
 
 
-def read_obj(path):
-    co, faces = array.array("f"), []
-    with open(path, encoding="ascii") as fh:
-        for line in fh:
-            if line.startswith("v "):
-                co.extend(float(x) for x in line.split()[1:4])
-            elif line.startswith("f "):
-                faces.append(tuple(int(x.split("/")[0]) - 1 for x in line.split()[1:]))
-    return co, faces
-
-
 def read_ply(path):
     """relic's binary PLY: float positions, uchar colours, triangles."""
     with open(path, "rb") as fh:
@@ -261,7 +250,7 @@ class RELIC_OT_checkout(RelicOperator, bpy.types.Operator):
         with tempfile.TemporaryDirectory(prefix="relic-") as tmp:
             relic(context, "blender", "export", self.revision, "-o", tmp)
             relic(context, "export", self.revision, "-o", os.path.join(tmp, "result.obj"))
-            co, _ = read_obj(os.path.join(tmp, "base.obj"))
+            co, _ = extract.read_obj(os.path.join(tmp, "base.obj"))
             if len(co) != 3 * len(mesh.data.vertices):
                 raise RelicError("%s has %d vertices, mesh %r has %d" % (
                     self.revision, len(co) // 3, mesh.name, len(mesh.data.vertices)))
@@ -276,7 +265,7 @@ class RELIC_OT_checkout(RelicOperator, bpy.types.Operator):
                     for p in PROPS:
                         setattr(pb, p, ch[p])
             context.view_layer.update()
-            rco, rfaces = read_obj(os.path.join(tmp, "result.obj"))
+            rco, rfaces = extract.read_obj(os.path.join(tmp, "result.obj"))
             pco, pfaces = evaluated(mesh)
             name = mesh.name + "_result"
             if rco == pco and rfaces == fan(pfaces):

@@ -9,6 +9,7 @@
 # report.json (what was found and ignored, or the reason nothing could be read).
 # Every float written is the float32 Blender holds, as Python's shortest repr.
 
+import array
 import json
 import os
 import struct
@@ -252,6 +253,18 @@ def write_obj(path, co, polygons):
             fh.write("f " + " ".join(str(v + 1) for v in p) + "\n")
 
 
+def read_obj(path):
+    """The coordinates (flat, float32 values) and polygons (vertex tuples) of an OBJ relic wrote."""
+    co, faces = array.array("f"), []
+    with open(path, encoding="ascii") as fh:
+        for line in fh:
+            if line.startswith("v "):
+                co.extend(float(x) for x in line.split()[1:4])
+            elif line.startswith("f "):
+                faces.append(tuple(int(x.split("/")[0]) - 1 for x in line.split()[1:]))
+    return co, faces
+
+
 def run():
     out_dir, mesh_name, arm_name, source = args()
     export_scene(out_dir, mesh_name, arm_name, source)
@@ -321,7 +334,6 @@ def export_scene(out_dir, mesh_name, arm_name, source, base_obj=False):
         warnings.append("armature %r is in rest position; relic records the poses anyway" % arm_ob.name)
     # The base mesh: undeformed vertices in Blender's order, polygons by their loops.
     nv, nl, npoly = len(me.vertices), len(me.loops), len(me.polygons)
-    import array
     co = array.array("f", [0.0]) * (3 * nv)
     me.vertices.foreach_get("co", co)
     starts = array.array("I", [0]) * npoly

@@ -19,23 +19,16 @@ import sys
 import bpy
 from mathutils import Matrix
 
+# relic writes extract.py beside this script: its OBJ reader is the add-on's too.
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from extract import read_obj  # noqa: E402
+
 PROPS = ("location", "rotation_quaternion", "rotation_euler", "rotation_axis_angle", "scale")
 
 
 def load(work, name):
     with open(os.path.join(work, name), encoding="utf-8") as fh:
         return json.load(fh)
-
-
-def read_obj(path):
-    co, faces = array.array("f"), []
-    with open(path, encoding="ascii") as fh:
-        for line in fh:
-            if line.startswith("v "):
-                co.extend(float(x) for x in line.split()[1:4])
-            elif line.startswith("f "):
-                faces.append([int(x.split("/")[0]) - 1 for x in line.split()[1:]])
-    return co, faces
 
 
 def new_mesh(name, co, faces):

@@ -5,7 +5,6 @@ use crate::cli::error::{CliError, CliResult};
 use clap::Args;
 use relic::io::Format;
 use relic::json::HashOutput;
-use relic::progress::Progress;
 use relic::render::ColorSpec;
 use relic::render::colors::ColorError;
 use std::path::PathBuf;
@@ -63,9 +62,8 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
     let id = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
     let c = repo.commit(&id)?;
     let bar = crate::cli::progress::Bar::new(env.quiet || env.json);
-    bar.start("evaluating", 1);
-    let colored = relic::render::colors::colored(&repo, &id, args.color.0.as_ref());
-    bar.finish();
+    let colored =
+        bar.phase("evaluating", || relic::render::colors::colored(&repo, &id, args.color.0.as_ref()));
     let colored = colored.map_err(|e| match e {
         ColorError::Input(m) => CliError::usage(m),
         ColorError::Repo(r) => CliError::from(r),
@@ -105,11 +103,10 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
     for w in &warnings {
         env.note(format!("warning: {w}"));
     }
-    bar.start("writing", 1);
-    let written =
-        relic::io::atomic_write(&out, |w| relic::io::write_mesh(w, mesh, format, colors.as_deref()));
-    bar.finish();
-    written.map_err(|e| CliError::input(anyhow::anyhow!("{}: cannot write: {e}", out.display())))?;
+    bar.phase("writing", || {
+        relic::io::atomic_write(&out, |w| relic::io::write_mesh(w, mesh, format, colors.as_deref()))
+    })
+    .map_err(|e| CliError::input(anyhow::anyhow!("{}: cannot write: {e}", out.display())))?;
     env.note(format!(
         "wrote {} ({} vertices, {} triangles) from {}",
         out.display(),

@@ -5,7 +5,6 @@ use crate::cli::error::{CliError, CliResult};
 use crate::cli::progress::Bar;
 use clap::Args;
 use relic::ops::Delineation;
-use relic::progress::Progress;
 use relic::repo::Repo;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -33,10 +32,7 @@ pub fn init_repo(env: &Env, dir: &Path, args: &InitArgs) -> CliResult<(Repo, rel
     }
     let mesh_path = if args.mesh.is_absolute() { args.mesh.clone() } else { env.cwd.join(&args.mesh) };
     let bar = Bar::new(env.quiet || env.json);
-    bar.start("importing", 1);
-    let read = super::read_mesh_arg(&mesh_path);
-    bar.finish();
-    let (mesh, info) = read?;
+    let (mesh, info) = bar.phase("importing", || super::read_mesh_arg(&mesh_path))?;
     let op = Delineation {
         source: mesh_path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
         source_blake3: info.file_blake3.clone(),
