@@ -74,6 +74,16 @@ impl From<relic::store::StoreError> for CliError {
     }
 }
 
+impl From<relic::ops::import::ImportError> for CliError {
+    fn from(e: relic::ops::import::ImportError) -> Self {
+        match e {
+            relic::ops::import::ImportError::Input(m) => CliError::input(anyhow::anyhow!(m)),
+            relic::ops::import::ImportError::Store(s) => CliError::from(s),
+            relic::ops::import::ImportError::Repo(r) => CliError::from(r),
+        }
+    }
+}
+
 impl From<relic::history::HistoryError> for CliError {
     fn from(e: relic::history::HistoryError) -> Self {
         match e {

@@ -20,7 +20,7 @@ use error::{CliError, CliResult};
 use relic::repo::{CommandContext, Repo};
 use relic::store::{Signature, Timestamp};
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// relic: a version-controlled restoration history store for digital fossil restoration.
@@ -188,6 +188,11 @@ impl Env {
             })),
         };
         Ok(Repo::discover(&self.cwd)?.with_hooks(hooks))
+    }
+
+    /// A path given on the command line, relative to the working folder.
+    pub fn path(&self, p: &Path) -> PathBuf {
+        if p.is_absolute() { p.to_path_buf() } else { self.cwd.join(p) }
     }
 
     /// Returns the author, time and command line of this invocation.

@@ -5,6 +5,7 @@
 //! (docs/cli.md, "Determinism"); any transcendental value an operation
 //! needs is computed when it is recorded and stored in it.
 
+pub mod import;
 pub mod recon;
 pub mod retro;
 

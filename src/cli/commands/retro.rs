@@ -4,13 +4,11 @@ use crate::cli::Env;
 use crate::cli::error::{CliError, CliResult};
 use clap::{Args, Subcommand, ValueEnum};
 use relic::ops::Operation;
-use relic::ops::retro::{
-    self, PoseImport, PoseRequest, RigAdd, RigImport, RigSubdivide, Space, StepError, WeightsImport,
-};
+use relic::ops::import::{self, SourceFile};
+use relic::ops::retro::{self, PoseRequest, RigAdd, RigSubdivide, Space, StepError};
 use relic::repo::Repo;
 use relic::rig::formats::{self, SegmentFile};
-use relic::rig::{RigError, blender};
-use relic::store::{self, CommitId, Source, State};
+use relic::store::{self, CommitId, State};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -23,11 +21,11 @@ pub enum FileFormat {
     Blender,
 }
 
-impl FileFormat {
-    fn name(self) -> &'static str {
-        match self {
-            FileFormat::Relic => "relic",
-            FileFormat::Blender => "blender",
+impl From<FileFormat> for import::Format {
+    fn from(f: FileFormat) -> Self {
+        match f {
+            FileFormat::Relic => import::Format::Relic,
+            FileFormat::Blender => import::Format::Blender,
         }
     }
 }
@@ -209,28 +207,10 @@ pub fn step_err(e: StepError) -> CliError {
     }
 }
 
-fn rig_err(path: &Path) -> impl Fn(RigError) -> CliError + '_ {
-    move |e| CliError::input(anyhow::anyhow!("{}: {e}", path.display()))
-}
-
 pub fn head_state(repo: &Repo) -> CliResult<(CommitId, State)> {
     let head = repo.head()?.commit();
     let c = repo.commit(&head)?;
     Ok((head, store::read_state(repo.store(), &c.state)?))
-}
-
-/// Reads a file named on the command line; returns its text and its source record.
-fn read_file(env: &Env, file: &Path) -> CliResult<(PathBuf, String, Source)> {
-    let path = if file.is_absolute() { file.to_path_buf() } else { env.cwd.join(file) };
-    let bytes = std::fs::read(&path)
-        .map_err(|e| CliError::input(anyhow::anyhow!("{}: cannot read: {e}", path.display())))?;
-    let text = String::from_utf8(bytes.clone())
-        .map_err(|_| CliError::input(anyhow::anyhow!("{}: not UTF-8 text", path.display())))?;
-    let source = Source {
-        file: path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
-        blake3: blake3::hash(&bytes).to_hex().to_string(),
-    };
-    Ok((path, text, source))
 }
 
 /// Records a commit on HEAD and prints it.
@@ -269,38 +249,9 @@ pub fn import_rig(
     format: FileFormat,
     message: Option<String>,
 ) -> CliResult<(CommitId, State)> {
-    let (op, next, msg) = plan_rig(env, repo, state, file, format, message)?;
-    Ok((record(env, repo, op, &next, &msg)?, next))
-}
-
-/// A step to record: its operation, the state it leads to and its message.
-type Planned = (Operation, State, String);
-
-fn plan_rig(
-    env: &Env,
-    repo: &Repo,
-    state: &State,
-    file: &Path,
-    format: FileFormat,
-    message: Option<String>,
-) -> CliResult<Planned> {
-    let (path, text, source) = read_file(env, file)?;
-    let rig = match format {
-        FileFormat::Blender => blender::read_rig(&text),
-        FileFormat::Relic => formats::read_rig(&text),
-    }
-    .map_err(rig_err(&path))?;
-    let segments = rig.segments.iter().map(|s| s.name.clone()).collect();
-    let (next, kept) = retro::import_rig(repo.store(), state, rig, Some(source.clone())).map_err(step_err)?;
-    let op = Operation::RigImport(RigImport {
-        source: source.file.clone(),
-        format: format.name().into(),
-        source_blake3: source.blake3,
-        segments,
-        kept_pose: kept,
-    });
-    let msg = message.unwrap_or_else(|| format!("rig import {}", source.file));
-    Ok((op, next, msg))
+    let p =
+        import::plan_rig(repo.store(), state, &SourceFile::read(&env.path(file))?, format.into(), message)?;
+    Ok((record(env, repo, p.op, &p.state, &p.message)?, p.state))
 }
 
 fn import_weights(
@@ -311,58 +262,14 @@ fn import_weights(
     format: FileFormat,
     message: Option<String>,
 ) -> CliResult<(CommitId, State)> {
-    let (op, next, msg) = plan_weights(env, repo, state, file, format, message)?;
-    Ok((record(env, repo, op, &next, &msg)?, next))
-}
-
-fn plan_weights(
-    env: &Env,
-    repo: &Repo,
-    state: &State,
-    file: &Path,
-    format: FileFormat,
-    message: Option<String>,
-) -> CliResult<Planned> {
-    let (path, text, source) = read_file(env, file)?;
-    let (weights, stated) = match format {
-        FileFormat::Blender => blender::read_weights(&text),
-        FileFormat::Relic => formats::read_weights(&text),
-    }
-    .map_err(rig_err(&path))?;
-    let base = store::read_mesh_object(repo.store(), &state.base)?;
-    if let Some(n) = stated {
-        if n != base.vertex_count {
-            return Err(CliError::input(anyhow::anyhow!(
-                "{}: the weights are for {n} vertices, the delineated mesh has {}",
-                path.display(),
-                base.vertex_count
-            )));
-        }
-    }
-    let unused = match retro::armature(repo.store(), state).map_err(step_err)? {
-        Some(a) => weights
-            .groups
-            .iter()
-            .filter(|g| a.rig.index_of(&g.name).is_none_or(|i| !a.rig.segments[i].deform))
-            .map(|g| g.name.clone())
-            .collect(),
-        None => vec![],
-    };
-    let next =
-        retro::set_weights(repo.store(), state, &weights, Some(source.clone())).map_err(|e| match e {
-            StepError::Rig(r) => rig_err(&path)(r),
-            other => step_err(other),
-        })?;
-    let op = Operation::WeightsImport(WeightsImport {
-        source: source.file.clone(),
-        format: format.name().into(),
-        source_blake3: source.blake3,
-        groups: weights.groups.len() as u64,
-        entries: weights.groups.iter().map(|g| g.weights.len() as u64).sum(),
-        unused_groups: unused,
-    });
-    let msg = message.unwrap_or_else(|| format!("weights import {}", source.file));
-    Ok((op, next, msg))
+    let p = import::plan_weights(
+        repo.store(),
+        state,
+        &SourceFile::read(&env.path(file))?,
+        format.into(),
+        message,
+    )?;
+    Ok((record(env, repo, p.op, &p.state, &p.message)?, p.state))
 }
 
 fn parse_vec<const N: usize>(s: &str, what: &str) -> CliResult<[f64; N]> {
@@ -489,7 +396,7 @@ fn rig_show(env: &Env, repo: &Repo, rev: Option<&str>) -> CliResult<ExitCode> {
 fn rig_export(env: &Env, repo: &Repo, rev: Option<&str>, output: &Path) -> CliResult<ExitCode> {
     let (_, _, a) = armature_at(repo, rev)?;
     let file = formats::write_rig(&a.rig);
-    let path = if output.is_absolute() { output.to_path_buf() } else { env.cwd.join(output) };
+    let path = env.path(output);
     let mut text = serde_json::to_vec_pretty(&file).map_err(|e| CliError::internal(e.into()))?;
     text.push(b'\n');
     relic::io::atomic_write(&path, |w| w.write_all(&text))
@@ -727,201 +634,20 @@ pub fn pose(env: &Env, args: PoseArgs) -> CliResult<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// A step's error in a multi-step import, naming the file and the step.
-fn labelled(path: &Path, label: &str, e: StepError) -> CliError {
-    match e {
-        StepError::Store(s) if !matches!(s, store::StoreError::Invalid { .. }) => CliError::from(s),
-        other => {
-            CliError::input(anyhow::anyhow!("{}: {label}: {other}; nothing was recorded", path.display()))
-        }
-    }
-}
-
 fn pose_import(env: &Env, file: &Path, format: FileFormat) -> CliResult<ExitCode> {
     let repo = env.repo()?;
-    let (path, text, source) = read_file(env, file)?;
-    let folder = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let file = SourceFile::read(&env.path(file))?;
     super::history::refuse_during_merge(&repo)?;
-    // Every step is planned (files parsed, names and values checked, states built) first, then
-    // all are recorded in one transaction: a bad step records nothing, and one `relic undo`
-    // takes the whole import back.
-    // Each planned step with the words that name it (and its values) in an error.
-    let mut plans: Vec<(Planned, String)> = Vec::new();
-    let (_, mut state) = head_state(&repo)?;
-    match format {
-        FileFormat::Blender => {
-            let mut steps = blender::read_steps(&text).map_err(rig_err(&path))?;
-            steps.sort_by_key(|s| s.index);
-            // Check every step names only segments of its rig before recording anything.
-            for step in steps.iter().filter(|s| s.index >= 1) {
-                if step.pose.is_empty() {
-                    return Err(CliError::input(anyhow::anyhow!(
-                        "{}: step {} sets no channel",
-                        path.display(),
-                        step.index
-                    )));
-                }
-                for (name, ch) in &step.pose {
-                    blender::channel(name, ch).map_err(rig_err(&path))?;
-                }
-            }
-            // The channels each step changes (from the step before), to name them in an error.
-            let mut changes = Vec::new();
-            for (k, step) in steps.iter().enumerate() {
-                let changed: std::collections::BTreeMap<&String, &blender::BlenderChannel> = step
-                    .pose
-                    .iter()
-                    .filter(|(n, c)| k == 0 || steps[k - 1].pose.get(*n) != Some(*c))
-                    .collect();
-                changes.push(serde_json::to_string(&changed).unwrap_or_default());
-            }
-            for (step, sets) in steps.into_iter().zip(changes).filter(|(s, _)| s.index >= 1) {
-                let current = retro::armature(repo.store(), &state).map_err(step_err)?;
-                if let Some(rf) = &step.rig_file {
-                    let digest = blake3::hash(&std::fs::read(folder.join(rf)).map_err(|e| {
-                        CliError::input(anyhow::anyhow!("{}: cannot read: {e}", folder.join(rf).display()))
-                    })?)
-                    .to_hex()
-                    .to_string();
-                    if current.as_ref().and_then(|a| a.source.as_ref()).map(|s| s.blake3.as_str())
-                        != Some(digest.as_str())
-                    {
-                        let (op, next, msg) =
-                            plan_rig(env, &repo, &state, &folder.join(rf), FileFormat::Blender, None)?;
-                        plans.push(((op, next.clone(), msg), format!("step {} (rig {rf})", step.index)));
-                        state = next;
-                    }
-                }
-                if let Some(wf) = &step.weights_file {
-                    let digest = blake3::hash(&std::fs::read(folder.join(wf)).map_err(|e| {
-                        CliError::input(anyhow::anyhow!("{}: cannot read: {e}", folder.join(wf).display()))
-                    })?)
-                    .to_hex()
-                    .to_string();
-                    let cur = match state.weights {
-                        Some(w) => store::read_weights_object(repo.store(), &w)?.source.map(|s| s.blake3),
-                        None => None,
-                    };
-                    if cur.as_deref() != Some(digest.as_str()) {
-                        let (op, next, msg) =
-                            plan_weights(env, &repo, &state, &folder.join(wf), FileFormat::Blender, None)?;
-                        plans.push(((op, next.clone(), msg), format!("step {} (weights {wf})", step.index)));
-                        state = next;
-                    }
-                }
-                let a = retro::armature(repo.store(), &state).map_err(step_err)?.ok_or_else(|| {
-                    CliError::input(anyhow::anyhow!(
-                        "{}: step {} needs a rig; import one first",
-                        path.display(),
-                        step.index
-                    ))
-                })?;
-                let mut channels = Vec::new();
-                for s in &a.rig.segments {
-                    if let Some(c) = step.pose.get(&s.name) {
-                        channels.push(blender::channel(&s.name, c).map_err(rig_err(&path))?);
-                    }
-                }
-                for name in step.pose.keys() {
-                    if a.rig.index_of(name).is_none() {
-                        return Err(CliError::input(anyhow::anyhow!(
-                            "{}: step {} poses {name:?}, which the rig does not have",
-                            path.display(),
-                            step.index
-                        )));
-                    }
-                }
-                let label = format!("step {} ({:?}, which sets {sets})", step.index, step.name);
-                let (next, moved) = retro::set_channels(repo.store(), &state, &channels)
-                    .map_err(|e| labelled(&path, &label, e))?;
-                let op = Operation::PoseImport(PoseImport {
-                    source: source.file.clone(),
-                    format: "blender".into(),
-                    source_blake3: source.blake3.clone(),
-                    step: step.index,
-                    description: step.description.clone(),
-                    segments: moved,
-                });
-                plans.push(((op, next.clone(), step.name.clone()), label));
-                state = next;
-            }
-        }
-        FileFormat::Relic => {
-            let f = formats::read_pose(&text).map_err(rig_err(&path))?;
-            let a = retro::armature(repo.store(), &state).map_err(step_err)?.ok_or_else(|| {
-                CliError::input(anyhow::anyhow!(
-                    "{}: no armature yet; `relic rig import` first",
-                    path.display()
-                ))
-            })?;
-            // Build every step's channels first, so a bad step records nothing.
-            let mut current = a.pose.channels.clone();
-            let mut planned = Vec::new();
-            for (k, step) in f.steps.iter().enumerate() {
-                let mut changed = Vec::new();
-                for (name, cf) in &step.channels {
-                    let i = a.rig.index_of(name).ok_or_else(|| {
-                        CliError::input(anyhow::anyhow!(
-                            "{}: step {} ({:?}) poses unknown segment {name:?}",
-                            path.display(),
-                            k + 1,
-                            step.name
-                        ))
-                    })?;
-                    let mut ch = current[i].clone();
-                    formats::apply_channel(&mut ch, cf).map_err(rig_err(&path))?;
-                    current[i] = ch.clone();
-                    changed.push(ch);
-                }
-                let label = format!(
-                    "step {} ({:?}, which sets {})",
-                    k + 1,
-                    step.name,
-                    serde_json::to_string(&step.channels).unwrap_or_default()
-                );
-                planned.push((step.name.clone(), changed, label));
-            }
-            for (k, (name, changed, label)) in planned.into_iter().enumerate() {
-                let (next, moved) = retro::set_channels(repo.store(), &state, &changed)
-                    .map_err(|e| labelled(&path, &label, e))?;
-                let op = Operation::PoseImport(PoseImport {
-                    source: source.file.clone(),
-                    format: "relic".into(),
-                    source_blake3: source.blake3.clone(),
-                    step: k as u64 + 1,
-                    description: None,
-                    segments: moved,
-                });
-                plans.push(((op, next.clone(), name), label));
-                state = next;
-            }
-        }
-    }
-    // The objects of every step (and those planning built) are staged in memory; the commit
-    // writes them. A step that does not evaluate to a valid mesh is refused here, before that,
-    // so nothing of the import is written.
-    let mut tx = repo.begin(&env.context()?)?;
-    let mut ids = Vec::new();
-    for ((op, next, msg), label) in plans {
-        ids.push(tx.record(op, &next, &msg, None).map_err(|e| match e {
-            e @ (relic::repo::RepoError::Mesh(_)
-            | relic::repo::RepoError::Store(relic::store::StoreError::Invalid { .. })) => {
-                CliError::input(anyhow::anyhow!(
-                    "{}: {label} gives an invalid result ({e}); nothing was recorded",
-                    path.display()
-                ))
-            }
-            other => CliError::from(other),
-        })?);
-    }
-    tx.commit()?;
+    let (_, state) = head_state(&repo)?;
+    let plans = import::plan_pose_import(repo.store(), &state, &file, format.into())?;
+    let ids = import::record_planned(&repo, &env.context()?, &file.path, plans)?;
     if !env.json {
         for id in &ids {
             out!("{} {}", id.0.short(12), repo.commit(id)?.op.summary());
         }
     }
     print_json_commit(env, &repo, &ids)?;
-    env.note(format!("{} commit(s) recorded from {}", ids.len(), path.display()));
+    env.note(format!("{} commit(s) recorded from {}", ids.len(), file.path.display()));
     Ok(ExitCode::SUCCESS)
 }
 
