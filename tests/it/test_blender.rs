@@ -1,5 +1,6 @@
 //! relic's armature evaluation against Blender 3.4's own results (fixtures/blender/, see
-//! ARMATURE_MATH.md): rest matrices, pose matrices and every deformed step.
+//! docs/armature-math.md), to the bit: rest matrices, pose and deform matrices and every deformed
+//! step.
 
 use crate::common::fixture;
 use relic::mesh::Mesh;
@@ -25,15 +26,22 @@ fn rows(v: &serde_json::Value) -> [[f32; 4]; 4] {
     m
 }
 
-/// Per case: (max vertex error, bit-exact steps, steps) — and the assertions.
-fn check_case(case: &str) -> (f64, usize, usize) {
+/// The first entry where `got` and `want` differ in their bits, as `(row, column, got, want)`.
+fn first_difference(got: &M4, want: &M4) -> Option<(usize, usize, f32, f32)> {
+    (0..4)
+        .flat_map(|r| (0..4).map(move |c| (r, c)))
+        .find(|&(r, c)| got[c][r].to_bits() != want[c][r].to_bits())
+        .map(|(r, c)| (r, c, got[c][r], want[c][r]))
+}
+
+/// Checks one case to the bit: every rest matrix (`matrix_local`), and per step every pose
+/// matrix (`matrix`), deform matrix (`matrix_channel`) and deformed vertex. Returns the number
+/// of steps.
+fn check_case(case: &str) -> usize {
     let base = mesh(case, "base.obj");
     let steps = blender::read_steps(&read(case, "steps.json")).expect("steps");
     let posed: serde_json::Value =
         serde_json::from_str(&read(case, "pose_matrices.json")).expect("pose matrices");
-    let max_coord = base.positions().iter().flatten().fold(0f32, |m, v| m.max(v.abs())) as f64;
-    let mut worst = 0f64;
-    let mut exact = 0;
     for step in &steps {
         let rig_file = step.rig_file.clone().unwrap_or_else(|| "rig.json".into());
         let weights_file = step.weights_file.clone().unwrap_or_else(|| "weights.json".into());
@@ -43,16 +51,12 @@ fn check_case(case: &str) -> (f64, usize, usize) {
         for b in rig_json["bones"].as_array().expect("bones") {
             let i = rig.index_of(b["name"].as_str().expect("name")).expect("bone");
             let want = math::m4_from_rows(&rows(&b["matrix_local"]));
-            let got = rig.rest[i].arm_mat;
-            for c in 0..4 {
-                for r in 0..4 {
-                    assert!(
-                        (got[c][r] - want[c][r]).abs() <= 4e-6,
-                        "{case} {rig_file} rest of {}: {got:?} vs {want:?}",
-                        b["name"]
-                    );
-                }
-            }
+            let diff = first_difference(&rig.rest[i].arm_mat, &want);
+            assert!(
+                diff.is_none(),
+                "{case} {rig_file}: rest matrix of {} differs at (row, column, relic, Blender) {diff:?}",
+                b["name"]
+            );
         }
         let (weights, _) = blender::read_weights(&read(case, &weights_file)).expect("weights");
         let channels: Vec<_> = rig
@@ -63,60 +67,46 @@ fn check_case(case: &str) -> (f64, usize, usize) {
         let resolved = pose::resolve(&rig, &channels).expect("resolve");
         let pm = &posed["steps"][step.index as usize]["bones"];
         for (i, s) in rig.segments.iter().enumerate() {
-            let want: M4 = math::m4_from_rows(&rows(&pm[&s.name]["matrix"]));
-            let got = resolved.pose[i];
-            if got != want {
-                eprintln!("{case} step {} {}: pose matrix not bit-exact", step.index, s.name);
-            }
-            for c in 0..4 {
-                for r in 0..4 {
-                    assert!(
-                        (got[c][r] - want[c][r]).abs() as f64 <= 1e-6 * max_coord.max(1.0),
-                        "{case} step {} pose matrix of {}: {got:?} vs {want:?}",
-                        step.index,
-                        s.name
-                    );
-                }
+            for (what, got, key) in
+                [("pose", &resolved.pose[i], "matrix"), ("deform", &resolved.deform[i], "matrix_channel")]
+            {
+                let want = math::m4_from_rows(&rows(&pm[&s.name][key]));
+                let diff = first_difference(got, &want);
+                assert!(
+                    diff.is_none(),
+                    "{case} step {}: {what} matrix of {} differs at (row, column, relic, Blender) {diff:?}",
+                    step.index,
+                    s.name
+                );
             }
         }
         let vw = VertexWeights::build(&rig, &weights, base.vertex_count());
         let out = skin::deform(base.positions(), &vw, &resolved.deform, &rig.premat, &rig.postmat);
         let want = mesh(case, &format!("deformed_{:02}.obj", step.index));
-        let mut err = 0f64;
-        let mut bits_equal = true;
-        for (p, q) in out.iter().zip(want.positions()) {
-            for k in 0..3 {
-                err = err.max((f64::from(p[k]) - f64::from(q[k])).abs());
-                if relic::mesh::canonical_zero(p[k]).to_bits() != q[k].to_bits() {
-                    bits_equal = false;
-                }
-            }
+        assert_eq!(out.len(), want.vertex_count(), "{case} step {}: vertex count", step.index);
+        for (v, (p, q)) in out.iter().zip(want.positions()).enumerate() {
+            let p = p.map(relic::mesh::canonical_zero);
+            assert!(
+                (0..3).all(|k| p[k].to_bits() == q[k].to_bits()),
+                "{case} step {}: vertex {v} is {p:?}, Blender's {q:?}",
+                step.index
+            );
         }
-        assert!(
-            err <= 1e-6 * max_coord,
-            "{case} step {}: max error {err} mm > 1e-6 × {max_coord}",
-            step.index
-        );
-        worst = worst.max(err);
-        exact += usize::from(bits_equal);
     }
-    (worst, exact, steps.len())
+    steps.len()
 }
 
 #[test]
 fn rib_equals_blender() {
-    let (err, exact, n) = check_case("rib");
-    eprintln!("rib: max vertex error {err:.3e} mm, {exact}/{n} steps bit-exact");
+    assert_eq!(check_case("rib"), 7);
 }
 
 #[test]
 fn frontal_equals_blender() {
-    let (err, exact, n) = check_case("frontal");
-    eprintln!("frontal: max vertex error {err:.3e} mm, {exact}/{n} steps bit-exact");
+    assert_eq!(check_case("frontal"), 10);
 }
 
 #[test]
 fn edge_equals_blender() {
-    let (err, exact, n) = check_case("edge");
-    eprintln!("edge: max vertex error {err:.3e} mm, {exact}/{n} steps bit-exact");
+    assert_eq!(check_case("edge"), 6);
 }
