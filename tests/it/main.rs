@@ -6,6 +6,7 @@ mod test_blender;
 mod test_bridge;
 mod test_cli;
 mod test_distance;
+mod test_encoding;
 mod test_fuzz;
 mod test_history;
 mod test_hostile;
