@@ -143,7 +143,6 @@ pub fn stored_object(data: &[u8]) {
 /// A fetched `relic.json`.
 pub fn relic_json(data: &[u8]) {
     if let Ok(rj) = serde_json::from_slice::<crate::remote::git::RelicJson>(data) {
-        let _ = rj.op.summary();
         let _ = serde_json::to_vec(&rj);
     }
 }

@@ -1,9 +1,15 @@
 //! The JSON that `relic … --json` writes: stable field names, described by the JSON Schemas in
 //! `schema/` (generated from these types by [`schemas`]; a test fails when a committed schema
 //! is stale).
+//!
+//! **These types are not the stored ones.** Objects are hashed into their ids, so their
+//! encoding is frozen ([`crate::store`]); what `--json` prints is built from them here (the
+//! recorded steps in [`op`]), so the JSON can gain fields or better names without changing any
+//! id. No type in this module is ever stored.
+
+pub mod op;
 
 use crate::mesh::{MeshStats, ResultHash};
-use crate::ops::Operation;
 use crate::store::{Commit, CommitId, StateId, Timestamp};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -35,7 +41,7 @@ pub struct LogEntry {
     /// RFC 3339 time.
     pub time: String,
     /// The step, with its `kind` and parameters.
-    pub op: Operation,
+    pub op: op::Operation,
     /// The result hash.
     pub result: ResultHash,
 }
@@ -49,7 +55,7 @@ impl LogEntry {
             message: c.message.clone(),
             author: c.author.to_string(),
             time: format_time(c.time),
-            op: c.op.clone(),
+            op: (&c.op).into(),
             result: c.result,
         }
     }
@@ -256,13 +262,13 @@ pub struct RigSegmentOutput {
     /// Follows the parent's rotation.
     pub inherit_rotation: bool,
     /// How it follows the parent's scale.
-    pub inherit_scale: crate::rig::InheritScale,
+    pub inherit_scale: op::InheritScale,
     /// Location channel in the segment's own axes.
     pub local_location: bool,
     /// Deforms the mesh.
     pub deform: bool,
     /// Its pose channel at this commit.
-    pub channel: crate::rig::Channel,
+    pub channel: op::Channel,
 }
 
 /// What `relic rig show --json` writes.

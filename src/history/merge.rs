@@ -13,15 +13,19 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 
 /// The parameters of a merge commit.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MergeOp {
     /// The commit merged into.
+    #[serde(rename = "ours")]
     pub ours: CommitId,
     /// The commit merged in.
+    #[serde(rename = "theirs")]
     pub theirs: CommitId,
     /// Their merge base.
+    #[serde(rename = "base")]
     pub base: CommitId,
     /// Conflicts and how each was resolved (`seg4.rotation: theirs`).
+    #[serde(rename = "resolved")]
     pub resolved: Vec<String>,
 }
 

@@ -1,5 +1,9 @@
 //! Operations: the recorded steps, as plain data, and the evaluation of a state.
 //!
+//! The step types here (and in [`retro`], [`recon`], [`crate::history::merge::MergeOp`]) are
+//! stored in commits: their keys are written out (`#[serde(rename)]`) and frozen, because they
+//! are hashed into commit ids. `--json` prints [`crate::json::op::Operation`], built from them.
+//!
 //! **Invariant:** evaluation is a pure function of the stored objects and uses only
 //! addition, subtraction, multiplication, division and square root in a fixed order
 //! (docs/cli.md, "Determinism"); any transcendental value an operation
@@ -10,72 +14,95 @@ pub mod retro;
 
 use crate::mesh::Mesh;
 use crate::store::{self, ObjectStore, State, StoreError, StoreResult};
-use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// One recorded step. Encoded with its `kind` beside its parameters.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(tag = "kind", rename_all = "kebab-case")]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind")]
 #[non_exhaustive]
 pub enum Operation {
     /// The import of the delineated mesh: the root of every history.
+    #[serde(rename = "delineation")]
     Delineation(Delineation),
     /// An armature imported from a file.
+    #[serde(rename = "rig-import")]
     RigImport(retro::RigImport),
     /// A segment added to the armature.
+    #[serde(rename = "rig-add")]
     RigAdd(retro::RigAdd),
     /// A plastic step: a segment split into subsegments, its weights revised near the joints.
+    #[serde(rename = "rig-subdivide")]
     RigSubdivide(retro::RigSubdivide),
     /// Vertex weights imported from a file.
+    #[serde(rename = "weights-import")]
     WeightsImport(retro::WeightsImport),
     /// Automatic fragment weights.
+    #[serde(rename = "weights-auto")]
     WeightsAuto(retro::WeightsAuto),
     /// A pose step given on the command line: segments translated, rotated or scaled.
+    #[serde(rename = "pose")]
     Pose(retro::PoseStep),
     /// A pose step imported from a file.
+    #[serde(rename = "pose-import")]
     PoseImport(retro::PoseImport),
     /// The anatomical frame set.
+    #[serde(rename = "axes")]
     Axes(retro::AxesOp),
     /// An edit made elsewhere (e.g. a Blender sculpt), recorded as a delta.
+    #[serde(rename = "commit-mesh")]
     CommitMesh(recon::CommitMesh),
     /// Infill: boundary loops triangulated.
+    #[serde(rename = "fill-holes")]
     FillHoles(recon::FillHoles),
     /// Laplacian or Taubin smoothing.
+    #[serde(rename = "smooth")]
     Smooth(recon::Smooth),
     /// Small connected components removed.
+    #[serde(rename = "remove-islands")]
     RemoveIslands(recon::RemoveIslands),
     /// Mirrored about a plane.
+    #[serde(rename = "reflect")]
     Reflect(recon::Reflect),
     /// Another step's effect taken out.
+    #[serde(rename = "revert")]
     Revert(retro::RevertOp),
     /// Two lines of restoration joined.
+    #[serde(rename = "merge")]
     Merge(crate::history::merge::MergeOp),
 }
 
 /// Parameters of the delineation: where the base mesh came from.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Delineation {
     /// The file name the mesh was imported from (without its folder).
+    #[serde(rename = "source")]
     pub source: String,
     /// blake3 of the source file's bytes, 64 hex digits.
+    #[serde(rename = "source_blake3")]
     pub source_blake3: String,
     /// Size of the source file in bytes.
+    #[serde(rename = "source_bytes")]
     pub source_bytes: u64,
     /// `stl`, `ply` or `obj`.
+    #[serde(rename = "format")]
     pub format: String,
     /// The file's encoding (`binary`, `ascii`, `binary_little_endian`, `binary_big_endian`).
+    #[serde(rename = "encoding")]
     pub encoding: String,
     /// The specimen's name, when given.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(rename = "specimen", default, skip_serializing_if = "Option::is_none")]
     pub specimen: Option<String>,
     /// Units of the coordinates (`mm` by default).
+    #[serde(rename = "units")]
     pub units: String,
     /// Number of vertices imported.
+    #[serde(rename = "vertices")]
     pub vertices: u64,
     /// Number of triangles imported.
+    #[serde(rename = "triangles")]
     pub triangles: u64,
     /// For STL: triangle corners before welding bit-identical positions.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(rename = "welded_corners", default, skip_serializing_if = "Option::is_none")]
     pub welded_corners: Option<u64>,
 }
 

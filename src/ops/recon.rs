@@ -10,7 +10,6 @@
 use crate::mesh::{Mesh, Position, canonical_zero};
 use crate::store::{self, ChunkId, ChunkKind, ObjectStore, StoreError, StoreResult};
 use rayon::prelude::*;
-use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// Where a vertex of a result comes from.
@@ -46,20 +45,25 @@ impl Lineage {
 }
 
 /// What kind of reconstruction a step is, as the user calls it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ReconKind {
     /// Infilling fractures or missing patches.
+    #[serde(rename = "infill")]
     Infill,
     /// Sculpting missing pieces or edges.
+    #[serde(rename = "sculpt")]
     Sculpt,
     /// Smoothing surface disturbances.
+    #[serde(rename = "smooth")]
     Smooth,
     /// Removing segmentation specks.
+    #[serde(rename = "remove-islands")]
     RemoveIslands,
     /// Mirroring about a plane.
+    #[serde(rename = "reflect")]
     Reflect,
     /// Anything else.
+    #[serde(rename = "other")]
     Other,
 }
 
@@ -67,55 +71,74 @@ pub enum ReconKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ReconStep {
     /// What the user called it.
+    #[serde(rename = "kind")]
     pub kind: ReconKind,
     /// What it does to the mesh.
+    #[serde(rename = "data")]
     pub data: ReconData,
 }
 
 /// What a reconstruction step does.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
 pub enum ReconData {
     /// Adds an `f32` offset to some vertices, then sets some (rare) to absolute positions.
+    #[serde(rename = "displace")]
     Displace {
         /// Number of offsets.
+        #[serde(rename = "count")]
         count: u64,
         /// Chunks of `(vertex, dx, dy, dz)`.
+        #[serde(rename = "offsets")]
         offsets: Vec<ChunkId>,
         /// Number of pinned vertices.
+        #[serde(rename = "pinned_count")]
         pinned_count: u64,
         /// Chunks of `(vertex, x, y, z)`: vertices no offset reproduces bit-exactly.
+        #[serde(rename = "pinned")]
         pinned: Vec<ChunkId>,
     },
     /// Appends triangles over the existing vertices.
+    #[serde(rename = "add-triangles")]
     AddTriangles {
         /// Number of triangles.
+        #[serde(rename = "count")]
         count: u64,
         /// Chunks of triangles.
+        #[serde(rename = "triangles")]
         triangles: Vec<ChunkId>,
     },
     /// Replaces the mesh: each new vertex copies a previous one (runs) or is anchored to one
     /// with an offset; the triangles are new.
+    #[serde(rename = "remesh")]
     Remesh {
         /// Vertices of the new mesh.
+        #[serde(rename = "vertex_count")]
         vertex_count: u64,
         /// `[first new vertex, first previous vertex, length]`: copied runs.
+        #[serde(rename = "runs")]
         runs: Vec<[u32; 3]>,
         /// Number of anchored vertices.
+        #[serde(rename = "anchors_count")]
         anchors_count: u64,
         /// Chunks of `(new vertex, previous vertex or u32::MAX, dx, dy, dz)`.
+        #[serde(rename = "anchors")]
         anchors: Vec<ChunkId>,
         /// Number of triangles.
+        #[serde(rename = "triangle_count")]
         triangle_count: u64,
         /// Chunks of triangles.
+        #[serde(rename = "triangles")]
         triangles: Vec<ChunkId>,
     },
     /// Mirrors every vertex about the plane `normal · p = offset` (unit normal) and reverses
     /// every triangle, so the surface keeps facing outwards.
+    #[serde(rename = "reflect")]
     Reflect {
         /// Unit plane normal.
+        #[serde(rename = "normal")]
         normal: [f64; 3],
         /// Plane offset along the normal (mm).
+        #[serde(rename = "offset")]
         offset: f64,
     },
 }
@@ -637,88 +660,115 @@ pub fn remove_islands(mesh: &Mesh, min_triangles: u64) -> (Remesh, IslandReport)
 }
 
 /// Parameters and outcome of `relic commit --mesh`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CommitMesh {
     /// The file name.
+    #[serde(rename = "source")]
     pub source: String,
     /// blake3 of the file.
+    #[serde(rename = "source_blake3")]
     pub source_blake3: String,
     /// `infill`, `sculpt`, `smooth` or `other`.
+    #[serde(rename = "edit")]
     pub edit: String,
     /// `displacement` (same vertices and triangles) or `remesh` (new topology).
+    #[serde(rename = "representation")]
     pub representation: String,
     /// Vertices of the result.
+    #[serde(rename = "vertices")]
     pub vertices: u64,
     /// Triangles of the result.
+    #[serde(rename = "triangles")]
     pub triangles: u64,
     /// Vertices displaced.
+    #[serde(rename = "moved_vertices")]
     pub moved_vertices: u64,
     /// Vertices at no previous vertex's position (anchored to the nearest one).
+    #[serde(rename = "added_vertices")]
     pub added_vertices: u64,
 }
 
 /// Parameters and outcome of `relic fill-holes`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FillHoles {
     /// Longest loop filled (edges).
+    #[serde(rename = "max_edges")]
     pub max_edges: u32,
     /// Sizes of the loops filled.
+    #[serde(rename = "filled")]
     pub filled: Vec<u32>,
     /// Sizes of the loops left.
+    #[serde(rename = "left")]
     pub left: Vec<u32>,
     /// Triangles added.
+    #[serde(rename = "triangles_added")]
     pub triangles_added: u64,
 }
 
 /// Parameters and outcome of `relic smooth`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Smooth {
     /// `laplacian` or `taubin`.
+    #[serde(rename = "method")]
     pub method: String,
     /// Iterations.
+    #[serde(rename = "iterations")]
     pub iterations: u32,
     /// λ.
+    #[serde(rename = "factor")]
     pub factor: f64,
     /// μ (Taubin only).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(rename = "mu", default, skip_serializing_if = "Option::is_none")]
     pub mu: Option<f64>,
     /// The region as given, if any.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(rename = "region", default, skip_serializing_if = "Option::is_none")]
     pub region: Option<String>,
     /// Whether boundary vertices were kept in place.
+    #[serde(rename = "boundary_kept")]
     pub boundary_kept: bool,
     /// Vertices allowed to move.
+    #[serde(rename = "movable_vertices")]
     pub movable_vertices: u64,
     /// Vertices that moved.
+    #[serde(rename = "moved_vertices")]
     pub moved_vertices: u64,
 }
 
 /// Parameters and outcome of `relic remove-islands`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RemoveIslands {
     /// Components with fewer triangles are removed.
+    #[serde(rename = "min_triangles")]
     pub min_triangles: u64,
     /// Components removed.
+    #[serde(rename = "removed_components")]
     pub removed_components: u64,
     /// Triangles removed.
+    #[serde(rename = "removed_triangles")]
     pub removed_triangles: u64,
     /// Vertices removed.
+    #[serde(rename = "removed_vertices")]
     pub removed_vertices: u64,
     /// Components kept.
+    #[serde(rename = "kept_components")]
     pub kept_components: u64,
 }
 
 /// Parameters of `relic reflect`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Reflect {
     /// The plane as given (`X=0`, `1,0,0,-5`).
+    #[serde(rename = "plane")]
     pub plane: String,
     /// Unit normal.
+    #[serde(rename = "normal")]
     pub normal: [f64; 3],
     /// Offset along the normal (mm).
+    #[serde(rename = "offset")]
     pub offset: f64,
     /// Whether it mirrored back the reflection right below it in the stack, which it then
     /// removed: two equal reflections give the original bits back.
+    #[serde(rename = "cancels_previous")]
     pub cancels_previous: bool,
 }
 

@@ -30,112 +30,200 @@ pub enum StepError {
 }
 
 /// Parameters of a rig import.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RigImport {
     /// The file name.
+    #[serde(rename = "source")]
     pub source: String,
     /// `blender` or `relic`.
+    #[serde(rename = "format")]
     pub format: String,
     /// blake3 of the file.
+    #[serde(rename = "source_blake3")]
     pub source_blake3: String,
     /// The segments, rig order.
+    #[serde(rename = "segments")]
     pub segments: Vec<String>,
     /// Segments whose pose channels were kept from the previous state.
+    #[serde(rename = "kept_pose")]
     pub kept_pose: Vec<String>,
 }
 
 /// Parameters of `relic rig add`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RigAdd {
     /// The segment as given (roll in degrees).
-    pub segment: SegmentFile,
+    #[serde(rename = "segment")]
+    pub segment: AddedSegment,
+}
+
+/// A segment as `relic rig add` was given it, in the terms of a relic rig file's segment
+/// ([`SegmentFile`]) but stored on its own: the rig file format can change without changing
+/// the ids of recorded steps.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AddedSegment {
+    /// Unique name.
+    #[serde(rename = "name")]
+    pub name: String,
+    /// Head (armature space, mm).
+    #[serde(rename = "head")]
+    pub head: [f32; 3],
+    /// Tail (armature space, mm).
+    #[serde(rename = "tail")]
+    pub tail: [f32; 3],
+    /// Roll about the axis in degrees.
+    #[serde(rename = "roll_deg", default)]
+    pub roll_deg: f32,
+    /// The parent segment.
+    #[serde(rename = "parent", default, skip_serializing_if = "Option::is_none")]
+    pub parent: Option<String>,
+    /// Head attached to the parent's tail.
+    #[serde(rename = "connect", default)]
+    pub connect: bool,
+    /// Follows the parent's rotation.
+    #[serde(rename = "inherit_rotation", default = "yes")]
+    pub inherit_rotation: bool,
+    /// How it follows the parent's scale.
+    #[serde(rename = "inherit_scale", default)]
+    pub inherit_scale: crate::rig::InheritScale,
+    /// Location channel in the segment's own axes.
+    #[serde(rename = "local_location", default = "yes")]
+    pub local_location: bool,
+    /// Deforms the mesh.
+    #[serde(rename = "deform", default = "yes")]
+    pub deform: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+impl From<SegmentFile> for AddedSegment {
+    fn from(f: SegmentFile) -> Self {
+        AddedSegment {
+            name: f.name,
+            head: f.head,
+            tail: f.tail,
+            roll_deg: f.roll_deg,
+            parent: f.parent,
+            connect: f.connect,
+            inherit_rotation: f.inherit_rotation,
+            inherit_scale: f.inherit_scale,
+            local_location: f.local_location,
+            deform: f.deform,
+        }
+    }
 }
 
 /// Parameters of a plastic step.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RigSubdivide {
     /// The segment split.
+    #[serde(rename = "segment")]
     pub segment: String,
     /// Number of parts.
+    #[serde(rename = "parts")]
     pub parts: u32,
     /// Width of the blended weight zone around each new joint (mm).
+    #[serde(rename = "blend_mm")]
     pub blend_mm: f64,
     /// The new subsegments, proximal to distal.
+    #[serde(rename = "new_segments")]
     pub new_segments: Vec<String>,
 }
 
 /// Parameters of a weights import.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct WeightsImport {
     /// The file name.
+    #[serde(rename = "source")]
     pub source: String,
     /// `blender` or `relic`.
+    #[serde(rename = "format")]
     pub format: String,
     /// blake3 of the file.
+    #[serde(rename = "source_blake3")]
     pub source_blake3: String,
     /// Number of groups.
+    #[serde(rename = "groups")]
     pub groups: u64,
     /// Number of `(vertex, weight)` entries.
+    #[serde(rename = "entries")]
     pub entries: u64,
     /// Groups that name no deforming segment (kept, contributing nothing).
+    #[serde(rename = "unused_groups")]
     pub unused_groups: Vec<String>,
 }
 
 /// How many vertices one segment weighs.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SegmentVertices {
     /// The segment.
+    #[serde(rename = "segment")]
     pub segment: String,
     /// Its vertices.
+    #[serde(rename = "vertices")]
     pub vertices: u64,
 }
 
 /// Parameters and outcome of automatic weights.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct WeightsAuto {
     /// Width of the blend zone (mm).
+    #[serde(rename = "blend_mm")]
     pub blend_mm: f64,
     /// Connected components (fragments) found.
+    #[serde(rename = "components")]
     pub components: u64,
     /// Vertices per segment.
+    #[serde(rename = "vertices_per_segment")]
     pub vertices_per_segment: Vec<SegmentVertices>,
     /// Vertices weighed to two segments.
+    #[serde(rename = "blended_vertices")]
     pub blended_vertices: u64,
 }
 
 /// A rotation as the user gave it and as it was recorded.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Rotate {
     /// The axis as given (`Z`, `0,0.3,1`, `dorsal`).
+    #[serde(rename = "axis_given")]
     pub axis_given: String,
     /// The angle (degrees, right-handed about the axis).
+    #[serde(rename = "degrees")]
     pub degrees: f64,
     /// The unit axis in the segment's channel space.
+    #[serde(rename = "axis_channel")]
     pub axis_channel: [f32; 3],
     /// The rotation as a quaternion (w, x, y, z), composed onto the channel's.
+    #[serde(rename = "quaternion")]
     pub quaternion: [f32; 4],
 }
 
 /// One segment's change in a pose step.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PoseChange {
     /// The segment.
+    #[serde(rename = "segment")]
     pub segment: String,
     /// `local`, `armature` or `anatomical`.
+    #[serde(rename = "space")]
     pub space: String,
     /// The translation as given (mm, in `space`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(rename = "translate", default, skip_serializing_if = "Option::is_none")]
     pub translate: Option<[f64; 3]>,
     /// The translation added to the location channel (mm, channel space).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(rename = "translate_channel", default, skip_serializing_if = "Option::is_none")]
     pub translate_channel: Option<[f32; 3]>,
     /// The rotation.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(rename = "rotate", default, skip_serializing_if = "Option::is_none")]
     pub rotate: Option<Rotate>,
     /// The scale factors multiplied onto the channel's.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(rename = "scale", default, skip_serializing_if = "Option::is_none")]
     pub scale: Option<[f32; 3]>,
     /// The channel after the step.
+    #[serde(rename = "channel")]
     pub channel: Channel,
 }
 
@@ -165,49 +253,61 @@ fn trim(x: f64) -> String {
 }
 
 /// A pose step.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PoseStep {
     /// What changed, per segment.
+    #[serde(rename = "changes")]
     pub changes: Vec<PoseChange>,
 }
 
 /// One step imported from a pose file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PoseImport {
     /// The file name.
+    #[serde(rename = "source")]
     pub source: String,
     /// `blender` or `relic`.
+    #[serde(rename = "format")]
     pub format: String,
     /// blake3 of the file.
+    #[serde(rename = "source_blake3")]
     pub source_blake3: String,
     /// The step's index in the file.
+    #[serde(rename = "step")]
     pub step: u64,
     /// The step's description, if the file gives one.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(rename = "description", default, skip_serializing_if = "Option::is_none")]
     pub description: Option<String>,
     /// Segments whose channels changed.
+    #[serde(rename = "segments")]
     pub segments: Vec<String>,
 }
 
 /// A revert: which step's effect was taken out.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RevertOp {
     /// The reverted commit.
+    #[serde(rename = "reverted")]
     pub reverted: crate::store::CommitId,
     /// Its message.
+    #[serde(rename = "message")]
     pub message: String,
 }
 
 /// The anatomical frame as given.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AxesOp {
     /// The armature axis pointing anteriorly (`+X`, `-Z`, …).
+    #[serde(rename = "anterior")]
     pub anterior: String,
     /// The armature axis pointing dorsally.
+    #[serde(rename = "dorsal")]
     pub dorsal: String,
     /// The armature axis pointing laterally.
+    #[serde(rename = "lateral")]
     pub lateral: String,
     /// The resolved frame.
+    #[serde(rename = "axes")]
     pub axes: Axes,
 }
 

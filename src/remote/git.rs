@@ -55,7 +55,7 @@ pub struct RelicJson {
     /// Its parents.
     pub parents: Vec<CommitId>,
     /// The step.
-    pub op: crate::ops::Operation,
+    pub op: crate::json::op::Operation,
     /// The state id.
     pub state: crate::store::StateId,
     /// The result hash.
@@ -145,7 +145,7 @@ pub fn relic_json(cid: CommitId, c: &Commit) -> RemoteResult<Vec<u8>> {
         version: 1,
         id: cid,
         parents: c.parents.clone(),
-        op: c.op.clone(),
+        op: (&c.op).into(),
         state: c.state,
         result: c.result,
         author: c.author.to_string(),

@@ -2,6 +2,13 @@
 //!
 //! Each object carries a format `version`. New optional fields are added with
 //! `skip_serializing_if`, so objects written before them keep their bytes and their ids.
+//!
+//! **Frozen encoding.** Every field and variant here names its key (`#[serde(rename)]`), so
+//! renaming a Rust field changes no id (the rig's types inside [`RigObject`] and [`PoseObject`]
+//! keep their derived names); these types are never printed as JSON (`--json` prints
+//! the separate types of [`crate::json`]) and do not derive `JsonSchema` (ids excepted: one is
+//! bytes in an object and hex in JSON, nothing else). Golden ids in
+//! `tests/it/test_encoding.rs` fail on any change.
 
 use super::{ObjectId, ObjectStore, StoreError, StoreResult};
 use crate::mesh::{Mesh, ResultHash};
@@ -75,20 +82,28 @@ typed_id!(
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Object {
     /// A piece of a large array.
+    #[serde(rename = "Chunk")]
     Chunk(Chunk),
     /// A mesh, as chunks of positions and triangles.
+    #[serde(rename = "Mesh")]
     Mesh(MeshObject),
     /// What a result is computed from.
+    #[serde(rename = "State")]
     State(State),
     /// One recorded step.
+    #[serde(rename = "Commit")]
     Commit(Commit),
     /// One entry of the operation log.
+    #[serde(rename = "OpEntry")]
     OpEntry(OpEntry),
     /// An armature with its resolved rest data.
+    #[serde(rename = "Rig")]
     Rig(RigObject),
     /// Vertex weights, as chunked groups.
+    #[serde(rename = "Weights")]
     Weights(WeightsObject),
     /// Pose channels with their resolved pose and deform matrices.
+    #[serde(rename = "Pose")]
     Pose(PoseObject),
 }
 
@@ -147,19 +162,24 @@ impl Object {
 
 /// What a chunk holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
 pub enum ChunkKind {
     /// `f32` x, y, z little-endian per element.
+    #[serde(rename = "positions")]
     Positions,
     /// `u32` a, b, c little-endian per element.
+    #[serde(rename = "triangles")]
     Triangles,
     /// `u32` vertex then `f32` weight, little-endian, per element.
+    #[serde(rename = "weights")]
     Weights,
     /// `u32` vertex then `f32` dx, dy, dz: a displacement.
+    #[serde(rename = "offsets")]
     Offsets,
     /// `u32` vertex then `f32` x, y, z: an absolute position.
+    #[serde(rename = "pins")]
     Pins,
     /// `u32` new vertex, `u32` source vertex (`u32::MAX`: none), `f32` dx, dy, dz.
+    #[serde(rename = "anchors")]
     Anchors,
 }
 
@@ -179,13 +199,16 @@ impl ChunkKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Chunk {
     /// Format version.
+    #[serde(rename = "version")]
     pub version: u32,
     /// What the elements are.
+    #[serde(rename = "kind")]
     pub kind: ChunkKind,
     /// Number of elements.
+    #[serde(rename = "count")]
     pub count: u32,
     /// The elements' bytes.
-    #[serde(with = "serde_bytes")]
+    #[serde(rename = "data", with = "serde_bytes")]
     pub data: Vec<u8>,
 }
 
@@ -193,14 +216,19 @@ pub struct Chunk {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MeshObject {
     /// Format version.
+    #[serde(rename = "version")]
     pub version: u32,
     /// Number of vertices.
+    #[serde(rename = "vertex_count")]
     pub vertex_count: u64,
     /// Number of triangles.
+    #[serde(rename = "triangle_count")]
     pub triangle_count: u64,
     /// Chunks of positions, in order.
+    #[serde(rename = "positions")]
     pub positions: Vec<ChunkId>,
     /// Chunks of triangles, in order.
+    #[serde(rename = "triangles")]
     pub triangles: Vec<ChunkId>,
 }
 
@@ -208,23 +236,25 @@ pub struct MeshObject {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct State {
     /// Format version.
+    #[serde(rename = "version")]
     pub version: u32,
     /// The delineated mesh.
+    #[serde(rename = "base")]
     pub base: MeshId,
     /// The armature.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(rename = "rig", default, skip_serializing_if = "Option::is_none")]
     pub rig: Option<RigId>,
     /// The vertex weights.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(rename = "weights", default, skip_serializing_if = "Option::is_none")]
     pub weights: Option<WeightsId>,
     /// The pose (one channel per segment of `rig`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(rename = "pose", default, skip_serializing_if = "Option::is_none")]
     pub pose: Option<PoseId>,
     /// The anatomical frame used to word measurements.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(rename = "axes", default, skip_serializing_if = "Option::is_none")]
     pub axes: Option<Axes>,
     /// The reconstruction stack, applied in order to the armature-deformed mesh.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    #[serde(rename = "recon", default, skip_serializing_if = "Vec::is_empty")]
     pub recon: Vec<crate::ops::recon::ReconStep>,
 }
 
@@ -244,22 +274,27 @@ impl State {
 }
 
 /// The anatomical frame: which armature axis points anteriorly, dorsally and laterally.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Axes {
     /// Unit vector pointing anteriorly (armature space).
+    #[serde(rename = "anterior")]
     pub anterior: [f32; 3],
     /// Unit vector pointing dorsally.
+    #[serde(rename = "dorsal")]
     pub dorsal: [f32; 3],
     /// Unit vector pointing laterally (away from the midline).
+    #[serde(rename = "lateral")]
     pub lateral: [f32; 3],
 }
 
 /// Where an imported file came from.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Source {
     /// File name, without its folder.
+    #[serde(rename = "file")]
     pub file: String,
     /// blake3 of the file's bytes.
+    #[serde(rename = "blake3")]
     pub blake3: String,
 }
 
@@ -267,11 +302,13 @@ pub struct Source {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RigObject {
     /// Format version.
+    #[serde(rename = "version")]
     pub version: u32,
     /// The rig; matrices are column-major (Blender's memory order).
+    #[serde(rename = "rig")]
     pub rig: crate::rig::Rig,
     /// The file it was imported from, if any.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(rename = "source", default, skip_serializing_if = "Option::is_none")]
     pub source: Option<Source>,
 }
 
@@ -279,10 +316,13 @@ pub struct RigObject {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GroupObject {
     /// Its name.
+    #[serde(rename = "name")]
     pub name: String,
     /// Number of entries.
+    #[serde(rename = "count")]
     pub count: u64,
     /// Chunks of `(u32 vertex, f32 weight)`.
+    #[serde(rename = "chunks")]
     pub chunks: Vec<ChunkId>,
 }
 
@@ -290,13 +330,16 @@ pub struct GroupObject {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct WeightsObject {
     /// Format version.
+    #[serde(rename = "version")]
     pub version: u32,
     /// Vertices of the mesh they weigh.
+    #[serde(rename = "vertex_count")]
     pub vertex_count: u64,
     /// Groups in summation order.
+    #[serde(rename = "groups")]
     pub groups: Vec<GroupObject>,
     /// The file they were imported from, if any.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(rename = "source", default, skip_serializing_if = "Option::is_none")]
     pub source: Option<Source>,
 }
 
@@ -304,22 +347,27 @@ pub struct WeightsObject {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PoseObject {
     /// Format version.
+    #[serde(rename = "version")]
     pub version: u32,
     /// One channel per segment, rig order.
+    #[serde(rename = "channels")]
     pub channels: Vec<crate::rig::Channel>,
     /// Pose matrices (column-major), rig order.
+    #[serde(rename = "pose")]
     pub pose: Vec<crate::rig::math::M4>,
     /// Deform matrices (column-major), rig order: what evaluation applies.
+    #[serde(rename = "deform")]
     pub deform: Vec<crate::rig::math::M4>,
 }
 
 /// Who made a commit.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Signature {
     /// Name.
+    #[serde(rename = "name")]
     pub name: String,
     /// E-mail address, when known.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(rename = "email", default, skip_serializing_if = "Option::is_none")]
     pub email: Option<String>,
 }
 
@@ -336,8 +384,10 @@ impl std::fmt::Display for Signature {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Timestamp {
     /// Seconds since the Unix epoch.
+    #[serde(rename = "seconds")]
     pub seconds: i64,
     /// The local time's offset from UTC in minutes.
+    #[serde(rename = "offset_minutes")]
     pub offset_minutes: i32,
 }
 
@@ -345,32 +395,42 @@ pub struct Timestamp {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Commit {
     /// Format version.
+    #[serde(rename = "version")]
     pub version: u32,
     /// Parent commits (none for the delineation, two for a merge).
+    #[serde(rename = "parents")]
     pub parents: Vec<CommitId>,
     /// The step.
+    #[serde(rename = "op")]
     pub op: Operation,
     /// The state after the step.
+    #[serde(rename = "state")]
     pub state: StateId,
     /// The canonical hash of the evaluated state.
+    #[serde(rename = "result")]
     pub result: ResultHash,
     /// Who recorded it.
+    #[serde(rename = "author")]
     pub author: Signature,
     /// When.
+    #[serde(rename = "time")]
     pub time: Timestamp,
     /// Why.
+    #[serde(rename = "message")]
     pub message: String,
     /// The relic version that recorded it.
+    #[serde(rename = "relic_version")]
     pub relic_version: String,
 }
 
 /// What a ref points at.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
 pub enum RefTarget {
     /// A commit.
+    #[serde(rename = "commit")]
     Commit(CommitId),
     /// Another ref (`HEAD` → `refs/heads/main`).
+    #[serde(rename = "symbolic")]
     Symbolic(String),
 }
 
@@ -378,10 +438,13 @@ pub enum RefTarget {
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct RefUpdate {
     /// The ref (`HEAD`, `refs/heads/main`, `refs/tags/v1`).
+    #[serde(rename = "name")]
     pub name: String,
     /// Its value before (none: it did not exist).
+    #[serde(rename = "old")]
     pub old: Option<RefTarget>,
     /// Its value after (none: deleted).
+    #[serde(rename = "new")]
     pub new: Option<RefTarget>,
 }
 
@@ -389,22 +452,28 @@ pub struct RefUpdate {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct OpEntry {
     /// Format version.
+    #[serde(rename = "version")]
     pub version: u32,
     /// The previous entry.
+    #[serde(rename = "parent")]
     pub parent: Option<OpEntryId>,
     /// When.
+    #[serde(rename = "time")]
     pub time: Timestamp,
     /// Who.
+    #[serde(rename = "author")]
     pub author: Signature,
     /// The command, as typed (`relic pose seg2 --translate 1,0,0`).
+    #[serde(rename = "command")]
     pub command: String,
     /// Every ref it moved.
+    #[serde(rename = "updates")]
     pub updates: Vec<RefUpdate>,
     /// The entry this one takes back (`relic undo`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(rename = "undoes", default, skip_serializing_if = "Option::is_none")]
     pub undoes: Option<OpEntryId>,
     /// A bisection's move of HEAD, which `relic undo` passes over.
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    #[serde(rename = "transient", default, skip_serializing_if = "std::ops::Not::not")]
     pub transient: bool,
 }
 

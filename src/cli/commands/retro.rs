@@ -414,10 +414,10 @@ fn rig_show(env: &Env, repo: &Repo, rev: Option<&str>) -> CliResult<ExitCode> {
                 parent: s.parent.clone(),
                 connect: s.connect,
                 inherit_rotation: s.inherit_rotation,
-                inherit_scale: s.inherit_scale,
+                inherit_scale: s.inherit_scale.into(),
                 local_location: s.local_location,
                 deform: s.deform,
-                channel: c.clone(),
+                channel: c.into(),
             })
             .collect(),
         armature_matrix: relic::rig::math::m4_to_rows(&a.rig.armature_world),
@@ -442,7 +442,7 @@ fn rig_show(env: &Env, repo: &Repo, rev: Option<&str>) -> CliResult<ExitCode> {
         if !s.inherit_rotation {
             flags.push("no inherited rotation".into());
         }
-        if s.inherit_scale != relic::rig::InheritScale::Full {
+        if s.inherit_scale != relic::json::op::InheritScale::Full {
             flags.push(format!("inherit scale {:?}", s.inherit_scale));
         }
         if !s.local_location {
@@ -462,11 +462,11 @@ fn rig_show(env: &Env, repo: &Repo, rev: Option<&str>) -> CliResult<ExitCode> {
         );
         let c = &s.channel;
         let rot = match c.rotation_mode {
-            relic::rig::RotationMode::Quaternion => format!(
+            relic::json::op::RotationMode::Quaternion => format!(
                 "quaternion {:.6},{:.6},{:.6},{:.6}",
                 c.quaternion[0], c.quaternion[1], c.quaternion[2], c.quaternion[3]
             ),
-            relic::rig::RotationMode::AxisAngle => format!(
+            relic::json::op::RotationMode::AxisAngle => format!(
                 "axis-angle {:.4}° about {:.4},{:.4},{:.4}",
                 c.axis_angle[0].to_degrees(),
                 c.axis_angle[1],
@@ -589,7 +589,7 @@ pub fn rig(env: &Env, cmd: RigCommand) -> CliResult<ExitCode> {
             };
             let next = retro::add_segment(repo.store(), &state, seg).map_err(step_err)?;
             let msg = a.message.unwrap_or_else(|| format!("rig add {}", a.segment));
-            record(env, &repo, Operation::RigAdd(RigAdd { segment: file }), &next, &msg)?
+            record(env, &repo, Operation::RigAdd(RigAdd { segment: file.into() }), &next, &msg)?
         }
         RigCommand::Subdivide { segment, parts, blend, message } => {
             if !(2..=64).contains(&parts) {
