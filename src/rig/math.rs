@@ -3,8 +3,11 @@
 //! Matrices are held as Blender holds them, column-major: `m[c][r]` is row `r` of column `c`.
 //! Every written operation is one IEEE float32 operation, left to right as parenthesised; Rust
 //! never fuses a multiply and an add unless asked, so the bits are the same on every machine.
-//! The transcendental functions ([`sinf`], [`cosf`], …) come from the pure-Rust `libm` crate
-//! and are used only when a step is recorded, never during evaluation.
+//! The transcendental functions ([`sinf`], [`cosf`], …) are the C library's as Blender calls
+//! them ([`super::clib`], the `libm` crate for [`cbrtf`]) and are used only when a step is
+//! recorded, never during evaluation.
+
+use super::clib;
 
 /// A 3-vector.
 pub type V3 = [f32; 3];
@@ -18,141 +21,24 @@ pub const I4: M4 = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 
 /// The 3×3 identity.
 pub const I3: M3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
 
-/// `sin` of an `f32`, from the `libm` crate (record time only).
+/// `sin` of an `f32` as Blender's C library gives it ([`clib::sinf`]; record time only).
 pub fn sinf(x: f32) -> f32 {
-    libm::sinf(x)
+    clib::sinf(x)
 }
-/// `cos` of an `f32` (record time only).
+/// `cos` of an `f32` as Blender's C library gives it ([`clib::cosf`]; record time only).
 pub fn cosf(x: f32) -> f32 {
-    libm::cosf(x)
+    clib::cosf(x)
 }
-/// `acos` of an `f32` (record time only).
+/// `acos` of an `f32` as Blender's C library gives it ([`clib::acosf`]; record time only).
 pub fn acosf(x: f32) -> f32 {
-    libm::acosf(x)
+    clib::acosf(x)
 }
-/// `atan2` of `f32`s as Blender's `atan2f` gives it (record time only): the float32 arc
-/// tangent of glibc 2.36, the C library the oracle's Blender runs on, reproduced operation by
-/// operation in [`atanf`] (docs/armature-math.md B.2). The `libm` crate's `atan2f` is closer to
-/// the true value but differs from Blender's in about one argument pair in ten, by one ulp,
-/// which turns a segment's rest matrix by one ulp.
+/// `atan2` of `f32`s as Blender's C library gives it ([`clib::atan2f`]; record time only).
 pub fn atan2f(y: f32, x: f32) -> f32 {
-    const PI: f32 = f32::from_bits(0x4049_0fdb);
-    const PI_2: f32 = f32::from_bits(0x3fc9_0fdb);
-    const PI_4: f32 = f32::from_bits(0x3f49_0fdb);
-    const PI_LO: f32 = f32::from_bits(0xb3bb_bd2e);
-    const TINY: f32 = 1.0e-30;
-    if x.is_nan() || y.is_nan() {
-        return x + y;
-    }
-    let (hx, hy) = (x.to_bits(), y.to_bits());
-    let (ix, iy) = (hx & 0x7fff_ffff, hy & 0x7fff_ffff);
-    if hx == 0x3f80_0000 {
-        return atanf(y);
-    }
-    // Quadrant: bit 0 the sign of y, bit 1 the sign of x.
-    let quadrant = ((hy >> 31) & 1) | ((hx >> 30) & 2);
-    let toward_y = |a: f32| if hy >> 31 != 0 { -a - TINY } else { a + TINY };
-    if iy == 0 {
-        return match quadrant {
-            0 | 1 => y,
-            2 => PI + TINY,
-            _ => -PI - TINY,
-        };
-    }
-    if ix == 0 || iy == 0x7f80_0000 && ix != 0x7f80_0000 {
-        return toward_y(PI_2);
-    }
-    if ix == 0x7f80_0000 {
-        return match (iy == 0x7f80_0000, quadrant) {
-            (true, 0) => PI_4 + TINY,
-            (true, 1) => -PI_4 - TINY,
-            (true, 2) => 3.0 * PI_4 + TINY,
-            (true, _) => -3.0 * PI_4 - TINY,
-            (false, 0) => 0.0,
-            (false, 1) => -0.0,
-            (false, 2) => PI + TINY,
-            (false, _) => -PI - TINY,
-        };
-    }
-    // Exponent difference: beyond 2^60 the quotient is not formed.
-    let k = (iy as i32 - ix as i32) >> 23;
-    let z = if k > 60 {
-        PI_2 + 0.5 * PI_LO
-    } else if hx >> 31 != 0 && k < -60 {
-        0.0
-    } else {
-        atanf((y / x).abs())
-    };
-    match quadrant {
-        0 => z,
-        1 => -z,
-        2 => PI - (z - PI_LO),
-        _ => (z - PI_LO) - PI,
-    }
+    clib::atan2f(y, x)
 }
-
-/// The float32 arc tangent behind [`atan2f`]: `|x|` is reduced to `[0, 7/16)` directly or by
-/// `atan x = atan c + atan((x − c)/(1 + c x))` about `c` = 1/2, 1, 3/2 or ∞ (each `atan c` held
-/// as a high and a low part), then `atan t = t − t·(s1 + s2)` with the degree-23 odd polynomial
-/// split into its even and odd halves in `w = t⁴`, every step one float32 operation.
-fn atanf(x: f32) -> f32 {
-    const ATAN_HI: [u32; 4] = [0x3eed_6338, 0x3f49_0fda, 0x3f7b_985e, 0x3fc9_0fda];
-    const ATAN_LO: [u32; 4] = [0x31ac_3769, 0x3322_2168, 0x3314_0fb4, 0x33a2_2168];
-    const COEF: [u32; 11] = [
-        0x3eaa_aaab,
-        0xbe4c_cccd,
-        0x3e12_4925,
-        0xbde3_8e38,
-        0x3dba_2e6e,
-        0xbd9d_8795,
-        0x3d88_6b35,
-        0xbd6e_f16b,
-        0x3d4b_da59,
-        0xbd15_a221,
-        0x3c85_69d7,
-    ];
-    let hi = |i: usize| f32::from_bits(ATAN_HI[i]);
-    let lo = |i: usize| f32::from_bits(ATAN_LO[i]);
-    let a = COEF.map(f32::from_bits);
-    let ix = x.to_bits() & 0x7fff_ffff;
-    let negative = x.to_bits() >> 31 != 0;
-    if ix >= 0x4c00_0000 {
-        // |x| ≥ 2^25 (or NaN): ±π/2.
-        if ix > 0x7f80_0000 {
-            return x + x;
-        }
-        return if negative { -hi(3) - lo(3) } else { hi(3) + lo(3) };
-    }
-    let (id, t) = if ix < 0x3ee0_0000 {
-        if ix < 0x3100_0000 {
-            return x;
-        }
-        (None, x)
-    } else {
-        let m = x.abs();
-        if ix < 0x3f30_0000 {
-            (Some(0), (2.0 * m - 1.0) / (2.0 + m))
-        } else if ix < 0x3f98_0000 {
-            (Some(1), (m - 1.0) / (m + 1.0))
-        } else if ix < 0x401c_0000 {
-            (Some(2), (m - 1.5) / (1.0 + 1.5 * m))
-        } else {
-            (Some(3), -1.0 / m)
-        }
-    };
-    let z = t * t;
-    let w = z * z;
-    let s1 = z * (a[0] + w * (a[2] + w * (a[4] + w * (a[6] + w * (a[8] + w * a[10])))));
-    let s2 = w * (a[1] + w * (a[3] + w * (a[5] + w * (a[7] + w * a[9]))));
-    match id {
-        None => t - t * (s1 + s2),
-        Some(i) => {
-            let r = hi(i) - ((t * (s1 + s2) - lo(i)) - t);
-            if negative { -r } else { r }
-        }
-    }
-}
-/// Cube root of an `f32` (record time only).
+/// Cube root of an `f32`, from the `libm` crate, which gives glibc's bits for every
+/// non-negative float (the only arguments relic passes; record time only).
 pub fn cbrtf(x: f32) -> f32 {
     libm::cbrtf(x)
 }
@@ -536,36 +422,6 @@ mod tests {
             }
         }
         assert_eq!(inv4(&[[0.0; 4]; 4]), [[0.0; 4]; 4]);
-    }
-
-    /// Argument pairs where glibc 2.36's `atan2f` (Blender's) is not the correctly rounded
-    /// value, with its result: the first is the local roll of the edge case's `near_minus_y`.
-    #[test]
-    fn atan2f_gives_blenders_bits() {
-        let cases: [(u32, u32, u32); 8] = [
-            (0x3ec7_61d8, 0x3f6b_caa7, 0x3ecc_cccd),
-            (0x3e82_7ddb, 0x3f65_3a1b, 0x3e8d_fa5b),
-            (0xbf23_77d5, 0x3e27_1dfd, 0xbfa9_0882),
-            (0x3d4e_68e6, 0x3f40_1206, 0x3d89_598a),
-            (0x3ec7_fb82, 0x3e41_44fe, 0x3f8f_71fa),
-            (0xbd54_2fb9, 0x3ea8_1784, 0xbe20_4197),
-            (0x3e96_a8f2, 0x3f7c_7712, 0x3e94_76aa),
-            (0xbe69_e62d, 0x3eac_b34c, 0xbf18_621c),
-        ];
-        for (y, x, want) in cases {
-            let (y, x) = (f32::from_bits(y), f32::from_bits(x));
-            assert_eq!(atan2f(y, x).to_bits(), want, "atan2f({y:e}, {x:e})");
-        }
-        // The quadrants and the special values.
-        let pi = std::f32::consts::PI;
-        assert_eq!(atan2f(0.0, -1.0), pi);
-        assert_eq!(atan2f(-0.0, -1.0), -pi);
-        assert_eq!(atan2f(-0.0, 1.0).to_bits(), (-0.0f32).to_bits());
-        assert_eq!(atan2f(1.0, 0.0), std::f32::consts::FRAC_PI_2);
-        assert_eq!(atan2f(f32::INFINITY, f32::NEG_INFINITY), 3.0 * std::f32::consts::FRAC_PI_4);
-        assert_eq!(atan2f(1.0, 1.0), std::f32::consts::FRAC_PI_4);
-        assert_eq!(atan2f(-1.0, -1.0), -3.0 * std::f32::consts::FRAC_PI_4);
-        assert!(atan2f(f32::NAN, 1.0).is_nan());
     }
 
     #[test]

@@ -13,6 +13,7 @@
 pub mod armature;
 pub mod auto;
 pub mod blender;
+pub mod clib;
 pub mod formats;
 pub mod fragments;
 pub mod math;

@@ -604,8 +604,11 @@ fn blender_open_keeps_object_matrices_and_edge_poses_exactly() {
             "edge step {k}"
         );
     }
+    // relic's own result of every step (the weights import is step 0) is Blender's mesh too.
     let rows = log(&env, env.path());
-    assert_eq!(hash_file(&ev.join("frame_02.obj")), rows[3].1, "a step relic evaluates exactly");
+    for k in 0..6 {
+        assert_eq!(hash_file(&ev.join(format!("frame_{:02}.obj", k + 1))), rows[2 + k].1, "edge step {k}");
+    }
     // A rotation composed onto an Euler channel makes it a quaternion: one rotation mode per bone
     // cannot hold the earlier keyframes, and open says so.
     env.run(&["pose", "stretch", "--rotate", "Z:5"]).ok();

@@ -107,9 +107,7 @@ fn oracle_frontal_with_its_stage_b_rig_replays_through_the_cli() {
 fn oracle_edge_replays_through_the_cli() {
     let (err, exact, n) = check_case("edge");
     eprintln!("edge: max vertex error {err:e} mm; {exact}/{n} steps bit-exact");
-    // One near -Y bone's roll goes through atan2f, where the libm crate and glibc differ by
-    // one ulp; every other step is bit-exact.
-    assert!(exact >= n - 2, "{exact}/{n} bit-exact");
+    assert_eq!(exact, n, "the edge case is bit-exact");
 }
 
 #[test]
