@@ -1,0 +1,113 @@
+#!/usr/bin/env bash
+# How relic's workflow grows with the specimen: the demo rib at 125,000 to 1,000,000 vertices
+# (and 10,000,000 with --big), each command timed under /usr/bin/time -v: the demo (init, the
+# pose steps, infill, sculpt commit, smoothing, all recorded), `hash` of the delineated STL,
+# `init` of it into a fresh repository, `verify --all`, `diff` of the delineation and the final
+# restoration, `export`, push to a bare git repository and clone back (as benches/remote.sh).
+# Prints one table: per command, nanoseconds per vertex at each size and its ratio to the
+# 1,000,000-vertex row (linear growth keeps it near 1), and peak memory as a multiple of the
+# mesh (12 B per vertex + 12 B per triangle, the delineation's).
+# Installs nothing: it says what is missing and stops.
+# Run from the repository root: bash benches/scale.sh [--big] [N ...]
+# (RELIC=path/to/relic measures that binary instead of a fresh release build).
+set -euo pipefail
+sizes=(125000 250000 500000 1000000)
+big=0
+custom=()
+for a in "$@"; do
+  case "$a" in
+    --big) big=1 ;;
+    -h | --help) sed -n '2,12p' "$0"; exit 0 ;;
+    *[!0-9]* | '') echo "scale.sh: '$a' is neither --big nor a number of vertices" >&2; exit 2 ;;
+    *) custom+=("$a") ;;
+  esac
+done
+[ ${#custom[@]} -gt 0 ] && sizes=("${custom[@]}")
+[ "$big" = 1 ] && sizes+=(10000000)
+
+missing=()
+[ -x /usr/bin/time ] || missing+=("/usr/bin/time (Debian package time)")
+for tool in git awk; do command -v "$tool" >/dev/null || missing+=("$tool"); done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "scale.sh needs, and will not install: ${missing[*]}" >&2
+  exit 2
+fi
+if [ -z "${RELIC:-}" ]; then
+  cargo build --release -q
+  relic=$PWD/target/release/relic
+else
+  relic=$(realpath "$RELIC")
+fi
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+results=$work/results.tsv
+echo "machine: $(nproc) cores, $(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo) RAM; load at start: $(cut -d' ' -f1-3 /proc/loadavg)"
+
+# measure N LABEL CMD...: runs CMD under /usr/bin/time -v, appends N, label, wall seconds and
+# peak KiB to the results.
+measure() {
+  local n=$1 label=$2
+  shift 2
+  if ! /usr/bin/time -v "$@" >"$work/out" 2>"$work/time"; then
+    echo "failed at $n vertices: $label" >&2
+    grep -v '^	' "$work/time" | head -5 >&2
+    exit 1
+  fi
+  awk -v n="$n" -v l="$label" -F': ' '
+    /Elapsed \(wall clock\)/ { k = split($2, p, ":"); s = 0; for (i = 1; i <= k; i++) s = s * 60 + p[i] }
+    /Maximum resident set size/ { rss = $2 }
+    END { printf "%s\t%s\t%.3f\t%d\n", n, l, s, rss }' "$work/time" >>"$results"
+  printf '  %-28s %8.2f s\n' "$label" "$(tail -1 "$results" | cut -f3)"
+}
+
+for n in "${sizes[@]}"; do
+  d=$work/n$n
+  mkdir -p "$d"
+  cd "$d"
+  echo "$n vertices:"
+  measure "$n" "demo (whole history)" "$relic" demo rib --vertices "$n"
+  line=$(grep -m1 '^Built a synthetic rib' "$work/time")
+  v=$(echo "$line" | awk '{print $6}')
+  t=$(echo "$line" | awk '{print $9}')
+  printf '%s\tmesh\t%s\t%s\n' "$n" "$v" "$t" >>"$results"
+  measure "$n" "hash rib.stl" "$relic" hash rib/rib.stl
+  mkdir fresh
+  measure "$n" "init rib.stl" "$relic" -q -C fresh init "$d/rib/rib.stl"
+  measure "$n" "verify --all" "$relic" -q -C rib verify --all
+  first=$("$relic" -C rib log --oneline | tail -1 | awk '{print $1}')
+  measure "$n" "diff delineation HEAD" "$relic" -q -C rib diff "$first" HEAD
+  measure "$n" "export HEAD (.stl)" "$relic" -q -C rib export HEAD -o "$d/x.stl"
+  git init -q --bare rib.git
+  "$relic" -q -C rib remote add origin "$d/rib.git"
+  measure "$n" "push (bare git repository)" "$relic" -q -C rib push
+  measure "$n" "clone (verified)" "$relic" -q clone "$d/rib.git" copy
+  cd "$work"
+  rm -rf "$d"
+done
+
+echo
+echo "ns/vertex = wall time / delineated vertices; vs 1M = ns/vertex over the 1,000,000-vertex row's"
+echo "(1.00: linear; the issue's rule for 10M is at most 1.30); peak = maximum resident set size,"
+echo "× mesh = over 12 B per vertex + 12 B per triangle of the delineation."
+awk -F'\t' '
+  $2 == "mesh" { v[$1] = $3; t[$1] = $4; next }
+  { key = $1 SUBSEP $2; wall[key] = $3; rss[key] = $4
+    if (!($2 in seen)) { seen[$2] = 1; order[++nl] = $2 }
+    if (!($1 in seenn)) { seenn[$1] = 1; sizes[++ns] = $1 } }
+  END {
+    printf "%-28s %10s %10s %9s %10s %8s %8s\n", "command", "vertices", "wall s", "ns/vertex", "vs 1M", "peak MiB", "× mesh"
+    for (i = 1; i <= nl; i++) {
+      l = order[i]
+      ref = ""
+      if (("1000000" SUBSEP l) in wall) ref = wall["1000000" SUBSEP l] * 1e9 / v["1000000"]
+      for (j = 1; j <= ns; j++) {
+        n = sizes[j]; k = n SUBSEP l
+        if (!(k in wall)) continue
+        npv = wall[k] * 1e9 / v[n]
+        rel = (ref == "" || ref == 0) ? "-" : sprintf("%.2f", npv / ref)
+        mesh = 12 * v[n] + 12 * t[n]
+        printf "%-28s %10d %10.2f %9.0f %10s %8.0f %8.1f\n", l, v[n], wall[k], npv, rel, rss[k] / 1024, rss[k] * 1024 / mesh
+      }
+    }
+  }' "$results"
+echo "load at end: $(cut -d' ' -f1-3 /proc/loadavg)"
