@@ -55,9 +55,10 @@ measure() {
   fi
   awk -v n="$n" -v l="$label" -F': ' '
     /Elapsed \(wall clock\)/ { k = split($2, p, ":"); s = 0; for (i = 1; i <= k; i++) s = s * 60 + p[i] }
+    /User time/ || /System time/ { cpu += $2 }
     /Maximum resident set size/ { rss = $2 }
-    END { printf "%s\t%s\t%.3f\t%d\n", n, l, s, rss }' "$work/time" >>"$results"
-  printf '  %-28s %8.2f s\n' "$label" "$(tail -1 "$results" | cut -f3)"
+    END { printf "%s\t%s\t%.3f\t%d\t%.3f\n", n, l, s, rss, cpu }' "$work/time" >>"$results"
+  printf '  %-28s %8.2f s wall %8.2f s cpu\n' "$label" "$(tail -1 "$results" | cut -f3)" "$(tail -1 "$results" | cut -f5)"
 }
 
 for n in "${sizes[@]}"; do
@@ -86,27 +87,31 @@ for n in "${sizes[@]}"; do
 done
 
 echo
-echo "ns/vertex = wall time / delineated vertices; vs 1M = ns/vertex over the 1,000,000-vertex row's"
-echo "(1.00: linear; the issue's rule for 10M is at most 1.30); peak = maximum resident set size,"
-echo "× mesh = over 12 B per vertex + 12 B per triangle of the delineation."
+echo "ns/vertex = wall (or user + system cpu) time / delineated vertices; vs 1M = ns/vertex over the"
+echo "1,000,000-vertex row's (1.00: linear; the issue's rule for 10M is at most 1.30); cpu time is the"
+echo "steadier on a loaded machine; peak = maximum resident set size, × mesh = over 12 B per vertex"
+echo "+ 12 B per triangle of the delineation."
 awk -F'\t' '
   $2 == "mesh" { v[$1] = $3; t[$1] = $4; next }
-  { key = $1 SUBSEP $2; wall[key] = $3; rss[key] = $4
+  { key = $1 SUBSEP $2; wall[key] = $3; rss[key] = $4; cpu[key] = $5
     if (!($2 in seen)) { seen[$2] = 1; order[++nl] = $2 }
     if (!($1 in seenn)) { seenn[$1] = 1; sizes[++ns] = $1 } }
   END {
-    printf "%-28s %10s %10s %9s %10s %8s %8s\n", "command", "vertices", "wall s", "ns/vertex", "vs 1M", "peak MiB", "× mesh"
+    printf "%-28s %9s %8s %9s %6s %8s %9s %6s %8s %7s\n", "command", "vertices", "wall s", "ns/vertex", "vs 1M", "cpu s", "ns/vertex", "vs 1M", "peak MiB", "× mesh"
     for (i = 1; i <= nl; i++) {
       l = order[i]
-      ref = ""
-      if (("1000000" SUBSEP l) in wall) ref = wall["1000000" SUBSEP l] * 1e9 / v["1000000"]
+      ref = ""; cref = ""
+      if (("1000000" SUBSEP l) in wall) {
+        ref = wall["1000000" SUBSEP l] * 1e9 / v["1000000"]; cref = cpu["1000000" SUBSEP l] * 1e9 / v["1000000"]
+      }
       for (j = 1; j <= ns; j++) {
         n = sizes[j]; k = n SUBSEP l
         if (!(k in wall)) continue
-        npv = wall[k] * 1e9 / v[n]
+        npv = wall[k] * 1e9 / v[n]; cpv = cpu[k] * 1e9 / v[n]
         rel = (ref == "" || ref == 0) ? "-" : sprintf("%.2f", npv / ref)
+        crel = (cref == "" || cref == 0) ? "-" : sprintf("%.2f", cpv / cref)
         mesh = 12 * v[n] + 12 * t[n]
-        printf "%-28s %10d %10.2f %9.0f %10s %8.0f %8.1f\n", l, v[n], wall[k], npv, rel, rss[k] / 1024, rss[k] * 1024 / mesh
+        printf "%-28s %9d %8.2f %9.0f %6s %8.2f %9.0f %6s %8.0f %7.1f\n", l, v[n], wall[k], npv, rel, cpu[k], cpv, crel, rss[k] / 1024, rss[k] * 1024 / mesh
       }
     }
   }' "$results"

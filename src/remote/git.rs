@@ -392,6 +392,10 @@ pub struct FetchScope {
     pub depth: Option<u32>,
     /// This many commits deeper than the history here already goes.
     pub deepen: Option<u32>,
+    /// Only the first-parent path of each ref (a reviewer's clone of a revision): a merge's
+    /// other parents are left out like the oldest commit's parent, and history ends there.
+    /// Implied by `depth` and `deepen`.
+    pub first_parent: bool,
 }
 
 impl FetchScope {
@@ -409,7 +413,7 @@ impl FetchScope {
                 only.push(t.to_string());
             }
         }
-        Ok(FetchScope { only, depth: None, deepen: Some(n) })
+        Ok(FetchScope { only, depth: None, deepen: Some(n), first_parent: true })
     }
 }
 
@@ -472,6 +476,8 @@ struct Verifier<'a> {
     new_commits: Vec<CommitId>,
     /// git commits the transfer left without their parents (the mapping repository's shallow list).
     shallow_git: std::collections::BTreeSet<git2::Oid>,
+    /// A first-parent fetch: a commit's parents that did not come are left out on purpose.
+    first_parent: bool,
     /// Relic commits left out: parents of shallow commits.
     boundary: std::collections::BTreeSet<CommitId>,
 }
@@ -594,15 +600,18 @@ impl Verifier<'_> {
         if let Some(extra) = present.keys().find(|o| !expected.contains_key(*o)) {
             return Err(refuse(format!("{} is not part of commit {}", path(extra), rj.id)));
         }
-        let actual_parents: Vec<git2::Oid> = gc.parent_ids().collect();
-        if self.shallow_git.contains(&at) && c.parents.iter().any(|p| !self.repo.store().contains(&p.0)) {
-            return self.verify_boundary(gc, rj.id, &c, &tree);
-        }
-        // Its parents: present, verified, and exactly the git commits relic writes for them.
+        // Its parents: those here (verified or local) exactly the git commits relic writes for
+        // them; the others left out, when this fetch or the transfer left them out.
+        let actual_parents = header_parents(gc)?;
         let mut parents = Vec::with_capacity(c.parents.len());
+        let mut missing = Vec::new();
         for p in &c.parents {
             match self.git_of(*p)? {
-                Some(o) => parents.push(o),
+                Some(o) => parents.push(Some(o)),
+                None if self.first_parent || self.shallow_git.contains(&at) => {
+                    parents.push(None);
+                    missing.push(*p);
+                }
                 None => {
                     return Err(refuse(format!(
                         "parent {p} of commit {} is missing (neither fetched nor here)",
@@ -611,16 +620,22 @@ impl Verifier<'_> {
                 }
             }
         }
-        if actual_parents != parents {
-            let list = |v: &[git2::Oid]| v.iter().map(|o| o.to_string()).collect::<Vec<_>>().join(", ");
+        let agree = actual_parents.len() == parents.len()
+            && actual_parents.iter().zip(&parents).all(|(a, p)| p.is_none_or(|p| p == *a));
+        if !agree {
+            let list = |v: &mut dyn Iterator<Item = String>| v.collect::<Vec<_>>().join(", ");
             return Err(refuse(format!(
                 "its git parents are [{}], but commit {} has parents [{}] (git [{}])",
-                list(&actual_parents),
+                list(&mut actual_parents.iter().map(|o| o.to_string())),
                 rj.id,
-                c.parents.iter().map(|p| p.to_string()).collect::<Vec<_>>().join(", "),
-                list(&parents)
+                list(&mut c.parents.iter().map(|p| p.to_string())),
+                list(&mut parents.iter().map(|o| o.map_or("not here".to_string(), |o| o.to_string())))
             )));
         }
+        if !missing.is_empty() {
+            return self.verify_boundary(gc, rj.id, &c, &tree, &missing);
+        }
+        let parents: Vec<git2::Oid> = parents.into_iter().flatten().collect();
         // Finally the whole commit (tree, author, time, message) must be relic's own.
         let store = Overlay { staged: &self.staged, local: self.repo.store() };
         let expected = write_git_commit(&store, self.git, rj.id, &c, &parents, &mut self.written)?;
@@ -644,28 +659,20 @@ impl Verifier<'_> {
         Ok(rj.id)
     }
 
-    /// Checks a commit a partial fetch brought without its parents (its tree and relic.json
-    /// are checked already): as many git parents as relic parents, and every other part of the
-    /// git commit (tree, author, committer, time, message, no other header) exactly what relic
-    /// writes. Its parents are recorded as left out.
+    /// Checks a commit a partial fetch brought without some of its parents, `missing` (its
+    /// tree, relic.json and the git parents of the parents here are checked already): every
+    /// other part of the git commit (tree, author, committer, time, message, no other header)
+    /// exactly what relic writes. The missing parents are recorded as left out.
     fn verify_boundary(
         &mut self,
         gc: &git2::Commit,
         id: CommitId,
         c: &Commit,
         tree: &git2::Tree,
+        missing: &[CommitId],
     ) -> RemoteResult<CommitId> {
         let at = gc.id();
         let refuse = |msg: String| RemoteError::Refused(format!("git commit {at}: {msg}"));
-        // git hides a shallow commit's parents; its header still names them.
-        let header = gc.raw_header_bytes();
-        let named = header.split(|&b| b == b'\n').filter(|l| l.starts_with(b"parent ")).count();
-        if named != c.parents.len() {
-            return Err(refuse(format!(
-                "it names {named} git parent(s), but commit {id} has {}",
-                c.parents.len()
-            )));
-        }
         let store = Overlay { staged: &self.staged, local: self.repo.store() };
         let expected_tree = write_git_tree(&store, self.git, id, c, &mut self.written)?;
         let sig = signature(c)?;
@@ -695,11 +702,7 @@ impl Verifier<'_> {
                 "it is not the git commit relic writes for commit {id}: {what} differs"
             )));
         }
-        for p in &c.parents {
-            if !self.repo.store().contains(&p.0) && !self.staged.contains(&p.0) {
-                self.boundary.insert(*p);
-            }
-        }
+        self.boundary.extend(missing.iter().copied());
         self.map.insert(id.to_string(), at.to_string());
         self.known.insert(at, id);
         self.new_commits.push(id);
@@ -707,22 +710,46 @@ impl Verifier<'_> {
     }
 }
 
+/// The refs `remote` offers (`refs/heads/main`, `refs/tags/v1`, ...).
+fn remote_refs(
+    remote: &mut git2::Remote<'_>,
+    progress: &dyn crate::progress::Progress,
+) -> RemoteResult<std::collections::BTreeSet<String>> {
+    let conn = remote.connect_auth(git2::Direction::Fetch, Some(callbacks(progress)), None)?;
+    let names = conn.list()?.iter().map(|h| h.name().to_string()).collect();
+    drop(conn);
+    Ok(names)
+}
+
 /// The remote ref a bare name means: the tag of that name, else the branch.
 fn resolve_remote_ref(
-    remote: &mut git2::Remote<'_>,
+    names: &std::collections::BTreeSet<String>,
     name: &str,
-    progress: &dyn crate::progress::Progress,
     url: &str,
 ) -> RemoteResult<String> {
-    let conn = remote.connect_auth(git2::Direction::Fetch, Some(callbacks(progress)), None)?;
-    let names: std::collections::BTreeSet<String> =
-        conn.list()?.iter().map(|h| h.name().to_string()).collect();
-    drop(conn);
     ["tags", "heads"]
         .iter()
         .map(|kind| format!("{kind}/{name}"))
         .find(|r| names.contains(&format!("refs/{r}")))
         .ok_or_else(|| RemoteError::Rejected(format!("{url} has no tag or branch named {name:?}")))
+}
+
+/// The parents a git commit's header names, in order: a shallow commit's too, which git
+/// otherwise hides.
+fn header_parents(gc: &git2::Commit<'_>) -> RemoteResult<Vec<git2::Oid>> {
+    gc.raw_header_bytes()
+        .split(|&b| b == b'\n')
+        .filter_map(|l| l.strip_prefix(b"parent "))
+        .map(|h| {
+            std::str::from_utf8(h).ok().and_then(|h| git2::Oid::from_str(h).ok()).ok_or_else(|| {
+                RemoteError::Refused(format!(
+                    "git commit {}: a parent line names {:?}, not a commit id",
+                    gc.id(),
+                    String::from_utf8_lossy(h)
+                ))
+            })
+        })
+        .collect()
 }
 
 /// The mapping repository's shallow list: git commits fetched without their parents.
@@ -759,6 +786,12 @@ pub fn fetch(
 
 /// [`fetch`] of what `scope` asks for. A partial fetch checks the commits it brings the same
 /// way; the parents it leaves out are recorded (`Repo::shallow`), and history ends there.
+///
+/// A first-parent fetch (`scope.first_parent`, `depth` or `deepen`) brings each ref's tip, then
+/// its first parent, and so on, one commit at a time by id, so a merge's other lines never
+/// travel. A server that does not hand out commits by id (git's
+/// `uploadpack.allowReachableSHA1InWant` off) sends the ref as deep as asked along every
+/// parent instead; either way only the first-parent path is checked and kept.
 pub fn fetch_scoped(
     repo: &Repo,
     url: &str,
@@ -770,7 +803,7 @@ pub fn fetch_scoped(
     let mut remote = git.remote_anonymous(url)?;
     // What an earlier fetch left is not what this remote holds.
     let clear = |git: &git2::Repository| -> RemoteResult<()> {
-        for glob in ["refs/relic-fetch/*", "refs/relic-fetch-oplog/*"] {
+        for glob in ["refs/relic-fetch/*", "refs/relic-fetch-oplog/*", "refs/relic-fetch-chain/*"] {
             for r in git.references_glob(glob)? {
                 r?.delete()?;
             }
@@ -778,47 +811,106 @@ pub fn fetch_scoped(
         Ok(())
     };
     clear(&git)?;
-    let mut opts = git2::FetchOptions::new();
-    opts.remote_callbacks(callbacks(progress));
     let depth = match (scope.depth, scope.deepen) {
         (Some(d), _) => Some(d),
         (None, Some(n)) => Some(local_depth(repo)?.saturating_add(n)),
         (None, None) => None,
     };
-    if let Some(d) = depth {
-        if d == 0 {
-            return Err(RemoteError::Rejected("a depth of 0 commits fetches nothing; give 1 or more".into()));
-        }
-        opts.depth(i32::try_from(d).unwrap_or(i32::MAX));
+    if depth == Some(0) {
+        return Err(RemoteError::Rejected("a depth of 0 commits fetches nothing; give 1 or more".into()));
     }
+    let first_parent = scope.first_parent || depth.is_some();
+    let bare = |n: &String| !(n.starts_with("heads/") || n.starts_with("tags/"));
+    let offered = if scope.only.iter().any(bare) || (first_parent && scope.only.is_empty()) {
+        Some(remote_refs(&mut remote, progress)?)
+    } else {
+        None
+    };
     let mut resolved = Vec::new();
     for n in &scope.only {
-        let name = if n.starts_with("heads/") || n.starts_with("tags/") {
-            n.clone()
-        } else {
-            resolve_remote_ref(&mut remote, n, progress, url)?
+        let name = match &offered {
+            Some(names) if bare(n) => resolve_remote_ref(names, n, url)?,
+            _ => n.clone(),
         };
         check_remote_ref(&name)?;
         resolved.push(name);
     }
-    let mut specs: Vec<String> = resolved.iter().map(|n| format!("+refs/{n}:refs/relic-fetch/{n}")).collect();
-    if resolved.is_empty() {
+    if first_parent && scope.only.is_empty() {
+        // Every branch and tag, each along its own first parents.
+        for full in offered.iter().flatten() {
+            if let Some(n) = full
+                .strip_prefix("refs/")
+                .filter(|n| (n.starts_with("heads/") || n.starts_with("tags/")) && !n.ends_with("^{}"))
+            {
+                check_remote_ref(n)?;
+                resolved.push(n.to_string());
+            }
+        }
+    }
+    let transfer = |remote: &mut git2::Remote<'_>, specs: &[String], depth: Option<u32>| {
+        let mut opts = git2::FetchOptions::new();
+        opts.remote_callbacks(callbacks(progress));
+        if let Some(d) = depth {
+            opts.depth(i32::try_from(d).unwrap_or(i32::MAX));
+        }
+        let specs: Vec<&str> = specs.iter().map(String::as_str).collect();
+        remote.fetch(&specs, Some(&mut opts), None).map(|()| remote.stats().received_bytes() as u64)
+    };
+    let spec = |n: &String| format!("+refs/{n}:refs/relic-fetch/{n}");
+    let mut specs: Vec<String> = resolved.iter().map(spec).collect();
+    if resolved.is_empty() && !first_parent {
         specs.push("+refs/heads/*:refs/relic-fetch/heads/*".into());
         specs.push("+refs/tags/*:refs/relic-fetch/tags/*".into());
     }
     specs.push("+refs/relic/oplog/*:refs/relic-fetch-oplog/*".into());
-    let specs: Vec<&str> = specs.iter().map(String::as_str).collect();
-    remote.fetch(&specs, Some(&mut opts), None)?;
-    let bytes = remote.stats().received_bytes() as u64;
-    drop(remote);
+    let mut bytes = transfer(&mut remote, &specs, if first_parent { Some(1) } else { depth })?;
     for name in &resolved {
         if git.find_reference(&format!("refs/relic-fetch/{name}")).is_err() {
             clear(&git)?;
             return Err(RemoteError::Rejected(format!("{url} has no refs/{name}")));
         }
     }
+    // The first-parent path of each ref, as deep as asked: what is checked and kept.
+    let mut chains: BTreeMap<String, Vec<git2::Oid>> = BTreeMap::new();
+    if first_parent {
+        let limit = depth.map_or(usize::MAX, |d| d as usize);
+        let mut by_id = true;
+        for name in &resolved {
+            let Ok(tip) = git.find_reference(&format!("refs/relic-fetch/{name}"))?.peel_to_commit() else {
+                continue; // refused below, naming the ref
+            };
+            let mut chain = vec![tip.id()];
+            let mut deep = false;
+            while chain.len() < limit {
+                let cur = git.find_commit(chain[chain.len() - 1])?;
+                let Some(&next) = header_parents(&cur)?.first() else { break };
+                if git.find_commit(next).is_err() && by_id && !deep {
+                    match transfer(&mut remote, &[format!("+{next}:refs/relic-fetch-chain/{next}")], Some(1))
+                    {
+                        Ok(b) => bytes += b,
+                        Err(_) => by_id = false,
+                    }
+                }
+                if git.find_commit(next).is_err() && !deep {
+                    // As deep as asked (all of it: git's unshallow), along every parent.
+                    bytes += transfer(&mut remote, &[spec(name)], Some(depth.unwrap_or(u32::MAX)))?;
+                    deep = true;
+                }
+                if git.find_commit(next).is_err() {
+                    clear(&git)?;
+                    return Err(RemoteError::Refused(format!(
+                        "the remote did not send git commit {next}, the first parent of {}",
+                        cur.id()
+                    )));
+                }
+                chain.push(next);
+            }
+            chains.insert(name.clone(), chain);
+        }
+    }
+    drop(remote);
     repo.hooks().failpoints.hit("fetch");
-    let result = verify_fetched(repo, &git, no_verify).map(|mut f| {
+    let result = verify_fetched(repo, &git, no_verify, first_parent.then_some(&chains)).map(|mut f| {
         f.bytes = bytes;
         f
     });
@@ -826,7 +918,14 @@ pub fn fetch_scoped(
     result
 }
 
-fn verify_fetched(repo: &Repo, git: &git2::Repository, no_verify: bool) -> RemoteResult<Fetched> {
+/// Verifies what the fetch brought: every commit the refs reach, or (`chains`, a first-parent
+/// fetch) only each ref's first-parent path, whose other parents are then left out.
+fn verify_fetched(
+    repo: &Repo,
+    git: &git2::Repository,
+    no_verify: bool,
+    chains: Option<&BTreeMap<String, Vec<git2::Oid>>>,
+) -> RemoteResult<Fetched> {
     // Names first: nothing below depends on a name relic would refuse.
     let mut tips = Vec::new();
     let mut logs = Vec::new();
@@ -866,6 +965,7 @@ fn verify_fetched(repo: &Repo, git: &git2::Repository, no_verify: bool) -> Remot
         written: BTreeMap::new(),
         new_commits: Vec::new(),
         shallow_git: shallow_git(git),
+        first_parent: chains.is_some(),
         boundary: Default::default(),
     };
     let mut refs = Vec::new();
@@ -874,12 +974,22 @@ fn verify_fetched(repo: &Repo, git: &git2::Repository, no_verify: bool) -> Remot
             .find_object(tip, None)?
             .peel_to_commit()
             .map_err(|_| RemoteError::Refused(format!("refs/{name} does not point at a commit")))?;
-        let mut walk = git.revwalk()?;
-        walk.push(commit.id())?;
-        walk.set_sorting(git2::Sort::TOPOLOGICAL | git2::Sort::REVERSE)?;
-        for oid in walk {
-            let gc = git.find_commit(oid?)?;
-            v.verify(&gc)?;
+        match chains {
+            Some(chains) => {
+                // Oldest first: each commit's first parent is checked before it.
+                for oid in chains.get(&name).into_iter().flatten().rev() {
+                    v.verify(&git.find_commit(*oid)?)?;
+                }
+            }
+            None => {
+                let mut walk = git.revwalk()?;
+                walk.push(commit.id())?;
+                walk.set_sorting(git2::Sort::TOPOLOGICAL | git2::Sort::REVERSE)?;
+                for oid in walk {
+                    let gc = git.find_commit(oid?)?;
+                    v.verify(&gc)?;
+                }
+            }
         }
         refs.push((name, v.verify(&commit)?));
     }
@@ -921,7 +1031,7 @@ fn verify_fetched(repo: &Repo, git: &git2::Repository, no_verify: bool) -> Remot
         objects: ids.len(),
         oplogs,
         bytes: 0,
-        shallow: v.boundary.into_iter().collect(),
+        shallow: v.boundary.into_iter().filter(|c| !repo.store().contains(&c.0)).collect(),
         shallow_after: shallow,
     })
 }

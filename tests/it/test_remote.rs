@@ -338,3 +338,89 @@ fn a_reviewers_partial_clone_of_a_tag_verifies_and_deepens() {
     env.run(&["clone", &url, "nothing", "--revision", "v9"]).fails(1, "has no tag or branch named \"v9\"");
     assert!(!env.path().join("nothing").exists());
 }
+
+#[test]
+fn a_clone_of_a_tag_fetches_only_its_first_parent_path() {
+    let env = TestEnv::new();
+    let a = env.path().join("a");
+    history(&env, &a);
+    // A side line merged into main: the tag's second parent line, with a smoothing tried and
+    // taken back (objects the merged state does not reach).
+    env.run_in(&a, &["branch", "side"]).ok();
+    env.run_in(&a, &["switch", "side"]).ok();
+    env.run_in(&a, &["smooth", "--iterations", "2", "-m", "side: smooth"]).ok();
+    env.run_in(&a, &["revert", "HEAD"]).ok();
+    env.run_in(&a, &["pose", "seg1", "--rotate", "Y:6", "-m", "side: rotate 1"]).ok();
+    let side: Vec<String> =
+        log(&env, &a)[..3].iter().map(|c| c["id"].as_str().expect("id").to_string()).collect();
+    env.run_in(&a, &["switch", "main"]).ok();
+    env.run_in(&a, &["pose", "seg3", "--rotate", "X:4", "-m", "main: rotate 3"]).ok();
+    env.run_in(&a, &["merge", "side"]).ok();
+    env.run_in(&a, &["tag", "v2"]).ok();
+    let merged = json(env.run_in(&a, &["show", "--json", "v2"]).ok());
+    assert_eq!(merged["op"]["kind"], "merge", "{merged:#}");
+    // The first-parent path to v2: its history without the side line.
+    let path: Vec<Value> = json(env.run_in(&a, &["log", "--json", "v2"]).ok())
+        .as_array()
+        .expect("log")
+        .iter()
+        .filter(|c| !side.iter().any(|s| c["id"] == *s.as_str()))
+        .cloned()
+        .collect();
+    let served = env.path().join("served");
+    std::fs::create_dir(&served).expect("dir");
+    for (name, by_id) in [("rib.git", true), ("plain.git", false)] {
+        let bare = served.join(name);
+        git(&["init", "-q", "--bare", bare.to_str().expect("p")]);
+        if by_id {
+            // A server that hands out reachable commits by id, as the common hosts do.
+            git(&[
+                "--git-dir",
+                bare.to_str().expect("p"),
+                "config",
+                "uploadpack.allowReachableSHA1InWant",
+                "true",
+            ]);
+        }
+    }
+    let d = daemon(&served);
+    for (name, by_id) in [("rib.git", true), ("plain.git", false)] {
+        let url = format!("git://127.0.0.1:{}/{name}", d.port);
+        env.run_in(&a, &["remote", "add", name, &url]).ok();
+        env.run_in(&a, &["push", name, "--tags"]).ok();
+        env.run_in(&a, &["push", name, "main"]).ok();
+        env.run_in(&a, &["push", name, "side"]).ok();
+        let full = env.run(&["clone", &url, &format!("full-{name}")]);
+        full.ok();
+        let (full_commits, full_objects, full_bytes) = fetched_counts(&full.stderr);
+        assert_eq!(full_commits as usize, path.len() + 3);
+
+        let dir = format!("review-{name}");
+        let out = env.run(&["clone", &url, &dir, "--revision", "v2"]);
+        out.ok();
+        let (commits, objects, bytes) = fetched_counts(&out.stderr);
+        assert_eq!(commits as usize, path.len(), "{}", out.stderr);
+        assert!(objects < full_objects, "{objects} vs {full_objects} objects");
+        if by_id {
+            // The side line never travelled.
+            assert!(bytes < full_bytes, "{bytes} vs {full_bytes} bytes");
+        }
+        assert!(out.stderr.contains("partial history: 1 older commit(s) not fetched"), "{}", out.stderr);
+        let r = env.path().join(&dir);
+        // The side line is not here: neither its commits nor their objects.
+        for id in &side {
+            env.run_in(&r, &["show", id]).fails(2, "");
+        }
+        assert_eq!(
+            log(&env, &r).iter().map(|c| c["id"].clone()).collect::<Vec<_>>(),
+            path.iter().map(|c| c["id"].clone()).collect::<Vec<_>>()
+        );
+        // The tagged result verifies and exports exactly.
+        env.run_in(&r, &["verify", "--all"]).ok();
+        env.run_in(&r, &["fsck"]).ok();
+        let file = r.join("v2.ply");
+        env.run_in(&r, &["export", "v2", "-o", file.to_str().expect("p")]).ok();
+        let hashed = env.run_in(&r, &["hash", file.to_str().expect("p"), "--json"]);
+        assert_eq!(json(hashed.ok())["hash"], merged["result"]);
+    }
+}

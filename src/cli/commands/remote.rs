@@ -95,7 +95,8 @@ pub struct CloneArgs {
     pub url: String,
     /// Where (default: the URL's last component without .git)
     pub dir: Option<PathBuf>,
-    /// Fetch only this tag or branch (a reviewer's clone of a published revision)
+    /// Fetch only this tag or branch, along its first parents (a reviewer's clone of a
+    /// published revision: a merge's other lines are left out)
     #[arg(long, value_name = "TAG")]
     pub revision: Option<String>,
     /// Fetch only the newest N commits of history (needs a git server: git://, ssh://,
@@ -341,6 +342,7 @@ pub fn clone(env: &Env, args: CloneArgs) -> CliResult<ExitCode> {
             only: args.revision.iter().cloned().collect(),
             depth: args.depth,
             deepen: None,
+            first_parent: args.revision.is_some(),
         };
         let fetched = fetch_into(env, &repo, "origin", &url, &scope, args.no_verify)?;
         let (tags, heads): (Vec<_>, Vec<_>) = fetched.into_iter().partition(|(r, _)| r.starts_with("tags/"));
