@@ -4,12 +4,15 @@
 //! The hierarchy is built top-down: each node's triangles are split at a multiple of
 //! [`LEAF`] near the median of their centroids along the longest axis, so a node of `m`
 //! triangles always has `2·⌈m / LEAF⌉ − 1` nodes below it and the two halves can be built in
-//! parallel into their own slices of one depth-first array. Bounds are the `f32` minima and
-//! maxima of the vertices (exact). A query descends nearest child first and skips every node
-//! whose box is not nearer than the best triangle so far, so the answer is the minimum over all
-//! triangles — the brute-force value — however the tree is shaped. Queries run in fixed chunks
-//! of [`CHUNK`] points (each chunk in order, seeded with the triangle the previous point found),
-//! so the numbers do not depend on the thread count.
+//! parallel into their own slices of one depth-first array. Every node has an oriented box: in
+//! the frame of its patch's normal (or the coordinate axes, whichever box is smaller) it holds
+//! the node's vertices, or for large nodes its children's boxes, widened by more than any
+//! rounding. A query descends nearest child first and skips every node whose box is not nearer
+//! than the best triangle so far, so the answer is the minimum over all triangles — the
+//! brute-force value, bit for bit — however the tree is shaped. Points are queried in Morton
+//! order, each search seeded with the triangle the previous point found (or, for a point at the
+//! surface's vertex of the same index, a triangle at that vertex): the seed changes only how
+//! soon the search ends, never its answer, so the numbers do not depend on the thread count.
 
 use super::{Mesh, Position, Triangle};
 use rayon::prelude::*;
@@ -81,34 +84,20 @@ pub fn point_triangle_distance2(p: P3, a: P3, b: P3, c: P3) -> f64 {
 
 /// Triangles per leaf.
 const LEAF: usize = 8;
-/// Points per query chunk (fixed, so results do not depend on the number of threads).
-pub const CHUNK: usize = 512;
+/// Points per query task.
+pub const CHUNK: usize = 1024;
 /// Subtrees of more triangles than this are built in parallel.
-const PAR_BUILD: usize = 1 << 15;
-
-/// A node of the hierarchy: a leaf (`count > 0`) holds `order[first..first + count]`; an inner
-/// node's children are the next node and node `first`.
-#[derive(Debug, Clone, Copy, Default)]
-struct Node {
-    lo: [f32; 3],
-    hi: [f32; 3],
-    first: u32,
-    count: u32,
-}
-
-/// A leaf's oriented box: in the orthonormal frame `axes` (the patch's normal and two tangents)
-/// every point of its triangles has coordinates within `lo..=hi`, widened so that rounding never
-/// makes them too tight. The distance to it is a lower bound on the distance to the leaf's
-/// triangles, far tighter than the axis-aligned box for a tilted patch.
-#[derive(Debug, Clone, Copy, Default)]
-struct Obb {
-    axes: [[f32; 3]; 3],
-    lo: [f32; 3],
-    hi: [f32; 3],
-}
+const PAR_BUILD: usize = 1 << 14;
+/// Nodes of up to this many triangles get the box of their vertices; larger ones, that of
+/// their children's boxes' corners.
+const EXACT_FIT: usize = 256;
 
 fn cross(u: P3, w: P3) -> P3 {
     [u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]]
+}
+
+fn add(a: P3, b: P3) -> P3 {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
 
 fn unit(v: P3) -> Option<P3> {
@@ -116,61 +105,127 @@ fn unit(v: P3) -> Option<P3> {
     (len > 0.0 && len.is_finite()).then(|| v.map(|x| x / len))
 }
 
-impl Obb {
-    fn of(positions: &[Position], tris: impl Iterator<Item = Triangle> + Clone) -> Obb {
-        let mut n = [0f64; 3];
-        let mut longest = ([0f64; 3], 0f64);
-        for t in tris.clone() {
-            let [a, b, c] = t.map(|v| positions[v as usize].map(f64::from));
-            let x = cross(sub(b, a), sub(c, a));
-            n = [n[0] + x[0], n[1] + x[1], n[2] + x[2]];
-            for e in [sub(b, a), sub(c, b), sub(a, c)] {
-                if dot(e, e) > longest.1 {
-                    longest = (e, dot(e, e));
-                }
-            }
-        }
-        let frame = unit(n).and_then(|n| {
-            // The longest edge, made perpendicular to the normal, is the first tangent.
-            let e = longest.0;
-            let t1 = unit(sub(e, n.map(|x| x * dot(e, n))))?;
-            Some([n, t1, cross(n, t1)])
-        });
-        let axes =
-            frame.unwrap_or([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]).map(|a| a.map(|x| x as f32));
-        let ad = axes.map(|a| a.map(f64::from));
-        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-        for t in tris {
-            for v in t {
-                let p = positions[v as usize].map(f64::from);
-                for k in 0..3 {
-                    let s = dot(ad[k], p);
-                    lo[k] = lo[k].min(s);
-                    hi[k] = hi[k].max(s);
-                }
-            }
-        }
-        // f32 rounding is 6e-8 relative; widen by far more than that and the f64 errors.
-        let m = [0, 1, 2].map(|k| 1e-6 * (lo[k].abs() + hi[k].abs()) + 1e-30);
-        Obb {
-            axes,
-            lo: [0, 1, 2].map(|k| (lo[k] - m[k]) as f32),
-            hi: [0, 1, 2].map(|k| (hi[k] + m[k]) as f32),
-        }
-    }
+const IDENTITY: [[f32; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
 
-    /// A lower bound on the squared distance from `q` to the leaf's triangles.
+/// The orthonormal frame of a patch: its normal `n`, and `along` made perpendicular to it;
+/// the coordinate axes when either is degenerate.
+fn frame(n: P3, along: P3) -> [[f32; 3]; 3] {
+    let f = unit(n).and_then(|n| {
+        let t1 = unit(sub(along, n.map(|x| x * dot(along, n))))?;
+        Some([n, t1, cross(n, t1)])
+    });
+    f.map_or(IDENTITY, |f| f.map(|a| a.map(|x| x as f32)))
+}
+
+/// A node of the hierarchy: an oriented box — in the orthonormal frame `axes` every point of
+/// the node's triangles has coordinates within `lo..=hi`, widened so that rounding never makes
+/// them too tight — and either a leaf's triangles (`count > 0`: `order[first..first + count]`)
+/// or, for an inner node, its children: the next node and node `first`.
+#[derive(Debug, Clone, Copy, Default)]
+struct Node {
+    axes: [[f32; 3]; 3],
+    lo: [f32; 3],
+    hi: [f32; 3],
+    first: u32,
+    count: u32,
+}
+
+impl Node {
+    /// A lower bound on the squared distance from `q` to the node's triangles.
     #[inline]
     fn distance2(&self, q: P3) -> f64 {
         let mut d2 = 0.0;
         for k in 0..3 {
-            let s = dot(self.axes[k].map(f64::from), q);
+            let a = self.axes[k];
+            let s = f64::from(a[0]) * q[0] + f64::from(a[1]) * q[1] + f64::from(a[2]) * q[2];
             let g = (f64::from(self.lo[k]) - s).max(s - f64::from(self.hi[k])).max(0.0);
             d2 += g * g;
         }
-        // The f32 axes are orthonormal to within 1e-7; shrink by far more than that.
+        // The f32 axes are orthonormal to within 2e-7, so the three projections of a vector
+        // sum to at most (1 + 1e-6) times its squared length; shrink by far more than that.
         d2 * (1.0 - 1e-5)
     }
+
+    /// The corners of the box (world coordinates).
+    fn corners(&self) -> [P3; 8] {
+        let ax = self.axes.map(|a| a.map(f64::from));
+        std::array::from_fn(|i| {
+            let c = [0, 1, 2].map(|k| f64::from(if i >> k & 1 == 0 { self.lo[k] } else { self.hi[k] }));
+            [0, 1, 2].map(|j| ax[0][j] * c[0] + ax[1][j] * c[1] + ax[2][j] * c[2])
+        })
+    }
+}
+
+/// The box of `points` in the frame `axes`: its bounds and volume. The bounds are widened by
+/// 1e-6 of the points' magnitude, far more than the f64 rounding of the projections and the
+/// error of rebuilding a box's corners from its not quite orthonormal f32 axes (2e-7 of it).
+fn fit(axes: [[f32; 3]; 3], points: &[P3]) -> ([f32; 3], [f32; 3], f64) {
+    let ad = axes.map(|a| a.map(f64::from));
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    let mut size = 0f64;
+    for p in points {
+        size = size.max(p[0].abs() + p[1].abs() + p[2].abs());
+        for k in 0..3 {
+            let s = dot(ad[k], *p);
+            lo[k] = lo[k].min(s);
+            hi[k] = hi[k].max(s);
+        }
+    }
+    let m = 1e-6 * size + 1e-30;
+    let lo = lo.map(|x| (x - m) as f32);
+    let hi = hi.map(|x| (x + m) as f32);
+    let volume = (0..3).map(|k| f64::from(hi[k]) - f64::from(lo[k])).product();
+    (lo, hi, volume)
+}
+
+/// The tighter of the oriented box in `axes` and the axis-aligned box of `points`.
+fn best_box(axes: [[f32; 3]; 3], points: &[P3]) -> Node {
+    let (lo, hi, v) = fit(axes, points);
+    let (alo, ahi, av) = fit(IDENTITY, points);
+    if v <= av {
+        Node { axes, lo, hi, first: 0, count: 0 }
+    } else {
+        Node { axes: IDENTITY, lo: alo, hi: ahi, first: 0, count: 0 }
+    }
+}
+
+/// Nodes of a subtree over `m` triangles.
+fn node_count(m: usize) -> usize {
+    2 * m.div_ceil(LEAF) - 1
+}
+
+/// Spreads the low 21 bits of `x` to every third bit.
+fn spread(x: u64) -> u64 {
+    let mut x = x & 0x1f_ffff;
+    x = (x | x << 32) & 0x1f_0000_0000_ffff;
+    x = (x | x << 16) & 0x1f_0000_ff00_00ff;
+    x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
+    x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
+    x = (x | x << 2) & 0x1249_2492_4924_9249;
+    x
+}
+
+/// The indices of `points` in Morton (Z-curve) order of their positions in their bounding
+/// box, ties by index: points next to each other in it are near each other in space.
+fn morton_order(points: &[P3]) -> Vec<u32> {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in points {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let scale = [0, 1, 2].map(|k| if hi[k] > lo[k] { 2_097_151.0 / (hi[k] - lo[k]) } else { 0.0 });
+    let mut keys: Vec<(u64, u32)> = points
+        .par_iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let c = [0, 1, 2].map(|k| spread(((p[k] - lo[k]) * scale[k]).clamp(0.0, 2_097_151.0) as u64));
+            (c[0] | c[1] << 1 | c[2] << 2, i as u32)
+        })
+        .collect();
+    keys.par_sort_unstable();
+    keys.into_iter().map(|(_, i)| i).collect()
 }
 
 /// A triangle during the build: its centroid and index.
@@ -180,31 +235,38 @@ struct Item {
     t: u32,
 }
 
-/// Nodes of a subtree over `m` triangles.
-fn node_count(m: usize) -> usize {
-    2 * m.div_ceil(LEAF) - 1
-}
-
-fn bounds_union(a: ([f32; 3], [f32; 3]), b: ([f32; 3], [f32; 3])) -> ([f32; 3], [f32; 3]) {
-    ([0, 1, 2].map(|k| a.0[k].min(b.0[k])), [0, 1, 2].map(|k| a.1[k].max(b.1[k])))
-}
-
-/// Squared distance from `q` to the box `lo hi` (0 inside).
-#[inline]
-fn box_distance2(q: P3, lo: [f32; 3], hi: [f32; 3]) -> f64 {
-    let mut d2 = 0.0;
-    for k in 0..3 {
-        let (l, h) = (f64::from(lo[k]), f64::from(hi[k]));
-        let d = if q[k] < l {
-            l - q[k]
-        } else if q[k] > h {
-            q[k] - h
-        } else {
-            0.0
-        };
-        d2 += d * d;
+/// Orders `items` for the tree: each node's triangles are split at a multiple of [`LEAF`] near
+/// the median of their centroids along the longest axis of the centroids' bounds (ties by
+/// index), so a node of `m` triangles always has `node_count(m)` nodes below it.
+fn partition(items: &mut [Item]) {
+    let m = items.len();
+    if m <= LEAF {
+        return;
     }
-    d2
+    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+    for it in items.iter() {
+        for k in 0..3 {
+            lo[k] = lo[k].min(it.c[k]);
+            hi[k] = hi[k].max(it.c[k]);
+        }
+    }
+    let ext = [0, 1, 2].map(|k| hi[k] - lo[k]);
+    let axis = if ext[0] >= ext[1] && ext[0] >= ext[2] {
+        0
+    } else if ext[1] >= ext[2] {
+        1
+    } else {
+        2
+    };
+    let left = LEAF * m.div_ceil(LEAF).div_ceil(2);
+    items.select_nth_unstable_by(left, |a, b| a.c[axis].total_cmp(&b.c[axis]).then(a.t.cmp(&b.t)));
+    let (il, ir) = items.split_at_mut(left);
+    if m > PAR_BUILD {
+        rayon::join(|| partition(il), || partition(ir));
+    } else {
+        partition(il);
+        partition(ir);
+    }
 }
 
 /// A triangle surface prepared for exact distance queries.
@@ -212,67 +274,85 @@ pub struct Surface<'m> {
     positions: &'m [Position],
     triangles: &'m [Triangle],
     nodes: Vec<Node>,
-    /// One per leaf, in leaf order (leaf `k` holds `order[LEAF·k..]`).
-    slabs: Vec<Obb>,
     /// Triangle indices in leaf order.
     order: Vec<u32>,
+    /// Per vertex, a triangle it is a corner of (`u32::MAX` for none).
+    incident: Vec<u32>,
 }
 
 struct Build<'a> {
     positions: &'a [Position],
     triangles: &'a [Triangle],
+    order: &'a [u32],
+}
+
+/// What a parent needs of a built subtree: its area-weighted normal (the sum of its triangles'
+/// cross products) and the centre of its box.
+struct Built {
+    normal: P3,
+    centre: P3,
 }
 
 impl Build<'_> {
-    /// Builds the subtree over `items` into `nodes` (its `node_count` slots), whose first slot
-    /// is node `base` and whose first item is `order[first]`; returns its bounds.
-    fn node(
-        &self,
-        items: &mut [Item],
-        nodes: &mut [Node],
-        base: usize,
-        first: usize,
-    ) -> ([f32; 3], [f32; 3]) {
-        let m = items.len();
+    fn vertex(&self, v: u32) -> P3 {
+        self.positions[v as usize].map(f64::from)
+    }
+
+    /// Builds the subtree over `order[first..first + m]` into `nodes` (its `node_count` slots,
+    /// the first of which is node `base`).
+    fn node(&self, first: usize, m: usize, nodes: &mut [Node], base: usize) -> Built {
         if m <= LEAF {
-            let mut b = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-            for it in items.iter() {
-                for &v in &self.triangles[it.t as usize] {
-                    let p = self.positions[v as usize];
-                    b = bounds_union(b, (p, p));
+            let mut n = [0f64; 3];
+            let mut longest = ([0f64; 3], 0f64);
+            let mut pts = [[0f64; 3]; 3 * LEAF];
+            for (i, &t) in self.order[first..first + m].iter().enumerate() {
+                let [a, b, c] = self.triangles[t as usize].map(|v| self.vertex(v));
+                n = add(n, cross(sub(b, a), sub(c, a)));
+                for e in [sub(b, a), sub(c, b), sub(a, c)] {
+                    if dot(e, e) > longest.1 {
+                        longest = (e, dot(e, e));
+                    }
                 }
+                pts[3 * i..3 * i + 3].copy_from_slice(&[a, b, c]);
             }
-            nodes[0] = Node { lo: b.0, hi: b.1, first: first as u32, count: m as u32 };
-            return b;
+            let mut node = best_box(frame(n, longest.0), &pts[..3 * m]);
+            node.first = first as u32;
+            node.count = m as u32;
+            nodes[0] = node;
+            return Built { normal: n, centre: centre(&node) };
         }
-        let mut cb = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-        for it in items.iter() {
-            cb = bounds_union(cb, (it.c, it.c));
-        }
-        let ext = [0, 1, 2].map(|k| cb.1[k] - cb.0[k]);
-        let axis = if ext[0] >= ext[1] && ext[0] >= ext[2] {
-            0
-        } else if ext[1] >= ext[2] {
-            1
-        } else {
-            2
-        };
         let left = LEAF * m.div_ceil(LEAF).div_ceil(2);
-        items.select_nth_unstable_by(left, |a, b| a.c[axis].total_cmp(&b.c[axis]).then(a.t.cmp(&b.t)));
-        let (il, ir) = items.split_at_mut(left);
         let nl = node_count(left);
         let (head, rest) = nodes.split_at_mut(1);
         let (sl, sr) = rest.split_at_mut(nl);
         let right_base = base + 1 + nl;
         let (bl, br) = if m > PAR_BUILD {
-            rayon::join(|| self.node(il, sl, base + 1, first), || self.node(ir, sr, right_base, first + left))
+            rayon::join(
+                || self.node(first, left, sl, base + 1),
+                || self.node(first + left, m - left, sr, right_base),
+            )
         } else {
-            (self.node(il, sl, base + 1, first), self.node(ir, sr, right_base, first + left))
+            (self.node(first, left, sl, base + 1), self.node(first + left, m - left, sr, right_base))
         };
-        let b = bounds_union(bl, br);
-        head[0] = Node { lo: b.0, hi: b.1, first: right_base as u32, count: 0 };
-        b
+        let pts: Vec<P3> = if m <= EXACT_FIT {
+            self.order[first..first + m]
+                .iter()
+                .flat_map(|&t| self.triangles[t as usize].map(|v| self.vertex(v)))
+                .collect()
+        } else {
+            [sl[0].corners(), sr[0].corners()].concat()
+        };
+        let normal = add(bl.normal, br.normal);
+        let mut node = best_box(frame(normal, sub(br.centre, bl.centre)), &pts);
+        node.first = right_base as u32;
+        head[0] = node;
+        Built { normal, centre: centre(&node) }
     }
+}
+
+fn centre(n: &Node) -> P3 {
+    let c = n.corners();
+    [0, 1, 2].map(|k| (c[0][k] + c[7][k]) / 2.0)
 }
 
 impl<'m> Surface<'m> {
@@ -287,26 +367,21 @@ impl<'m> Surface<'m> {
                 Item { c: [0, 1, 2].map(|k| (a[k] + b[k] + c[k]) / 3.0), t: t as u32 }
             })
             .collect();
-        let mut nodes = Vec::new();
-        if !items.is_empty() {
-            nodes = vec![Node::default(); node_count(items.len())];
-            Build { positions, triangles }.node(&mut items, &mut nodes, 0, 0);
-        }
+        partition(&mut items);
         let order: Vec<u32> = items.iter().map(|it| it.t).collect();
         drop(items);
-        let slabs = order
-            .par_chunks(LEAF)
-            .map(|leaf| Obb::of(positions, leaf.iter().map(|&t| triangles[t as usize])))
-            .collect();
-        Surface { positions, triangles, nodes, slabs, order }
-    }
-
-    /// A lower bound on the squared distance from `q` to node `i`'s triangles.
-    #[inline]
-    fn node_distance2(&self, q: P3, i: usize) -> f64 {
-        let n = &self.nodes[i];
-        let d = box_distance2(q, n.lo, n.hi);
-        if n.count > 0 { d.max(self.slabs[n.first as usize / LEAF].distance2(q)) } else { d }
+        let mut nodes = Vec::new();
+        if !order.is_empty() {
+            nodes = vec![Node::default(); node_count(order.len())];
+            Build { positions, triangles, order: &order }.node(0, order.len(), &mut nodes, 0);
+        }
+        let mut incident = vec![u32::MAX; positions.len()];
+        for (t, tri) in triangles.iter().enumerate() {
+            for &v in tri {
+                incident[v as usize] = t as u32;
+            }
+        }
+        Surface { positions, triangles, nodes, order, incident }
     }
 
     #[inline]
@@ -316,21 +391,22 @@ impl<'m> Surface<'m> {
     }
 
     /// The squared distance from `q` to the nearest triangle and that triangle, starting from
-    /// the triangle `seed`.
+    /// the triangle `seed`. Descends nearest child first and skips every node whose box is not
+    /// nearer than the best triangle so far: the answer is the minimum over all triangles.
     fn nearest(&self, q: P3, seed: Option<u32>) -> (f64, u32) {
         let Some(root) = self.nodes.first() else { return (f64::INFINITY, u32::MAX) };
         let (mut best, mut best_t) = match seed {
             Some(t) => (self.triangle_distance2(q, t), t),
             None => (f64::INFINITY, u32::MAX),
         };
+        if root.distance2(q) >= best {
+            return (best, best_t);
+        }
         let mut stack = [(0u32, 0f64); 64];
         let mut sp = 0;
         let mut node = 0usize;
-        if box_distance2(q, root.lo, root.hi) >= best {
-            return (best, best_t);
-        }
         loop {
-            let n = self.nodes[node];
+            let n = &self.nodes[node];
             if n.count > 0 {
                 for &t in &self.order[n.first as usize..(n.first + n.count) as usize] {
                     let d = self.triangle_distance2(q, t);
@@ -341,7 +417,7 @@ impl<'m> Surface<'m> {
                 }
             } else {
                 let (l, r) = (node + 1, n.first as usize);
-                let (dl, dr) = (self.node_distance2(q, l), self.node_distance2(q, r));
+                let (dl, dr) = (self.nodes[l].distance2(q), self.nodes[r].distance2(q));
                 let ((near, dn), (far, df)) = if dl <= dr { ((l, dl), (r, dr)) } else { ((r, dr), (l, dl)) };
                 if dn < best {
                     if df < best {
@@ -371,17 +447,33 @@ impl<'m> Surface<'m> {
         self.nearest(p.map(f64::from), None).0.sqrt()
     }
 
-    /// Distances from every point, in order (chunks of [`CHUNK`] points in parallel).
+    /// Distances from every point, in order. The points are visited in Morton order, each
+    /// search seeded with the triangle the previous point found — and a point that is, bit for
+    /// bit, the surface's vertex of the same index starts from a triangle at that vertex, at
+    /// distance 0 — so consecutive searches start close to their answer; the answer is the
+    /// minimum over all triangles whatever the seed, so it does not depend on the order or the
+    /// number of threads.
     pub fn distances(&self, points: &[Position]) -> Vec<f64> {
-        let mut out = vec![0.0; points.len()];
-        out.par_chunks_mut(CHUNK).zip(points.par_chunks(CHUNK)).for_each(|(o, ps)| {
+        let pts: Vec<P3> = points.par_iter().map(|p| p.map(f64::from)).collect();
+        let order = morton_order(&pts);
+        drop(pts);
+        let mut sorted = vec![0.0; points.len()];
+        sorted.par_chunks_mut(CHUNK).zip(order.par_chunks(CHUNK)).for_each(|(o, idx)| {
             let mut seed = None;
-            for (d, p) in o.iter_mut().zip(ps) {
-                let (d2, t) = self.nearest(p.map(f64::from), seed);
+            for (d, &i) in o.iter_mut().zip(idx) {
+                let p = points[i as usize];
+                let shared = self.positions.get(i as usize).is_some_and(|&v| v == p);
+                let t = if shared { self.incident[i as usize] } else { u32::MAX };
+                let s = if t != u32::MAX { Some(t) } else { seed };
+                let (d2, t) = self.nearest(p.map(f64::from), s);
                 seed = (t != u32::MAX).then_some(t);
                 *d = d2.sqrt();
             }
         });
+        let mut out = vec![0.0; points.len()];
+        for (&i, d) in order.iter().zip(sorted) {
+            out[i as usize] = d;
+        }
         out
     }
 }

@@ -1,0 +1,73 @@
+//! Exact surface distances (symmetric Hausdorff and mean, point-to-triangle) between two
+//! 1,000,000-vertex meshes of every kind of topology: the same vertices moved (a rib turned 2°
+//! at a fracture, as two teams' restorations), a remeshed copy (the same bone tessellated at
+//! another resolution, nudged by 0.3 mm), and two unrelated surfaces (two ribs of different
+//! fracture seeds, one shifted by 2 mm). Each row: building both indexes and querying both ways,
+//! with the thread count rayon picks (`RAYON_NUM_THREADS` sets it).
+//!
+//! Run: `cargo bench --bench distance` (add `-- --vertices N` for another size, or
+//! `-- --a A.ply --b B.ply` to time two mesh files instead).
+
+#[path = "common.rs"]
+mod common;
+use common::*;
+
+use relic::demo::{RibParams, rib};
+use relic::history::diff::surface_distances;
+use relic::mesh::Mesh;
+
+fn arg(name: &str) -> Option<String> {
+    let args: Vec<String> = std::env::args().collect();
+    args.iter().position(|a| a == name).and_then(|i| args.get(i + 1)).cloned()
+}
+
+fn row(what: &str, a: &Mesh, b: &Mesh) {
+    let (t, (h, mean, _)) = time(3, || surface_distances(a, b));
+    println!(
+        "| {what} | {} + {} | {:.3} s | {:.9} mm | {:.9} mm |",
+        a.vertex_count(),
+        b.vertex_count(),
+        t,
+        h,
+        mean
+    );
+}
+
+fn main() {
+    println!("threads: {}", rayon::current_num_threads());
+    println!("| pair | vertices | time (median of 3) | Hausdorff | mean |");
+    println!("| --- | --- | --- | --- | --- |");
+    if let (Some(a), Some(b)) = (arg("--a"), arg("--b")) {
+        let read = |p: &str| relic::io::read_mesh(std::path::Path::new(p)).expect("mesh").0;
+        row("files", &read(&a), &read(&b));
+        return;
+    }
+    let vertices = vertices_arg();
+    let r = rib(RibParams { seed: 1, vertices }).expect("rib");
+    let a = &r.truth;
+    // The same vertices, fragments 4 to 6 turned 2° about the fracture between 3 and 4.
+    let first = r.ground_truth.fragments[3].vertex_range[0] as usize;
+    let pivot = r.ground_truth.fragments[3].axis_points[0];
+    let (s, c) = (2f64.to_radians().sin(), 2f64.to_radians().cos());
+    let turned = a
+        .map_positions(|i, p| {
+            if i < first {
+                return p;
+            }
+            let (x, y) = (f64::from(p[0]) - pivot[0], f64::from(p[1]) - pivot[1]);
+            [(pivot[0] + c * x - s * y) as f32, (pivot[1] + s * x + c * y) as f32, p[2]]
+        })
+        .expect("turned");
+    row("same vertices, turned 2°", a, &turned);
+    drop(turned);
+    let other_res = rib(RibParams { seed: 1, vertices: vertices * 9 / 10 }).expect("rib").truth;
+    let remeshed = other_res.map_positions(|_, p| [p[0] + 0.3, p[1], p[2]]).expect("moved");
+    drop(other_res);
+    row("remeshed (0.9× the vertices), moved 0.3 mm", a, &remeshed);
+    drop(remeshed);
+    let other = rib(RibParams { seed: 2, vertices }).expect("rib").fragmented;
+    let unrelated = other.map_positions(|_, p| [p[0], p[1] + 2.0, p[2] - 1.0]).expect("moved");
+    drop(other);
+    row("unrelated (another fractured rib, moved 2.2 mm)", a, &unrelated);
+    println!("peak memory: {:.0} MB", peak_rss_mb());
+}
