@@ -16,7 +16,7 @@ use crate::store::{
 };
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use thiserror::Error;
 
 /// An error of sharing.
@@ -784,6 +784,11 @@ pub fn fetch(
     fetch_scoped(repo, url, &FetchScope::default(), no_verify, progress)
 }
 
+/// Whether git reaches `url` through its local transport: a `file://` URL or a folder.
+fn is_local_url(url: &str) -> bool {
+    url.starts_with("file://") || (!url.contains("://") && Path::new(url).is_dir())
+}
+
 /// [`fetch`] of what `scope` asks for. A partial fetch checks the commits it brings the same
 /// way; the parents it leaves out are recorded (`Repo::shallow`), and history ends there.
 ///
@@ -847,10 +852,13 @@ pub fn fetch_scoped(
             }
         }
     }
+    // git's local transport (a path or file://) cannot fetch shallow: it copies the ref's
+    // history whole, which costs no network, and only the first-parent path is checked and kept.
+    let local = is_local_url(url);
     let transfer = |remote: &mut git2::Remote<'_>, specs: &[String], depth: Option<u32>| {
         let mut opts = git2::FetchOptions::new();
         opts.remote_callbacks(callbacks(progress));
-        if let Some(d) = depth {
+        if let Some(d) = depth.filter(|_| !local) {
             opts.depth(i32::try_from(d).unwrap_or(i32::MAX));
         }
         let specs: Vec<&str> = specs.iter().map(String::as_str).collect();

@@ -295,7 +295,11 @@ fn a_reviewers_partial_clone_of_a_tag_verifies_and_deepens() {
         "{}",
         partial.stdout
     );
-    assert!(partial.stderr.contains("partial history: 1 older commit(s) not fetched"), "{}", partial.stderr);
+    assert!(
+        partial.stderr.contains("partial history: it ends at 1 parent commit(s) not fetched"),
+        "{}",
+        partial.stderr
+    );
     let (commits, objects, bytes) = fetched_counts(&partial.stderr);
     assert_eq!(commits, 1);
     assert!(objects < full_objects && commits < full_commits, "{objects} vs {full_objects} objects");
@@ -384,8 +388,14 @@ fn a_clone_of_a_tag_fetches_only_its_first_parent_path() {
         }
     }
     let d = daemon(&served);
-    for (name, by_id) in [("rib.git", true), ("plain.git", false)] {
-        let url = format!("git://127.0.0.1:{}/{name}", d.port);
+    // Through git's daemon (by id, and as deep as asked), and as a folder (git's local
+    // transport, which fetches no shallow history).
+    let folder = served.join("rib.git").to_str().expect("p").to_string();
+    for (name, url, by_id) in [
+        ("rib.git", format!("git://127.0.0.1:{}/rib.git", d.port), true),
+        ("plain.git", format!("git://127.0.0.1:{}/plain.git", d.port), false),
+        ("folder", folder.clone(), false),
+    ] {
         env.run_in(&a, &["remote", "add", name, &url]).ok();
         env.run_in(&a, &["push", name, "--tags"]).ok();
         env.run_in(&a, &["push", name, "main"]).ok();
@@ -405,7 +415,11 @@ fn a_clone_of_a_tag_fetches_only_its_first_parent_path() {
             // The side line never travelled.
             assert!(bytes < full_bytes, "{bytes} vs {full_bytes} bytes");
         }
-        assert!(out.stderr.contains("partial history: 1 older commit(s) not fetched"), "{}", out.stderr);
+        assert!(
+            out.stderr.contains("partial history: it ends at 1 parent commit(s) not fetched"),
+            "{}",
+            out.stderr
+        );
         let r = env.path().join(&dir);
         // The side line is not here: neither its commits nor their objects.
         for id in &side {

@@ -263,7 +263,7 @@ fn fetch_into(
     ));
     if !f.shallow.is_empty() {
         env.note(format!(
-            "partial history: {} older commit(s) not fetched; `relic fetch --deepen N` brings more",
+            "partial history: it ends at {} parent commit(s) not fetched, and everything before them; `relic fetch --deepen N` brings more",
             f.shallow.len()
         ));
     }
