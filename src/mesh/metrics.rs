@@ -86,6 +86,66 @@ pub fn vertex_components(mesh: &Mesh) -> Vec<u32> {
     parent
 }
 
+/// What a binary STL export of a mesh reads back as: STL stores triangle corners only, so
+/// unused vertices vanish and vertices at bit-identical positions weld into one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StlWeld {
+    /// Vertices that a triangle uses.
+    pub used_vertices: u64,
+    /// Vertices the STL reads back as: distinct positions among the used vertices.
+    pub welded_vertices: u64,
+    /// When welding joins vertices: the components of the mesh, and of what the STL reads
+    /// back as.
+    pub components: Option<(u64, u64)>,
+}
+
+/// Says what an STL export of `mesh` reads back as ([`StlWeld`]) without building that mesh:
+/// the used positions are sorted by their bits, and only when some coincide are components
+/// counted (a union-find over the triangles, then over the coinciding vertices). The numbers
+/// are those of [`Mesh::stl_round_trip`] and [`stats`] of it, for 21 bytes per vertex.
+pub fn stl_weld(mesh: &Mesh) -> StlWeld {
+    use rayon::slice::ParallelSliceMut;
+    let used = mesh.vertices_used();
+    let mut keys: Vec<([u32; 3], u32)> = mesh
+        .positions()
+        .iter()
+        .zip(&used)
+        .enumerate()
+        .filter(|(_, (_, u))| **u)
+        .map(|(v, (p, _))| (p.map(f32::to_bits), v as u32))
+        .collect();
+    let used_vertices = keys.len() as u64;
+    keys.par_sort_unstable();
+    let coinciding = keys.windows(2).filter(|w| w[0].0 == w[1].0).count() as u64;
+    let welded_vertices = used_vertices - coinciding;
+    if coinciding == 0 {
+        return StlWeld { used_vertices, welded_vertices, components: None };
+    }
+    let mut parent = vertex_components(mesh);
+    let count = |parent: &[u32]| {
+        parent.iter().enumerate().filter(|&(v, &r)| used[v] && r as usize == v).count() as u64
+    };
+    let before = count(&parent);
+    fn find(parent: &mut [u32], mut x: u32) -> u32 {
+        while parent[x as usize] != x {
+            let p = parent[x as usize];
+            parent[x as usize] = parent[p as usize];
+            x = p;
+        }
+        x
+    }
+    for w in keys.windows(2) {
+        if w[0].0 == w[1].0 {
+            let (a, b) = (find(&mut parent, w[0].1), find(&mut parent, w[1].1));
+            if a != b {
+                let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+                parent[hi as usize] = lo;
+            }
+        }
+    }
+    StlWeld { used_vertices, welded_vertices, components: Some((before, count(&parent))) }
+}
+
 /// Measures `mesh`.
 pub fn stats(mesh: &Mesh) -> MeshStats {
     let used = mesh.vertices_used();
@@ -141,6 +201,33 @@ pub fn stats(mesh: &Mesh) -> MeshStats {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+
+    #[test]
+    fn stl_weld_agrees_with_the_round_trip() {
+        // Two triangles touching at a coinciding corner (vertices 2 and 3), an unused vertex,
+        // and a third triangle apart.
+        let p = vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [9.0, 9.0, 9.0],
+            [5.0, 5.0, 5.0],
+            [6.0, 5.0, 5.0],
+            [5.0, 6.0, 5.0],
+            [0.0, 2.0, 0.0],
+        ];
+        let m = Mesh::new(p, vec![[0, 1, 2], [3, 4, 9], [6, 7, 8]]).expect("mesh");
+        let w = stl_weld(&m);
+        let trip = m.stl_round_trip();
+        assert_eq!(w.used_vertices, 9);
+        assert_eq!(w.welded_vertices, trip.vertex_count() as u64);
+        assert_eq!(w.components, Some((stats(&m).components, stats(&trip).components)));
+        assert_eq!(w.components, Some((3, 2)));
+        let apart = Mesh::new(vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], vec![[0, 1, 2]]).expect("m");
+        assert_eq!(stl_weld(&apart), StlWeld { used_vertices: 3, welded_vertices: 3, components: None });
+    }
 
     /// A unit cube, 8 corners and 12 outward triangles, for tests of the mesh module.
     pub(crate) fn unit_cube() -> Mesh {

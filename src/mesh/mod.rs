@@ -13,7 +13,7 @@ pub mod tension;
 pub mod topology;
 
 pub use canon::{ResultHash, result_hash, write_canonical};
-pub use metrics::{MeshStats, edge_use_counts, stats, vertex_components};
+pub use metrics::{MeshStats, StlWeld, edge_use_counts, stats, stl_weld, vertex_components};
 
 use thiserror::Error;
 
@@ -53,10 +53,14 @@ pub enum MeshError {
 }
 
 /// A triangle mesh with `f32` positions and `u32` triangles.
+///
+/// The triangles are shared: a mesh made from another by moving its vertices
+/// ([`Mesh::with_positions`], [`Mesh::update_positions`], a clone) holds the same triangle list,
+/// not a copy.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mesh {
     positions: Vec<Position>,
-    triangles: Vec<Triangle>,
+    triangles: std::sync::Arc<Vec<Triangle>>,
 }
 
 /// Returns `v` with `-0.0` replaced by `+0.0`; every other value unchanged.
@@ -71,30 +75,19 @@ impl Mesh {
         if positions.len() > u32::MAX as usize {
             return Err(MeshError::TooManyVertices(positions.len()));
         }
-        for (i, p) in positions.iter_mut().enumerate() {
-            for c in p.iter_mut() {
-                if !c.is_finite() {
-                    return Err(MeshError::NonFinite { vertex: i, value: *c });
-                }
-                *c = canonical_zero(*c);
-            }
-        }
+        canonical_positions(&mut positions)?;
         if triangles.is_empty() {
             return Err(MeshError::NoTriangles);
         }
         let n = positions.len();
-        for (t, tri) in triangles.iter().enumerate() {
-            for &i in tri {
-                if i as usize >= n {
-                    return Err(MeshError::IndexOutOfRange {
-                        triangle: t,
-                        index: u64::from(i),
-                        vertex_count: n,
-                    });
-                }
-            }
+        // The first triangle (and its first corner) out of range, found in parallel.
+        use rayon::prelude::*;
+        let bad = triangles.par_iter().position_first(|tri| tri.iter().any(|&i| i as usize >= n));
+        if let Some(t) = bad {
+            let index = triangles[t].into_iter().find(|&i| i as usize >= n).unwrap_or_default();
+            return Err(MeshError::IndexOutOfRange { triangle: t, index: u64::from(index), vertex_count: n });
         }
-        Ok(Mesh { positions, triangles })
+        Ok(Mesh { positions, triangles: std::sync::Arc::new(triangles) })
     }
 
     /// Returns the vertex positions in vertex order.
@@ -131,26 +124,34 @@ impl Mesh {
     /// Fails when a coordinate is non-finite; `-0.0` becomes `+0.0`.
     pub fn with_positions(&self, mut positions: Vec<Position>) -> Result<Mesh, MeshError> {
         assert_eq!(positions.len(), self.positions.len(), "one position per vertex");
-        for (i, p) in positions.iter_mut().enumerate() {
-            for c in p.iter_mut() {
-                if !c.is_finite() {
-                    return Err(MeshError::NonFinite { vertex: i, value: *c });
-                }
-                *c = canonical_zero(*c);
-            }
-        }
+        canonical_positions(&mut positions)?;
         Ok(Mesh { positions, triangles: self.triangles.clone() })
     }
 
-    /// Splits the mesh into its positions and triangles.
+    /// Moves the vertices in place with `f`, keeping the triangles: no second position buffer.
+    ///
+    /// Fails when a coordinate becomes non-finite; `-0.0` becomes `+0.0`.
+    pub fn update_positions(mut self, f: impl FnOnce(&mut [Position])) -> Result<Mesh, MeshError> {
+        f(&mut self.positions);
+        canonical_positions(&mut self.positions)?;
+        Ok(self)
+    }
+
+    /// Splits the mesh into its positions and triangles (copying the triangles only when
+    /// another mesh shares them).
     pub fn into_parts(self) -> (Vec<Position>, Vec<Triangle>) {
-        (self.positions, self.triangles)
+        (self.positions, std::sync::Arc::unwrap_or_clone(self.triangles))
+    }
+
+    /// Returns the positions, dropping this mesh's hold on the triangles.
+    pub fn into_positions(self) -> Vec<Position> {
+        self.positions
     }
 
     /// Returns, per vertex, whether some triangle uses it.
     pub fn vertices_used(&self) -> Vec<bool> {
         let mut used = vec![false; self.positions.len()];
-        for t in &self.triangles {
+        for t in self.triangles.iter() {
             for &i in t {
                 used[i as usize] = true;
             }
@@ -162,7 +163,7 @@ impl Mesh {
     /// every vertex used, and first used in vertex order.
     pub fn is_stl_order(&self) -> bool {
         let mut next = 0u32;
-        for t in &self.triangles {
+        for t in self.triangles.iter() {
             for &i in t {
                 if i == next {
                     next += 1;
@@ -194,8 +195,38 @@ impl Mesh {
             })
             .collect();
         // Positions and indices come from a valid mesh, so the invariants hold.
-        Mesh { positions, triangles }
+        Mesh { positions, triangles: std::sync::Arc::new(triangles) }
     }
+}
+
+/// Checks that every coordinate is finite (naming the first vertex that is not) and turns
+/// `-0.0` into `+0.0`; in parallel, blocks of vertices at a time.
+fn canonical_positions(positions: &mut [Position]) -> Result<(), MeshError> {
+    use rayon::prelude::*;
+    const BLOCK: usize = 1 << 14;
+    let first_bad = positions
+        .par_chunks_mut(BLOCK)
+        .enumerate()
+        .filter_map(|(b, block)| {
+            let mut bad = None;
+            for (k, p) in block.iter_mut().enumerate() {
+                for c in p.iter_mut() {
+                    if !c.is_finite() {
+                        bad.get_or_insert(MeshError::NonFinite { vertex: b * BLOCK + k, value: *c });
+                    }
+                    *c = canonical_zero(*c);
+                }
+                if bad.is_some() {
+                    break;
+                }
+            }
+            bad
+        })
+        .min_by_key(|e| match e {
+            MeshError::NonFinite { vertex, .. } => *vertex,
+            _ => usize::MAX,
+        });
+    first_bad.map_or(Ok(()), Err)
 }
 
 /// A vertex farther than this from its delineated position counts as moved (mm): above the

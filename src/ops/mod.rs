@@ -285,16 +285,20 @@ impl<'a> Evaluator<'a> {
     /// Evaluates `state`.
     pub fn evaluate(&mut self, state: &State) -> StoreResult<Mesh> {
         if !self.meshes.contains_key(&state.base) {
+            // The previous base goes before the next one is read.
             self.meshes.clear();
             self.meshes.insert(state.base, store::read_mesh(self.store, &state.base)?);
         }
+        // A clone copies the positions (the deformation overwrites them) and shares the
+        // triangles.
         let base = self.meshes[&state.base].clone();
         let deformed = self.deform(state, base)?;
         recon::apply_stack(self.store, &state.recon, deformed, None)
     }
 
-    /// Applies the state's armature deformation to `base` (unchanged without rig, weights and
-    /// pose), reusing the weight table of the previous call when rig and weights are the same.
+    /// Applies the state's armature deformation to `base` in place (unchanged without rig,
+    /// weights and pose), reusing the weight table of the previous call when rig and weights are
+    /// the same.
     pub fn deform(&mut self, state: &State, base: Mesh) -> StoreResult<Mesh> {
         let (Some(r), Some(w), Some(p)) = (state.rig, state.weights, state.pose) else {
             return Ok(base);
@@ -308,22 +312,21 @@ impl<'a> Evaluator<'a> {
             });
         }
         if !self.tables.contains_key(&(r, w)) {
+            // The previous table goes before the next one is built.
+            self.tables.clear();
             let (weights, _) = store::read_weights(self.store, &w)?;
             weights
                 .check(base.vertex_count())
                 .map_err(|e| StoreError::Corrupt { id: w.0, reason: e.to_string() })?;
             let vw = crate::rig::weights::VertexWeights::build(&rig, &weights, base.vertex_count());
-            self.tables.clear();
+            drop(weights);
             self.tables.insert((r, w), vw);
         }
-        let out = crate::rig::skin::deform(
-            base.positions(),
-            &self.tables[&(r, w)],
-            &pose.deform,
-            &rig.premat,
-            &rig.postmat,
-        );
-        base.with_positions(out).map_err(|e| StoreError::Invalid { id: p.0, reason: e.to_string() })
+        let table = &self.tables[&(r, w)];
+        base.update_positions(|pos| {
+            crate::rig::skin::deform_in_place(pos, table, &pose.deform, &rig.premat, &rig.postmat)
+        })
+        .map_err(|e| StoreError::Invalid { id: p.0, reason: e.to_string() })
     }
 }
 

@@ -273,28 +273,35 @@ pub fn apply(
         ReconData::Displace { count, offsets, pinned_count, pinned } => {
             let offs = store::read_elements(store, offsets, ChunkKind::Offsets, *count, read_vertex_xyz)?;
             let pins = store::read_elements(store, pinned, ChunkKind::Pins, *pinned_count, read_vertex_xyz)?;
-            let (mut pos, tris) = mesh.into_parts();
-            let before = prov.as_ref().map(|_| pos.clone());
             for &(v, _) in offs.iter().chain(&pins) {
                 if v as usize >= n {
                     return Err(corrupt(format!("a displacement names vertex {v} of a mesh of {n}")));
                 }
             }
-            for &(v, d) in &offs {
-                let p = &mut pos[v as usize];
-                *p = [p[0] + d[0], p[1] + d[1], p[2] + d[2]];
-            }
-            for &(v, p) in &pins {
-                pos[v as usize] = p;
-            }
+            // Only the displaced vertices' previous positions are kept (for the provenance).
+            let before: Option<Vec<Position>> = prov
+                .as_ref()
+                .map(|_| offs.iter().chain(&pins).map(|&(v, _)| mesh.positions()[v as usize]).collect());
+            // In place: the triangles stay shared, the positions are not copied.
+            let moved = mesh
+                .update_positions(|pos| {
+                    for &(v, d) in &offs {
+                        let p = &mut pos[v as usize];
+                        *p = [p[0] + d[0], p[1] + d[1], p[2] + d[2]];
+                    }
+                    for &(v, p) in &pins {
+                        pos[v as usize] = p;
+                    }
+                })
+                .map_err(|e| corrupt(format!("a displacement gives {e}")))?;
             if let (Some(prov), Some(before)) = (prov, before) {
-                for &(v, _) in offs.iter().chain(&pins) {
-                    if moved_beyond_tolerance(before[v as usize], pos[v as usize]) {
+                for (&(v, _), b) in offs.iter().chain(&pins).zip(&before) {
+                    if moved_beyond_tolerance(*b, moved.positions()[v as usize]) {
                         prov[v as usize] = Provenance::Reconstructed;
                     }
                 }
             }
-            Mesh::new(pos, tris).map_err(|e| corrupt(format!("a displacement gives {e}")))
+            Ok(moved)
         }
         ReconData::AddTriangles { count, triangles } => {
             let add = read_triangles(store, triangles, *count)?;
@@ -308,16 +315,19 @@ pub fn apply(
                 let (s, d) = read_vertex_xyz(&e[4..]);
                 (u32_at(e, 0), s, d)
             })?;
+            // The previous triangles go before the new ones are read (when no other mesh
+            // shares them).
+            let prev = mesh.into_positions();
             let tris = read_triangles(store, triangles, *triangle_count)?;
             check_remesh_sources(*vertex_count, runs, anc.len(), n)?;
-            let prev = mesh.positions();
             let mut pos = vec![[0f32; 3]; m];
             let mut filled = vec![false; m];
-            let mut new_prov = vec![Provenance::Original; m];
+            // Lineage, only when it is traced.
+            let mut new_prov = prov.as_ref().map(|_| vec![Provenance::Original; m]);
             let old_prov = prov.as_ref().map(|p| p.as_slice());
             // Per new vertex, the previous vertex it comes from and how far it is from it (0 for
             // a copy); which claim on an origin wins is decided after all are known.
-            let mut from: Vec<(u32, f32)> = vec![(NO_ORIGIN, 0.0); m];
+            let mut from: Option<Vec<(u32, f32)>> = origin.as_ref().map(|_| vec![(NO_ORIGIN, 0.0); m]);
             for &[dst, src, len] in runs {
                 let (d, s, l) = (dst as usize, src as usize, len as usize);
                 if d + l > m || s + l > n {
@@ -325,11 +335,13 @@ pub fn apply(
                 }
                 pos[d..d + l].copy_from_slice(&prev[s..s + l]);
                 filled[d..d + l].iter_mut().for_each(|f| *f = true);
-                if let Some(op) = old_prov {
-                    new_prov[d..d + l].copy_from_slice(&op[s..s + l]);
+                if let (Some(np), Some(op)) = (new_prov.as_mut(), old_prov) {
+                    np[d..d + l].copy_from_slice(&op[s..s + l]);
                 }
-                for k in 0..l {
-                    from[d + k] = ((s + k) as u32, 0.0);
+                if let Some(from) = from.as_mut() {
+                    for k in 0..l {
+                        from[d + k] = ((s + k) as u32, 0.0);
+                    }
                 }
             }
             for &(dst, src, d) in &anc {
@@ -339,27 +351,37 @@ pub fn apply(
                 }
                 if src == u32::MAX {
                     pos[dst] = d;
-                    new_prov[dst] = Provenance::Reconstructed;
-                    from[dst] = (NO_ORIGIN, 0.0);
+                    if let Some(np) = new_prov.as_mut() {
+                        np[dst] = Provenance::Reconstructed;
+                    }
+                    if let Some(from) = from.as_mut() {
+                        from[dst] = (NO_ORIGIN, 0.0);
+                    }
                 } else {
-                    from[dst] = (src, d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+                    if let Some(from) = from.as_mut() {
+                        from[dst] = (src, d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+                    }
                     let p = prev[src as usize];
                     pos[dst] = [p[0] + d[0], p[1] + d[1], p[2] + d[2]];
-                    new_prov[dst] = if moved_beyond_tolerance(p, pos[dst]) {
-                        Provenance::Reconstructed
-                    } else {
-                        old_prov.map_or(Provenance::Original, |op| op[src as usize])
-                    };
+                    if let Some(np) = new_prov.as_mut() {
+                        np[dst] = if moved_beyond_tolerance(p, pos[dst]) {
+                            Provenance::Reconstructed
+                        } else {
+                            old_prov.map_or(Provenance::Original, |op| op[src as usize])
+                        };
+                    }
                 }
                 filled[dst] = true;
             }
+            drop(prev);
             if let Some(v) = filled.iter().position(|f| !f) {
                 return Err(corrupt(format!("a remesh leaves vertex {v} without a source")));
             }
-            if let Some(p) = prov {
-                *p = new_prov;
+            drop(filled);
+            if let (Some(p), Some(np)) = (prov, new_prov) {
+                *p = np;
             }
-            if let Some(o) = origin {
+            if let (Some(o), Some(from)) = (origin, from) {
                 *o = remesh_origins(&from, o, n);
             }
             Mesh::new(pos, tris).map_err(|e| corrupt(format!("a remesh gives {e}")))

@@ -21,18 +21,31 @@ pub fn deform(
     premat: &M4,
     postmat: &M4,
 ) -> Vec<Position> {
+    let mut out = positions.to_vec();
+    deform_in_place(&mut out, weights, deform, premat, postmat);
+    out
+}
+
+/// [`deform`] in place: each vertex is read and then overwritten by its deformed position, so
+/// evaluation needs no second position buffer. The results are those of [`deform`], bit for bit.
+pub fn deform_in_place(
+    positions: &mut [Position],
+    weights: &VertexWeights,
+    deform: &[M4],
+    premat: &M4,
+    postmat: &M4,
+) {
     // An identity object matrix maps every finite coordinate to itself, up to the sign of a
     // zero, which the result canonicalises anyway: skipping it changes no bit of the result.
     let (pre, post) = ((*premat != math::I4).then_some(premat), (*postmat != math::I4).then_some(postmat));
-    let mut out = vec![[0f32; 3]; positions.len()];
     const BLOCK: usize = 4096;
-    out.par_chunks_mut(BLOCK).enumerate().for_each(|(b, chunk)| {
+    positions.par_chunks_mut(BLOCK).enumerate().for_each(|(b, chunk)| {
         let first = b * BLOCK;
         for (k, o) in chunk.iter_mut().enumerate() {
             let v = first + k;
             let mut a = match pre {
-                Some(m) => math::xform(m, positions[v]),
-                None => positions[v],
+                Some(m) => math::xform(m, *o),
+                None => *o,
             };
             let (lo, hi) = (weights.start[v] as usize, weights.start[v + 1] as usize);
             if lo < hi {
@@ -56,5 +69,4 @@ pub fn deform(
             };
         }
     });
-    out
 }

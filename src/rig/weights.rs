@@ -103,21 +103,24 @@ impl VertexWeights {
             count[i] += count[i - 1];
         }
         let total = count[vertex_count] as usize;
-        let mut fill = count.clone();
         let mut segment = vec![0u32; total];
         let mut weight = vec![0f32; total];
+        // `count[v]` is the next free entry of vertex `v` while filling (no second offset
+        // table); once filled it is the start of `v + 1`, so the offsets move up by one.
         for (g, s) in weights.groups.iter().zip(&seg_of) {
             if let Some(s) = *s {
                 for &(v, w) in &g.weights {
                     if w != 0.0 {
-                        let k = fill[v as usize] as usize;
+                        let k = count[v as usize] as usize;
                         segment[k] = s;
                         weight[k] = w;
-                        fill[v as usize] += 1;
+                        count[v as usize] += 1;
                     }
                 }
             }
         }
+        count.copy_within(0..vertex_count, 1);
+        count[0] = 0;
         VertexWeights { start: count, segment, weight }
     }
 

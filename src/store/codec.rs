@@ -79,6 +79,39 @@ pub fn decode(bytes: &[u8]) -> Result<Object, String> {
     rmp_serde::from_slice(bytes).map_err(|e| e.to_string())
 }
 
+/// A chunk decoded without copying its elements: `data` borrows the encoded bytes.
+#[derive(Debug, serde::Deserialize)]
+pub struct ChunkView<'a> {
+    /// Format version.
+    pub version: u32,
+    /// What the elements are.
+    pub kind: super::ChunkKind,
+    /// Number of elements.
+    pub count: u32,
+    /// The elements' bytes, inside the encoding.
+    #[serde(borrow)]
+    pub data: &'a [u8],
+}
+
+/// The encoding of a chunk: a one-entry map from `Chunk` to its fields, as [`Object::Chunk`].
+#[derive(serde::Deserialize)]
+enum ChunkOnly<'a> {
+    Chunk(#[serde(borrow)] ChunkView<'a>),
+}
+
+/// Decodes a chunk without copying its elements, or `None` when the bytes hold another kind,
+/// are too large for a chunk, or do not decode this way ([`decode`] then says what they are).
+pub fn decode_chunk_view(bytes: &[u8]) -> Option<ChunkView<'_>> {
+    let (kind, limit) = limit_of_prefix(&bytes[..bytes.len().min(PREFIX_BYTES)]).ok()?;
+    if kind != "Chunk" || bytes.len() > limit {
+        return None;
+    }
+    match rmp_serde::from_slice::<ChunkOnly<'_>>(bytes) {
+        Ok(ChunkOnly::Chunk(v)) => Some(v),
+        Err(_) => None,
+    }
+}
+
 /// Returns the id of encoded bytes: their blake3 hash.
 pub fn id_of(bytes: &[u8]) -> ObjectId {
     ObjectId(*blake3::hash(bytes).as_bytes())
@@ -107,6 +140,24 @@ mod tests {
         assert!(limit_of_prefix(b"\x81\xa5Bogus").is_err());
         assert!(limit_of_prefix(b"").is_err());
         assert!(decode(b"\x92\x01\x02").is_err());
+    }
+
+    #[test]
+    fn a_chunk_view_borrows_what_decode_copies() {
+        let chunk = super::super::Chunk {
+            version: 1,
+            kind: super::super::ChunkKind::Triangles,
+            count: 2,
+            data: (0..24).collect(),
+        };
+        let bytes = encode(&Object::Chunk(chunk.clone()));
+        let v = decode_chunk_view(&bytes).expect("a chunk");
+        assert_eq!((v.version, v.kind, v.count, v.data), (1, chunk.kind, 2, &chunk.data[..]));
+        let state = encode(&Object::State(super::super::State::of_base(super::super::MeshId(
+            super::super::ObjectId([7; 32]),
+        ))));
+        assert!(decode_chunk_view(&state).is_none(), "another kind");
+        assert!(decode_chunk_view(&bytes[..bytes.len() - 1]).is_none(), "cut short");
     }
 
     #[test]

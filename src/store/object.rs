@@ -452,7 +452,7 @@ pub fn write_elements<T: Sync>(
 }
 
 /// Reads elements of `kind` back from chunks, checking kinds and the total `count`.
-pub fn read_elements<T: Send>(
+pub fn read_elements<T: Send + Copy + Default>(
     store: &dyn ObjectStore,
     ids: &[ChunkId],
     kind: ChunkKind,
@@ -460,11 +460,115 @@ pub fn read_elements<T: Send>(
     decode: impl Fn(&[u8]) -> T + Sync,
 ) -> StoreResult<Vec<T>> {
     let owner = ids.first().map(|c| c.0).unwrap_or(ObjectId([0; 32]));
-    let chunks = read_checked_chunks(store, ids, kind, count, owner)?;
-    // The count is now the number of elements the chunks hold: allocating it is safe.
-    let mut out = Vec::with_capacity(count as usize);
-    for c in &chunks {
-        out.extend(c.data.chunks_exact(kind.element_size()).map(&decode));
+    read_into(store, ids, kind, count, owner, decode)
+}
+
+/// How many chunks are read at once: enough to keep every thread busy, few enough that their
+/// bytes (at most 768 KiB of elements each) stay a small part of the array they fill.
+fn window() -> usize {
+    (2 * rayon::current_num_threads()).clamp(4, 32)
+}
+
+/// A chunk's elements: borrowed from its encoding, or (for an encoding that does not borrow)
+/// decoded on their own.
+enum Elements<'a> {
+    Borrowed(&'a [u8]),
+    Owned(Vec<u8>),
+}
+
+impl Elements<'_> {
+    fn bytes(&self) -> &[u8] {
+        match self {
+            Elements::Borrowed(b) => b,
+            Elements::Owned(v) => v,
+        }
+    }
+}
+
+/// Decodes the encoded chunk `bytes` of `id`, checking its kind and size.
+fn elements_of<'a>(bytes: &'a [u8], id: &ChunkId, kind: ChunkKind) -> StoreResult<(u32, Elements<'a>)> {
+    let (k, count, data) = match super::codec::decode_chunk_view(bytes) {
+        Some(v) => (v.kind, v.count, Elements::Borrowed(v.data)),
+        None => match super::codec::decode(bytes)
+            .map_err(|reason| StoreError::Corrupt { id: id.0, reason })?
+        {
+            Object::Chunk(c) => (c.kind, c.count, Elements::Owned(c.data)),
+            other => {
+                return Err(StoreError::WrongType { id: id.0, expected: "chunk", found: other.type_name() });
+            }
+        },
+    };
+    if k != kind
+        || count as usize > CHUNK_ELEMENTS
+        || data.bytes().len() != count as usize * kind.element_size()
+    {
+        return Err(StoreError::Corrupt {
+            id: id.0,
+            reason: format!("not a {kind:?} chunk of {count} elements"),
+        });
+    }
+    Ok((count, data))
+}
+
+/// Reads the `count` elements of `kind` that the chunks `ids` hold straight into one vector: a
+/// window of chunks at a time is read, verified and decompressed in parallel, then decoded in
+/// parallel into its place, so besides the result only that window's bytes are held.
+///
+/// The result is reserved from `count` only when the chunks can hold that many, and as address
+/// space: its pages are touched only as verified chunks fill them, so a forged count costs no
+/// memory. When the chunks do not hold `count` elements, [`read_checked_chunks`] says how many
+/// they hold.
+fn read_into<T: Send + Copy + Default>(
+    store: &dyn ObjectStore,
+    ids: &[ChunkId],
+    kind: ChunkKind,
+    count: u64,
+    owner: ObjectId,
+    decode: impl Fn(&[u8]) -> T + Sync,
+) -> StoreResult<Vec<T>> {
+    let size = kind.element_size();
+    let mut out: Vec<T> = Vec::new();
+    let wrong_count = || -> StoreResult<Vec<T>> {
+        read_checked_chunks(store, ids, kind, count, owner)?;
+        Err(StoreError::Corrupt {
+            id: owner,
+            reason: format!("its {count} {kind:?} elements do not fit in this machine's memory"),
+        })
+    };
+    let plausible = count <= ids.len() as u64 * CHUNK_ELEMENTS as u64
+        && usize::try_from(count).is_ok_and(|n| out.try_reserve_exact(n).is_ok());
+    if !plausible {
+        return wrong_count();
+    }
+    for window in ids.chunks(window()) {
+        let encoded: Vec<Vec<u8>> =
+            window.par_iter().map(|c| store.read_bytes(&c.0)).collect::<StoreResult<_>>()?;
+        let parts = encoded
+            .iter()
+            .zip(window)
+            .map(|(b, c)| elements_of(b, c, kind))
+            .collect::<StoreResult<Vec<_>>>()?;
+        let n: usize = parts.iter().map(|(c, _)| *c as usize).sum();
+        if (out.len() + n) as u64 > count {
+            return wrong_count();
+        }
+        let start = out.len();
+        out.resize(start + n, T::default());
+        let mut rest = &mut out[start..];
+        let mut places = Vec::with_capacity(parts.len());
+        for (c, data) in &parts {
+            let (here, after) = rest.split_at_mut(*c as usize);
+            places.push((here, data.bytes()));
+            rest = after;
+        }
+        places.into_par_iter().for_each(|(dst, data)| {
+            for (d, e) in dst.iter_mut().zip(data.chunks_exact(size)) {
+                *d = decode(e);
+            }
+        });
+    }
+    if out.len() as u64 != count {
+        return wrong_count();
     }
     Ok(out)
 }
@@ -543,28 +647,19 @@ pub fn write_mesh(store: &dyn ObjectStore, mesh: &Mesh) -> StoreResult<MeshId> {
     store.write(&Object::Mesh(obj)).map(MeshId)
 }
 
-/// Reads a mesh back, checking chunk kinds, sizes, counts and the mesh invariant.
+/// Reads a mesh back, checking chunk kinds, sizes, counts and the mesh invariant. Positions and
+/// triangles are decoded chunk by chunk straight into the mesh ([`read_into`]).
 pub fn read_mesh(store: &dyn ObjectStore, id: &MeshId) -> StoreResult<Mesh> {
     let obj = read_mesh_object(store, id)?;
     let corrupt = |reason: String| StoreError::Corrupt { id: id.0, reason };
-    let read_kind =
-        |ids: &[ChunkId], kind: ChunkKind, total: u64| read_checked_chunks(store, ids, kind, total, id.0);
-    let pchunks = read_kind(&obj.positions, ChunkKind::Positions, obj.vertex_count)?;
-    let tchunks = read_kind(&obj.triangles, ChunkKind::Triangles, obj.triangle_count)?;
-    let mut positions = Vec::with_capacity(obj.vertex_count as usize);
-    for c in &pchunks {
-        for e in c.data.chunks_exact(12) {
-            let f = |k: usize| f32::from_le_bytes([e[k], e[k + 1], e[k + 2], e[k + 3]]);
-            positions.push([f(0), f(4), f(8)]);
-        }
-    }
-    let mut triangles = Vec::with_capacity(obj.triangle_count as usize);
-    for c in &tchunks {
-        for e in c.data.chunks_exact(12) {
-            let u = |k: usize| u32::from_le_bytes([e[k], e[k + 1], e[k + 2], e[k + 3]]);
-            triangles.push([u(0), u(4), u(8)]);
-        }
-    }
+    let positions = read_into(store, &obj.positions, ChunkKind::Positions, obj.vertex_count, id.0, |e| {
+        let f = |k: usize| f32::from_le_bytes([e[k], e[k + 1], e[k + 2], e[k + 3]]);
+        [f(0), f(4), f(8)]
+    })?;
+    let triangles = read_into(store, &obj.triangles, ChunkKind::Triangles, obj.triangle_count, id.0, |e| {
+        let u = |k: usize| u32::from_le_bytes([e[k], e[k + 1], e[k + 2], e[k + 3]]);
+        [u(0), u(4), u(8)]
+    })?;
     Mesh::new(positions, triangles).map_err(|e| corrupt(e.to_string()))
 }
 

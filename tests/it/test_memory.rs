@@ -139,3 +139,65 @@ fn init_of_an_ascii_ply_stays_within_three_times_the_mesh() {
         }
     });
 }
+
+/// A posed history of the torus: two segments along x, automatic weights blended across the
+/// joint, and one pose step bending the second segment (every vertex moves or is weighted).
+fn posed_torus(env: &TestEnv) -> (std::path::PathBuf, u64) {
+    let mesh = torus(500);
+    let mesh_bytes = 12 * (mesh.vertex_count() + mesh.triangle_count()) as u64;
+    write_as(Format::Stl)(&mesh, &env.path().join("torus.stl"));
+    drop(mesh);
+    let dir = env.path().join("posed");
+    std::fs::create_dir(&dir).expect("mkdir");
+    for args in [
+        &["init", "../torus.stl", "-q"][..],
+        &["rig", "add", "a", "--head", "-52,0,0", "--tail", "0,0,0", "-q"],
+        &["rig", "add", "b", "--head", "0,0,0", "--tail", "52,0,0", "--parent", "a", "--connect", "-q"],
+        &["weights", "auto", "--blend", "20", "-q"],
+        &["pose", "b", "--rotate", "z:15", "-q"],
+    ] {
+        env.run_in(&dir, args).ok();
+    }
+    (dir, mesh_bytes)
+}
+
+/// `relic export` (STL, PLY, OBJ) and `relic verify --all` of a posed step of a
+/// ~250,000-vertex mesh stay within 3× the result mesh above what the binary needs to start:
+/// objects are decoded chunk by chunk into the result, the deformation works in place and the
+/// writers stream from the mesh.
+#[test]
+fn export_and_verify_of_a_posed_step_stay_within_three_times_the_mesh() {
+    if !have_time() {
+        return;
+    }
+    let env = TestEnv::new();
+    let (dir, mesh_bytes) = posed_torus(&env);
+    let base = peak_rss(&env, env.path(), &["--version"]);
+    // The binary, thread stacks and per-thread buffers, and the few chunks being decompressed
+    // at once (each at most 768 KiB of elements, compressed and decompressed).
+    let allowance = base + 8 * 1024 * 1024;
+    let mib = |b: u64| b as f64 / 1048576.0;
+    for args in [
+        &["export", "HEAD", "-o", "posed.stl", "-q"][..],
+        &["export", "HEAD", "-o", "posed.ply", "-q"],
+        &["export", "HEAD", "-o", "posed.obj", "-q"],
+        &["export", "HEAD~3", "-o", "base.stl", "-q"],
+        &["verify", "--all", "-q"],
+        &["checkout", "HEAD~1", "-q"],
+    ] {
+        let peak = peak_rss(&env, &dir, args);
+        assert!(
+            peak <= 3 * mesh_bytes + allowance,
+            "relic {} peaked at {:.1} MiB: above 3 × the {:.1} MiB mesh + {:.1} MiB for the binary",
+            args.join(" "),
+            mib(peak),
+            mib(mesh_bytes),
+            mib(allowance)
+        );
+    }
+    // What was measured is what it claims: the posed export differs from the base export.
+    let posed = std::fs::read(dir.join("posed.stl")).expect("posed");
+    let unposed = std::fs::read(dir.join("base.stl")).expect("base");
+    assert_eq!(posed.len(), unposed.len());
+    assert_ne!(posed, unposed, "the pose step moves vertices");
+}

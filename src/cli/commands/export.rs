@@ -75,18 +75,16 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
     let (mesh, colors) = (&colored.mesh, colored.colors);
     let out = if args.output.is_absolute() { args.output.clone() } else { env.cwd.join(&args.output) };
     let mut warnings = Vec::new();
-    let welded = (format == Format::Stl).then(|| mesh.stl_round_trip());
-    if let Some(w) = welded.as_ref().filter(|w| w.vertex_count() < mesh.vertex_count()) {
-        let used = mesh.vertices_used().iter().filter(|&&u| u).count();
-        if w.vertex_count() < used {
-            let (before, after) = (relic::mesh::stats(mesh).components, relic::mesh::stats(w).components);
+    let weld = (format == Format::Stl).then(|| relic::mesh::stl_weld(mesh));
+    if let Some(w) = weld {
+        if let Some((before, after)) = w.components {
             warnings.push(format!(
                 "{} of this mesh share their positions bit for bit with others and weld \
                  in STL, which stores triangle corners only: the STL reads back as {} instead of {}, \
                  {} instead of {}. Export .ply or .obj to keep them apart.",
-                relic::ops::plural((used - w.vertex_count()) as u64, "vertex"),
-                relic::ops::plural(w.vertex_count() as u64, "vertex"),
-                used,
+                relic::ops::plural(w.used_vertices - w.welded_vertices, "vertex"),
+                relic::ops::plural(w.welded_vertices, "vertex"),
+                w.used_vertices,
                 relic::ops::plural(after, "component"),
                 before
             ));
