@@ -143,6 +143,23 @@ impl Mesh {
         (self.positions, std::sync::Arc::unwrap_or_clone(self.triangles))
     }
 
+    /// [`Mesh::into_parts`] with room for `extra` more triangles: the list is grown once, to
+    /// exactly that size (a shared list is copied straight into it).
+    pub fn into_parts_with_room(self, extra: usize) -> (Vec<Position>, Vec<Triangle>) {
+        let triangles = match std::sync::Arc::try_unwrap(self.triangles) {
+            Ok(mut t) => {
+                t.reserve_exact(extra);
+                t
+            }
+            Err(shared) => {
+                let mut t = Vec::with_capacity(shared.len() + extra);
+                t.extend_from_slice(&shared);
+                t
+            }
+        };
+        (self.positions, triangles)
+    }
+
     /// Returns the positions, dropping this mesh's hold on the triangles.
     pub fn into_positions(self) -> Vec<Position> {
         self.positions

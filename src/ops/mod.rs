@@ -284,14 +284,26 @@ impl<'a> Evaluator<'a> {
 
     /// Evaluates `state`.
     pub fn evaluate(&mut self, state: &State) -> StoreResult<Mesh> {
-        if !self.meshes.contains_key(&state.base) {
-            // The previous base goes before the next one is read.
-            self.meshes.clear();
-            self.meshes.insert(state.base, store::read_mesh(self.store, &state.base)?);
-        }
-        // A clone copies the positions (the deformation overwrites them) and shares the
-        // triangles.
-        let base = self.meshes[&state.base].clone();
+        // A stack that adds or replaces triangles would copy the shared triangle list while the
+        // cached base holds it: such a state takes the base (the next state reads it again), so
+        // at most one triangle list of the base's size is alive at a time.
+        let new_triangles = state.recon.iter().any(|s| !matches!(s.data, recon::ReconData::Displace { .. }));
+        let cached = self.meshes.remove(&state.base);
+        // The previous base goes before the next one is read.
+        self.meshes.clear();
+        let base = match cached {
+            Some(b) => b,
+            None => store::read_mesh(self.store, &state.base)?,
+        };
+        let base = if new_triangles {
+            base
+        } else {
+            // A clone copies the positions (the deformation overwrites them) and shares the
+            // triangles.
+            let copy = base.clone();
+            self.meshes.insert(state.base, base);
+            copy
+        };
         let deformed = self.deform(state, base)?;
         recon::apply_stack(self.store, &state.recon, deformed, None)
     }

@@ -305,7 +305,8 @@ pub fn apply(
         }
         ReconData::AddTriangles { count, triangles } => {
             let add = read_triangles(store, triangles, *count)?;
-            let (pos, mut tris) = mesh.into_parts();
+            // Exactly the room needed, not a doubled list.
+            let (pos, mut tris) = mesh.into_parts_with_room(add.len());
             tris.extend(add);
             Mesh::new(pos, tris).map_err(|e| corrupt(format!("added triangles give {e}")))
         }

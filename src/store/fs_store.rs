@@ -50,6 +50,31 @@ pub fn decompress(compressed: &[u8]) -> Result<Vec<u8>, String> {
     Ok(out)
 }
 
+/// Decompresses a stored object in one pass into a buffer of `limit` bytes with this thread's
+/// decompression context (no stream window, no growing buffer), checking its kind and size as
+/// [`decompress`] does; `None` when it does not decompress that way (larger than `limit`, or
+/// not sound: [`decompress`] then says what is wrong).
+fn decompress_within(compressed: &[u8], limit: usize) -> Option<Vec<u8>> {
+    thread_local! {
+        static CONTEXT: std::cell::RefCell<Option<zstd::bulk::Decompressor<'static>>> =
+            const { std::cell::RefCell::new(None) };
+    }
+    let declared = zstd::zstd_safe::get_frame_content_size(compressed).ok().flatten();
+    if declared.is_some_and(|n| n > limit as u64) {
+        return None;
+    }
+    let mut out = Vec::with_capacity(limit);
+    CONTEXT.with(|c| {
+        let mut c = c.borrow_mut();
+        if c.is_none() {
+            *c = zstd::bulk::Decompressor::new().ok();
+        }
+        c.as_mut()?.decompress_to_buffer(compressed, &mut out).ok()
+    })?;
+    let (_, kind_limit) = codec::limit_of_prefix(&out[..out.len().min(codec::PREFIX_BYTES)]).ok()?;
+    (out.len() <= kind_limit).then_some(out)
+}
+
 /// An [`ObjectStore`] in a directory.
 #[derive(Debug, Clone)]
 pub struct FsStore {
@@ -87,6 +112,40 @@ impl FsStore {
         &self.dir
     }
 
+    /// Reads the compressed bytes of `id`, refusing a file larger than any object compresses to.
+    fn read_compressed(&self, id: &ObjectId) -> StoreResult<Vec<u8>> {
+        let path = self.path_of(id);
+        let not_found_or = |source: std::io::Error| {
+            if source.kind() == std::io::ErrorKind::NotFound {
+                StoreError::NotFound { id: *id }
+            } else {
+                StoreError::Io { action: "read", path: path.clone(), source }
+            }
+        };
+        let file = std::fs::File::open(&path).map_err(not_found_or)?;
+        let len = file.metadata().map_err(not_found_or)?.len();
+        if len > MAX_COMPRESSED_BYTES {
+            return Err(StoreError::Corrupt {
+                id: *id,
+                reason: format!("its file holds {len} bytes, more than any object compresses to"),
+            });
+        }
+        let mut compressed = Vec::with_capacity(len as usize);
+        std::io::Read::read_to_end(&mut std::io::Read::take(file, MAX_COMPRESSED_BYTES), &mut compressed)
+            .map_err(not_found_or)?;
+        Ok(compressed)
+    }
+
+    /// The decompressed bytes of `id`, once they are known to hash to it.
+    fn verified(&self, id: &ObjectId, bytes: Result<Vec<u8>, String>) -> StoreResult<Vec<u8>> {
+        let bytes = bytes.map_err(|reason| StoreError::Corrupt { id: *id, reason })?;
+        let actual = codec::id_of(&bytes);
+        if actual != *id {
+            return Err(StoreError::Corrupt { id: *id, reason: format!("its content hashes to {actual}") });
+        }
+        Ok(bytes)
+    }
+
     /// Sets the commits a partial clone left out.
     pub fn set_shallow(&self, ids: std::collections::BTreeSet<ObjectId>) {
         if let Ok(mut s) = self.shallow.write() {
@@ -102,29 +161,16 @@ impl ObjectStore for FsStore {
     }
 
     fn read_bytes(&self, id: &ObjectId) -> StoreResult<Vec<u8>> {
-        let path = self.path_of(id);
-        let not_found_or = |source: std::io::Error| {
-            if source.kind() == std::io::ErrorKind::NotFound {
-                StoreError::NotFound { id: *id }
-            } else {
-                StoreError::Io { action: "read", path: path.clone(), source }
-            }
-        };
-        let file = std::fs::File::open(&path).map_err(not_found_or)?;
-        let corrupt = |reason: String| StoreError::Corrupt { id: *id, reason };
-        let len = file.metadata().map_err(not_found_or)?.len();
-        if len > MAX_COMPRESSED_BYTES {
-            return Err(corrupt(format!("its file holds {len} bytes, more than any object compresses to")));
+        let compressed = self.read_compressed(id)?;
+        self.verified(id, decompress(&compressed))
+    }
+
+    fn read_chunk_bytes(&self, id: &ObjectId) -> StoreResult<Vec<u8>> {
+        let compressed = self.read_compressed(id)?;
+        match decompress_within(&compressed, codec::MAX_CHUNK_BYTES) {
+            Some(bytes) => self.verified(id, Ok(bytes)),
+            None => self.verified(id, decompress(&compressed)),
         }
-        let mut compressed = Vec::with_capacity(len as usize);
-        std::io::Read::read_to_end(&mut std::io::Read::take(file, MAX_COMPRESSED_BYTES), &mut compressed)
-            .map_err(not_found_or)?;
-        let bytes = decompress(&compressed).map_err(corrupt)?;
-        let actual = codec::id_of(&bytes);
-        if actual != *id {
-            return Err(StoreError::Corrupt { id: *id, reason: format!("its content hashes to {actual}") });
-        }
-        Ok(bytes)
     }
 
     fn write_bytes(&self, id: &ObjectId, bytes: &[u8]) -> StoreResult<()> {

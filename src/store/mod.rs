@@ -82,6 +82,12 @@ pub type StoreResult<T> = Result<T, StoreError>;
 pub trait ObjectStore: Sync {
     /// Reads and verifies the encoded bytes of `id`.
     fn read_bytes(&self, id: &ObjectId) -> StoreResult<Vec<u8>>;
+    /// Reads and verifies the encoded bytes of `id`, an object expected to be a [`Chunk`]:
+    /// the same bytes (and errors) as [`ObjectStore::read_bytes`], which a store may get more
+    /// cheaply knowing how large a chunk can be.
+    fn read_chunk_bytes(&self, id: &ObjectId) -> StoreResult<Vec<u8>> {
+        self.read_bytes(id)
+    }
     /// Stores encoded bytes under their id (computed by the caller with [`codec::id_of`]).
     fn write_bytes(&self, id: &ObjectId, bytes: &[u8]) -> StoreResult<()>;
     /// Returns whether `id` is stored (without verifying it).

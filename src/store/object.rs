@@ -463,10 +463,10 @@ pub fn read_elements<T: Send + Copy + Default>(
     read_into(store, ids, kind, count, owner, decode)
 }
 
-/// How many chunks are read at once: enough to keep every thread busy, few enough that their
-/// bytes (at most 768 KiB of elements each) stay a small part of the array they fill.
+/// How many chunks are read at once: one per thread, so that their bytes (at most 768 KiB of
+/// elements each) stay a small part of the array they fill.
 fn window() -> usize {
-    (2 * rayon::current_num_threads()).clamp(4, 32)
+    rayon::current_num_threads().clamp(2, 16)
 }
 
 /// A chunk's elements: borrowed from its encoding, or (for an encoding that does not borrow)
@@ -542,7 +542,7 @@ fn read_into<T: Send + Copy + Default>(
     }
     for window in ids.chunks(window()) {
         let encoded: Vec<Vec<u8>> =
-            window.par_iter().map(|c| store.read_bytes(&c.0)).collect::<StoreResult<_>>()?;
+            window.par_iter().map(|c| store.read_chunk_bytes(&c.0)).collect::<StoreResult<_>>()?;
         let parts = encoded
             .iter()
             .zip(window)

@@ -153,6 +153,13 @@ impl ObjectStore for RepoStore {
         self.disk.is_shallow_boundary(id) && !self.contains(id)
     }
 
+    fn read_chunk_bytes(&self, id: &ObjectId) -> StoreResult<Vec<u8>> {
+        if self.stage.lock().objects.contains_key(id) {
+            return self.read_bytes(id);
+        }
+        self.disk.read_chunk_bytes(id)
+    }
+
     fn read_bytes(&self, id: &ObjectId) -> StoreResult<Vec<u8>> {
         let staged = self.stage.lock().objects.get(id).cloned();
         match staged {

@@ -140,6 +140,28 @@ fn init_of_an_ascii_ply_stays_within_three_times_the_mesh() {
     });
 }
 
+/// What a command may use beyond 3× the mesh: the binary's own (`relic --version`), 8 MiB for
+/// thread stacks and per-thread buffers (the 1 MiB output buffer among them), and per thread
+/// the chunk it decompresses (at most 768 KiB of elements, compressed and decompressed).
+fn allowance(env: &TestEnv) -> u64 {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()) as u64;
+    peak_rss(env, env.path(), &["--version"]) + 8 * 1024 * 1024 + threads * 2 * 1024 * 1024
+}
+
+/// Runs `relic ARGS` in `dir` and checks its peak stays within 3× `mesh_bytes` + `allowance`.
+fn within_three_times(env: &TestEnv, dir: &Path, args: &[&str], mesh_bytes: u64, allowance: u64) {
+    let mib = |b: u64| b as f64 / 1048576.0;
+    let peak = peak_rss(env, dir, args);
+    assert!(
+        peak <= 3 * mesh_bytes + allowance,
+        "relic {} peaked at {:.1} MiB: above 3 × the {:.1} MiB mesh + {:.1} MiB for the binary",
+        args.join(" "),
+        mib(peak),
+        mib(mesh_bytes),
+        mib(allowance)
+    );
+}
+
 /// A posed history of the torus: two segments along x, automatic weights blended across the
 /// joint, and one pose step bending the second segment (every vertex moves or is weighted).
 fn posed_torus(env: &TestEnv) -> (std::path::PathBuf, u64) {
@@ -172,11 +194,7 @@ fn export_and_verify_of_a_posed_step_stay_within_three_times_the_mesh() {
     }
     let env = TestEnv::new();
     let (dir, mesh_bytes) = posed_torus(&env);
-    let base = peak_rss(&env, env.path(), &["--version"]);
-    // The binary, thread stacks and per-thread buffers, and the few chunks being decompressed
-    // at once (each at most 768 KiB of elements, compressed and decompressed).
-    let allowance = base + 8 * 1024 * 1024;
-    let mib = |b: u64| b as f64 / 1048576.0;
+    let allowance = allowance(&env);
     for args in [
         &["export", "HEAD", "-o", "posed.stl", "-q"][..],
         &["export", "HEAD", "-o", "posed.ply", "-q"],
@@ -185,19 +203,52 @@ fn export_and_verify_of_a_posed_step_stay_within_three_times_the_mesh() {
         &["verify", "--all", "-q"],
         &["checkout", "HEAD~1", "-q"],
     ] {
-        let peak = peak_rss(&env, &dir, args);
-        assert!(
-            peak <= 3 * mesh_bytes + allowance,
-            "relic {} peaked at {:.1} MiB: above 3 × the {:.1} MiB mesh + {:.1} MiB for the binary",
-            args.join(" "),
-            mib(peak),
-            mib(mesh_bytes),
-            mib(allowance)
-        );
+        within_three_times(&env, &dir, args, mesh_bytes, allowance);
     }
     // What was measured is what it claims: the posed export differs from the base export.
     let posed = std::fs::read(dir.join("posed.stl")).expect("posed");
     let unposed = std::fs::read(dir.join("base.stl")).expect("base");
     assert_eq!(posed.len(), unposed.len());
     assert_ne!(posed, unposed, "the pose step moves vertices");
+}
+
+/// `(vertices, triangles)` of the result of `rev`, from `relic export --json`.
+fn result_size(env: &TestEnv, dir: &Path, rev: &str) -> (u64, u64) {
+    let out = env.run_in(dir, &["export", rev, "-o", "probe.ply", "--json", "-q"]);
+    let v: serde_json::Value = serde_json::from_str(out.ok()).expect("export JSON");
+    (v["vertices"].as_u64().expect("vertices"), v["triangles"].as_u64().expect("triangles"))
+}
+
+/// The demo's history at ~250,000 vertices — pose steps, then fill-holes, a sculpt recorded as
+/// a remesh and a smoothing — exported (the result, the last pose step, the delineation),
+/// verified and checked out within 3× the largest result mesh.
+#[test]
+fn export_verify_and_checkout_of_the_demo_history_stay_within_three_times_the_result() {
+    if !have_time() {
+        return;
+    }
+    let env = TestEnv::new();
+    env.run(&["demo", "rib", "--vertices", "250000", "-q"]).ok();
+    let dir = env.path().join("rib");
+    let log = env.run_in(&dir, &["log", "--oneline"]).ok().to_string();
+    let commits: Vec<&str> = log.lines().filter_map(|l| l.split_whitespace().next()).collect();
+    let (delineation, last_pose) = (commits[commits.len() - 1], commits[3]);
+    assert!(log.lines().nth(3).is_some_and(|l| l.contains("scale")), "the last pose step: {log}");
+    let largest = [result_size(&env, &dir, "HEAD"), result_size(&env, &dir, delineation)]
+        .into_iter()
+        .map(|(v, t)| 12 * (v + t))
+        .max()
+        .expect("sizes");
+    let allowance = allowance(&env);
+    for args in [
+        &["export", "HEAD", "-o", "restored.stl", "-q"][..],
+        &["export", "HEAD", "-o", "restored.ply", "-q"],
+        &["export", last_pose, "-o", "posed.stl", "-q"],
+        &["export", delineation, "-o", "delineated.stl", "-q"],
+        &["verify", "--all", "-q"],
+        &["checkout", last_pose, "-q"],
+        &["checkout", "main", "-q"],
+    ] {
+        within_three_times(&env, &dir, args, largest, allowance);
+    }
 }
