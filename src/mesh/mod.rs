@@ -80,9 +80,13 @@ impl Mesh {
             return Err(MeshError::NoTriangles);
         }
         let n = positions.len();
-        // The first triangle (and its first corner) out of range, found in parallel.
+        // The first triangle (and its first corner) out of range, found in parallel, a block of
+        // triangles per task.
         use rayon::prelude::*;
-        let bad = triangles.par_iter().position_first(|tri| tri.iter().any(|&i| i as usize >= n));
+        const BLOCK: usize = 1 << 14;
+        let bad = triangles.par_chunks(BLOCK).enumerate().find_map_first(|(b, block)| {
+            block.iter().position(|tri| tri.iter().any(|&i| i as usize >= n)).map(|k| b * BLOCK + k)
+        });
         if let Some(t) = bad {
             let index = triangles[t].into_iter().find(|&i| i as usize >= n).unwrap_or_default();
             return Err(MeshError::IndexOutOfRange { triangle: t, index: u64::from(index), vertex_count: n });
