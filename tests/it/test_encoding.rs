@@ -750,3 +750,265 @@ fn objects_written_by_relic_0_1_0_still_decode() {
     assert!(entry.parent.is_some() && entry.undoes.is_none() && !entry.transient);
     assert_eq!(entry.updates.len(), 1, "{:?}", entry.updates);
 }
+
+// ---------------------------------------------------------------------------------------------
+// The JSON views of every kind of step validate against the published schemas, and print the
+// same bytes as relic 0.1.0 did (a git mirror's relic.json is hashed into its git commit ids).
+
+/// Checks `v` against `schema` (the JSON Schema subset schemars writes; any other keyword is
+/// refused, so a schema this cannot check fails instead of passing unchecked).
+fn validate(v: &Value, schema: &Value, root: &Value, at: &str) -> Result<(), String> {
+    let Some(s) = schema.as_object() else {
+        return if schema == &Value::Bool(true) { Ok(()) } else { Err(format!("{at}: schema {schema}")) };
+    };
+    for (key, rule) in s {
+        match key.as_str() {
+            "$schema" | "$defs" | "title" | "description" | "default" | "format" => {}
+            "$ref" => {
+                let name = rule
+                    .as_str()
+                    .and_then(|r| r.strip_prefix("#/$defs/"))
+                    .ok_or(format!("{at}: $ref {rule}"))?;
+                validate(v, &root["$defs"][name], root, at)?;
+            }
+            "type" => {
+                let types: Vec<&str> = match rule {
+                    Value::String(t) => vec![t.as_str()],
+                    Value::Array(ts) => ts.iter().filter_map(Value::as_str).collect(),
+                    _ => return Err(format!("{at}: type {rule}")),
+                };
+                let ok = types.iter().any(|t| match *t {
+                    "object" => v.is_object(),
+                    "array" => v.is_array(),
+                    "string" => v.is_string(),
+                    "boolean" => v.is_boolean(),
+                    "null" => v.is_null(),
+                    "number" => v.is_number(),
+                    "integer" => v.is_i64() || v.is_u64(),
+                    _ => false,
+                });
+                if !ok {
+                    return Err(format!("{at}: {v} is not of type {rule}"));
+                }
+                if s.get("format").and_then(Value::as_str).is_some_and(|f| f.starts_with("uint"))
+                    && !v.is_u64()
+                {
+                    return Err(format!("{at}: {v} is not an unsigned integer"));
+                }
+            }
+            "properties" => {
+                if let Some(o) = v.as_object() {
+                    for (name, sub) in rule.as_object().ok_or(format!("{at}: properties"))? {
+                        if let Some(x) = o.get(name) {
+                            validate(x, sub, root, &format!("{at}.{name}"))?;
+                        }
+                    }
+                }
+            }
+            "required" => {
+                if let Some(o) = v.as_object() {
+                    for name in rule.as_array().ok_or(format!("{at}: required"))? {
+                        let name = name.as_str().ok_or(format!("{at}: required"))?;
+                        if !o.contains_key(name) {
+                            return Err(format!("{at}: {name} is missing"));
+                        }
+                    }
+                }
+            }
+            "additionalProperties" => {
+                if let Some(o) = v.as_object() {
+                    let known = s.get("properties").and_then(Value::as_object);
+                    for (name, x) in o {
+                        if !known.is_some_and(|k| k.contains_key(name)) {
+                            validate(x, rule, root, &format!("{at}.{name}"))
+                                .map_err(|e| format!("{at}: {name} is not allowed ({e})"))?;
+                        }
+                    }
+                }
+            }
+            "items" => {
+                if let Some(a) = v.as_array() {
+                    for (i, x) in a.iter().enumerate() {
+                        validate(x, rule, root, &format!("{at}[{i}]"))?;
+                    }
+                }
+            }
+            "minItems" | "maxItems" => {
+                if let (Some(a), Some(n)) = (v.as_array(), rule.as_u64()) {
+                    let n = n as usize;
+                    if (key == "minItems" && a.len() < n) || (key == "maxItems" && a.len() > n) {
+                        return Err(format!("{at}: {} items, {key} {n}", a.len()));
+                    }
+                }
+            }
+            "minimum" => {
+                if let (Some(x), Some(m)) = (v.as_f64(), rule.as_f64()) {
+                    if x < m {
+                        return Err(format!("{at}: {x} < {m}"));
+                    }
+                }
+            }
+            "const" => {
+                if v != rule {
+                    return Err(format!("{at}: {v} is not {rule}"));
+                }
+            }
+            "enum" => {
+                if !rule.as_array().is_some_and(|a| a.contains(v)) {
+                    return Err(format!("{at}: {v} is not one of {rule}"));
+                }
+            }
+            "pattern" => {
+                if rule != "^[0-9a-f]{64}$" {
+                    return Err(format!("{at}: pattern {rule} is not one this check knows"));
+                }
+                if let Some(t) = v.as_str() {
+                    if t.len() != 64 || !t.bytes().all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b)) {
+                        return Err(format!("{at}: {t:?} is not 64 hex digits"));
+                    }
+                }
+            }
+            "oneOf" | "anyOf" => {
+                let subs = rule.as_array().ok_or(format!("{at}: {key}"))?;
+                let errors: Vec<String> =
+                    subs.iter().filter_map(|sub| validate(v, sub, root, at).err()).collect();
+                let matched = subs.len() - errors.len();
+                if matched == 0 || (key == "oneOf" && matched > 1) {
+                    return Err(format!("{at}: {matched} of the {key} alternatives match: {errors:?}"));
+                }
+            }
+            other => return Err(format!("{at}: the keyword {other:?} is not one this check knows")),
+        }
+    }
+    Ok(())
+}
+
+fn schema(name: &str) -> Value {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("schema").join(name);
+    json(&std::fs::read_to_string(&path).expect("schema file"))
+}
+
+#[track_caller]
+fn valid(v: &Value, name: &str) {
+    let s = schema(name);
+    if let Err(e) = validate(v, &s, &s, "$") {
+        panic!("not a valid {name} value: {e}\n{v:#}");
+    }
+}
+
+/// `relic log --json` and relic.json of every literal step, as relic 0.1.0 printed them.
+const GOLDEN_STEP_JSON: &str = "49aeefeee4fe0522b20c3dec352d579bcb2d291c792c686356db59adc1fbafcc";
+
+#[test]
+fn the_json_of_every_kind_of_step_validates_against_its_schema() {
+    let mut printed = Vec::new();
+    let mut kinds = std::collections::BTreeSet::new();
+    for (k, op) in every_operation().into_iter().enumerate() {
+        let kind = op.kind();
+        let c = commit_of(op, if k == 0 { vec![] } else { vec![CommitId(id(1))] });
+        let cid = CommitId(id(100 + k as u8));
+        let text = serde_json::to_string(&relic::json::LogEntry::new(cid, &c)).expect("json");
+        let entry = json(&text);
+        assert_eq!(entry["op"]["kind"], kind);
+        kinds.insert(entry["op"]["kind"].as_str().expect("kind").to_string());
+        valid(&entry, "commit.schema.json");
+        valid(&Value::Array(vec![entry.clone()]), "log.schema.json");
+        let rj = relic::remote::git::relic_json(cid, &c).expect("relic.json");
+        let rj_value: Value = serde_json::from_slice(&rj).expect("relic.json is JSON");
+        valid(&rj_value, "relic-commit.schema.json");
+        assert_eq!(rj_value["op"], entry["op"], "relic.json and log --json print the same step");
+        printed.extend(text.into_bytes());
+        printed.extend(rj);
+    }
+    assert_eq!(kinds.len(), 16, "{kinds:?}");
+    let hash = blake3::hash(&printed).to_hex().to_string();
+    if std::env::var_os("RELIC_BLESS").is_some() {
+        println!("const GOLDEN_STEP_JSON: &str = {hash:?};");
+    } else {
+        assert_eq!(hash, GOLDEN_STEP_JSON, "the JSON of a step changed: update schema/ and docs/cli.md");
+    }
+    // The check refuses what the schema does not allow.
+    let c = commit_of(every_operation().remove(6), vec![]);
+    let good = serde_json::to_value(relic::json::LogEntry::new(CommitId(id(1)), &c)).expect("json");
+    let s = schema("commit.schema.json");
+    assert!(validate(&good, &s, &s, "$").is_ok());
+    let mut bad = good.clone();
+    bad["op"]["kind"] = "bogus".into();
+    assert!(validate(&bad, &s, &s, "$").is_err(), "an unknown kind");
+    let mut bad = good.clone();
+    bad["op"]["changes"][0].as_object_mut().expect("change").remove("channel");
+    assert!(validate(&bad, &s, &s, "$").is_err(), "a missing channel");
+    let mut bad = good.clone();
+    bad["op"]["changes"][0]["channel"]["rotation_mode"] = "XYZW".into();
+    assert!(validate(&bad, &s, &s, "$").is_err(), "an unknown rotation mode");
+    let mut bad = good;
+    bad["parents"] = serde_json::json!(["abc"]);
+    assert!(validate(&bad, &s, &s, "$").is_err(), "a short id");
+}
+
+#[test]
+fn rig_show_json_of_every_rotation_mode_and_scale_inheritance_validates() {
+    use relic::rig::{InheritScale, RotationMode};
+    let modes = [
+        RotationMode::Quaternion,
+        RotationMode::Xyz,
+        RotationMode::Xzy,
+        RotationMode::Yxz,
+        RotationMode::Yzx,
+        RotationMode::Zxy,
+        RotationMode::Zyx,
+        RotationMode::AxisAngle,
+    ];
+    let inherits = [
+        InheritScale::Full,
+        InheritScale::FixShear,
+        InheritScale::Aligned,
+        InheritScale::Average,
+        InheritScale::None,
+        InheritScale::NoneLegacy,
+    ];
+    let segments: Vec<relic::json::RigSegmentOutput> = modes
+        .iter()
+        .enumerate()
+        .map(|(k, &mode)| {
+            let mut c = channel(&format!("seg{k}"));
+            c.rotation_mode = mode;
+            let inherit = inherits[k % inherits.len()];
+            let out = relic::json::RigSegmentOutput {
+                name: c.segment.clone(),
+                head: [0.0, 0.0, k as f32],
+                tail: [0.0, 1.0, k as f32],
+                roll_deg: 10.0,
+                roll: 0.17453292,
+                parent: (k > 0).then(|| format!("seg{}", k - 1)),
+                connect: k % 2 == 1,
+                inherit_rotation: true,
+                inherit_scale: inherit.into(),
+                local_location: true,
+                deform: true,
+                channel: (&c).into(),
+            };
+            // The view prints what the stored value holds, in the stored names.
+            let stored = serde_json::to_value(&c).expect("json");
+            assert_eq!(serde_json::to_value(&out.channel).expect("json"), stored);
+            assert_eq!(
+                serde_json::to_value(out.inherit_scale).expect("json"),
+                serde_json::to_value(inherit).expect("json")
+            );
+            out
+        })
+        .collect();
+    let out = relic::json::RigShowOutput {
+        commit: CommitId(id(1)),
+        segments,
+        armature_matrix: [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ],
+        mesh_matrix: [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]],
+        source: Some("rig.json".into()),
+    };
+    valid(&serde_json::to_value(&out).expect("json"), "rig-show.schema.json");
+}
