@@ -370,3 +370,51 @@ fn reconstruction_steps_merge_when_they_touch_different_vertices() {
     env.run(&["resolve", "recon", "--theirs"]).ok();
     env.run(&["verify", "--all"]).ok();
 }
+
+/// A corrupt object met by a history command is a damaged repository (exit 1, the object
+/// named), never bad input (exit 2): a commit in the middle of the history, then the base mesh.
+#[test]
+fn a_corrupt_store_under_bisect_blame_and_diff_is_exit_1() {
+    // Object files may be read-only: replace them.
+    let overwrite = |p: &std::path::Path, bytes: &[u8]| {
+        std::fs::remove_file(p).expect("remove the object file");
+        std::fs::write(p, bytes).expect("write the object file");
+    };
+    let env = TestEnv::new();
+    rigged(&env);
+    for (k, seg) in ["seg2", "seg4", "seg6", "seg3"].iter().enumerate() {
+        env.run(&["pose", seg, "--translate", &format!("0,{},0", k + 1), "-m", &format!("step {k}")]).ok();
+    }
+    let repo = relic::repo::Repo::discover(env.path()).expect("repo");
+    let middle = repo.resolve("HEAD~2").expect("HEAD~2");
+    let base = relic::store::read_state(repo.store(), &repo.commit(&middle).expect("commit").state)
+        .expect("state")
+        .base;
+    let (commit_path, mesh_path) = (repo.store().path_of(&middle.0), repo.store().path_of(&base.0));
+    drop(repo);
+    let original = std::fs::read(&commit_path).expect("commit file");
+    overwrite(&commit_path, b"not a relic object");
+    let corrupt = format!("object {middle} is corrupt");
+    for args in [
+        &["bisect", "start", "HEAD", "HEAD~4"][..],
+        &["blame", "-o", "b.ply"],
+        &["diff", "HEAD~4", "HEAD"],
+        &["log"],
+        &["rev-parse", "HEAD~3"],
+    ] {
+        let out = env.run(args);
+        assert_eq!(out.code, 1, "{args:?}: {}", out.stderr);
+        assert!(out.stderr.contains(&corrupt), "{args:?}: {}", out.stderr);
+    }
+    overwrite(&commit_path, &original);
+    env.run(&["bisect", "start", "HEAD", "HEAD~4"]).ok();
+    overwrite(&mesh_path, b"not a relic object");
+    let corrupt = format!("object {base} is corrupt");
+    for args in [&["bisect", "run", "--", "true"][..], &["blame", "-o", "b.ply"], &["diff", "main~4", "main"]]
+    {
+        let out = env.run(args);
+        assert_eq!(out.code, 1, "{args:?}: {}", out.stderr);
+        assert!(out.stderr.contains(&corrupt), "{args:?}: {}", out.stderr);
+    }
+    env.run(&["bisect", "reset"]).ok();
+}
