@@ -146,6 +146,23 @@ impl Node {
         d2 * (1.0 - 1e-5)
     }
 
+    /// [`Node::distance2`] in `f32`, for a query point `p` and a surface whose coordinates are
+    /// below [`F32_LIMIT`] in magnitude (so nothing overflows). The projection's rounding is at
+    /// most 2e-7 of `|p|₁ ≤ |x|₁ + √3·|p − x|` for any point `x` of the node: the widening of the
+    /// bounds (1e-6 of the nodes' `|x|₁`) covers the first term, the final shrink the second and
+    /// the rounding of the squares and sums.
+    #[inline]
+    fn distance2_f32(&self, p: Position) -> f64 {
+        let mut d2 = 0f32;
+        for k in 0..3 {
+            let a = self.axes[k];
+            let s = a[0] * p[0] + a[1] * p[1] + a[2] * p[2];
+            let g = (self.lo[k] - s).max(s - self.hi[k]).max(0.0);
+            d2 += g * g;
+        }
+        f64::from(d2) * (1.0 - 1e-5)
+    }
+
     /// The corners of the box (world coordinates).
     fn corners(&self) -> [P3; 8] {
         let ax = self.axes.map(|a| a.map(f64::from));
@@ -161,12 +178,13 @@ impl Node {
 /// error of rebuilding a box's corners from its not quite orthonormal f32 axes (2e-7 of it).
 fn fit(axes: [[f32; 3]; 3], points: &[P3]) -> ([f32; 3], [f32; 3], f64) {
     let ad = axes.map(|a| a.map(f64::from));
+    let aligned = axes == IDENTITY;
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     let mut size = 0f64;
     for p in points {
         size = size.max(p[0].abs() + p[1].abs() + p[2].abs());
         for k in 0..3 {
-            let s = dot(ad[k], *p);
+            let s = if aligned { p[k] } else { dot(ad[k], *p) };
             lo[k] = lo[k].min(s);
             hi[k] = hi[k].max(s);
         }
@@ -189,6 +207,9 @@ fn best_box(axes: [[f32; 3]; 3], points: &[P3]) -> Node {
     }
 }
 
+/// Coordinates below this in magnitude can be tested against boxes in `f32`.
+const F32_LIMIT: f32 = 1e17;
+
 /// Nodes of a subtree over `m` triangles.
 fn node_count(m: usize) -> usize {
     2 * m.div_ceil(LEAF) - 1
@@ -207,12 +228,12 @@ fn spread(x: u64) -> u64 {
 
 /// The indices of `points` in Morton (Z-curve) order of their positions in their bounding
 /// box, ties by index: points next to each other in it are near each other in space.
-fn morton_order(points: &[P3]) -> Vec<u32> {
+fn morton_order(points: &[Position]) -> Vec<u32> {
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     for p in points {
         for k in 0..3 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
+            lo[k] = lo[k].min(f64::from(p[k]));
+            hi[k] = hi[k].max(f64::from(p[k]));
         }
     }
     let scale = [0, 1, 2].map(|k| if hi[k] > lo[k] { 2_097_151.0 / (hi[k] - lo[k]) } else { 0.0 });
@@ -220,7 +241,8 @@ fn morton_order(points: &[P3]) -> Vec<u32> {
         .par_iter()
         .enumerate()
         .map(|(i, p)| {
-            let c = [0, 1, 2].map(|k| spread(((p[k] - lo[k]) * scale[k]).clamp(0.0, 2_097_151.0) as u64));
+            let c = [0, 1, 2]
+                .map(|k| spread(((f64::from(p[k]) - lo[k]) * scale[k]).clamp(0.0, 2_097_151.0) as u64));
             (c[0] | c[1] << 1 | c[2] << 2, i as u32)
         })
         .collect();
@@ -278,6 +300,8 @@ pub struct Surface<'m> {
     order: Vec<u32>,
     /// Per vertex, a triangle it is a corner of (`u32::MAX` for none).
     incident: Vec<u32>,
+    /// Whether every coordinate is below [`F32_LIMIT`] in magnitude.
+    f32_boxes: bool,
 }
 
 struct Build<'a> {
@@ -381,7 +405,8 @@ impl<'m> Surface<'m> {
                 incident[v as usize] = t as u32;
             }
         }
-        Surface { positions, triangles, nodes, order, incident }
+        let f32_boxes = positions.par_iter().all(|p| p.iter().all(|x| x.abs() < F32_LIMIT));
+        Surface { positions, triangles, nodes, order, incident, f32_boxes }
     }
 
     #[inline]
@@ -393,13 +418,16 @@ impl<'m> Surface<'m> {
     /// The squared distance from `q` to the nearest triangle and that triangle, starting from
     /// the triangle `seed`. Descends nearest child first and skips every node whose box is not
     /// nearer than the best triangle so far: the answer is the minimum over all triangles.
-    fn nearest(&self, q: P3, seed: Option<u32>) -> (f64, u32) {
+    fn nearest(&self, p: Position, seed: Option<u32>) -> (f64, u32) {
         let Some(root) = self.nodes.first() else { return (f64::INFINITY, u32::MAX) };
+        let q = p.map(f64::from);
+        let fast = self.f32_boxes && p.iter().all(|x| x.abs() < F32_LIMIT);
+        let bound = |n: &Node| if fast { n.distance2_f32(p) } else { n.distance2(q) };
         let (mut best, mut best_t) = match seed {
             Some(t) => (self.triangle_distance2(q, t), t),
             None => (f64::INFINITY, u32::MAX),
         };
-        if root.distance2(q) >= best {
+        if bound(root) >= best {
             return (best, best_t);
         }
         let mut stack = [(0u32, 0f64); 64];
@@ -417,7 +445,7 @@ impl<'m> Surface<'m> {
                 }
             } else {
                 let (l, r) = (node + 1, n.first as usize);
-                let (dl, dr) = (self.nodes[l].distance2(q), self.nodes[r].distance2(q));
+                let (dl, dr) = (bound(&self.nodes[l]), bound(&self.nodes[r]));
                 let ((near, dn), (far, df)) = if dl <= dr { ((l, dl), (r, dr)) } else { ((r, dr), (l, dl)) };
                 if dn < best {
                     if df < best {
@@ -444,7 +472,7 @@ impl<'m> Surface<'m> {
 
     /// The exact distance from `p` to the surface (mm); infinite for a surface without triangles.
     pub fn distance(&self, p: Position) -> f64 {
-        self.nearest(p.map(f64::from), None).0.sqrt()
+        self.nearest(p, None).0.sqrt()
     }
 
     /// Distances from every point, in order. The points are visited in Morton order, each
@@ -454,9 +482,7 @@ impl<'m> Surface<'m> {
     /// minimum over all triangles whatever the seed, so it does not depend on the order or the
     /// number of threads.
     pub fn distances(&self, points: &[Position]) -> Vec<f64> {
-        let pts: Vec<P3> = points.par_iter().map(|p| p.map(f64::from)).collect();
-        let order = morton_order(&pts);
-        drop(pts);
+        let order = morton_order(points);
         let mut sorted = vec![0.0; points.len()];
         sorted.par_chunks_mut(CHUNK).zip(order.par_chunks(CHUNK)).for_each(|(o, idx)| {
             let mut seed = None;
@@ -465,7 +491,7 @@ impl<'m> Surface<'m> {
                 let shared = self.positions.get(i as usize).is_some_and(|&v| v == p);
                 let t = if shared { self.incident[i as usize] } else { u32::MAX };
                 let s = if t != u32::MAX { Some(t) } else { seed };
-                let (d2, t) = self.nearest(p.map(f64::from), s);
+                let (d2, t) = self.nearest(p, s);
                 seed = (t != u32::MAX).then_some(t);
                 *d = d2.sqrt();
             }
@@ -555,8 +581,10 @@ mod tests {
     fn equals_brute_force() {
         let a = sheet(40, 0.0, 0);
         let b = sheet(31, 0.37, 7);
-        let far: Vec<Position> =
+        let mut far: Vec<Position> =
             (0..200).map(|i| [i as f32 * 0.9 - 50.0, 100.0 - i as f32, (i % 7) as f32 * 9.0]).collect();
+        // Beyond the f32 box tests' range: the f64 ones.
+        far.extend([[2e17, 1.0, -3.0], [5.0, -1e30, 2e20]]);
         let s = Surface::new(&a);
         for pts in [b.positions(), &far[..]] {
             let d = s.distances(pts);

@@ -85,6 +85,16 @@ fn distances_equal_brute_force_on_moved_remeshed_and_unrelated_meshes() {
     let moved = patella.map_positions(|_, p| [p[0] + 0.7, p[1] - 0.2, p[2] + 0.4]).expect("moved");
     let (h, _) = check_pair(&patella, &moved, "moved");
     assert!(h > 0.1 && h < 0.9, "a copy moved by 0.83 mm: {h}");
+    // A local edit: the same vertices, two thirds of them bit for bit (at distance 0, found from
+    // the vertex of the same index), the rest pushed out by up to 0.5 mm.
+    let third = patella.vertex_count() / 3;
+    let edited = patella
+        .map_positions(
+            |i, p| if i < third { [p[0] + 0.5 * (i as f32 * 0.01).sin(), p[1], p[2] + 0.2] } else { p },
+        )
+        .expect("edited");
+    let (h, mean) = check_pair(&patella, &edited, "edited");
+    assert!(h > 0.1 && mean > 0.0 && mean < h / 2.0, "edited: {h} {mean}");
     let (h, mean) = check_pair(&patella, &remeshed(&patella, 0.4), "remeshed");
     assert!(h > 0.0 && mean > 0.0 && mean < h, "remeshed: {h} {mean}");
     let molar = centred_on(&load("pongo_molar_enamel_surface.ply"), &patella);
