@@ -157,7 +157,10 @@ impl Node {
         for k in 0..3 {
             let a = self.axes[k];
             let s = a[0] * p[0] + a[1] * p[1] + a[2] * p[2];
-            let g = (self.lo[k] - s).max(s - self.hi[k]).max(0.0);
+            // Comparisons, not `max`: nothing here is NaN, and they compile to fewer steps.
+            let (below, above) = (self.lo[k] - s, s - self.hi[k]);
+            let g = if below > above { below } else { above };
+            let g = if g > 0.0 { g } else { 0.0 };
             d2 += g * g;
         }
         f64::from(d2) * (1.0 - 1e-5)
