@@ -2,7 +2,6 @@
 
 use super::{Input, Location, ReadErrorKind, parse_f32};
 use crate::mesh::{Mesh, canonical_zero};
-use rustc_hash::FxHashMap;
 use std::io::{Read, Write};
 
 /// Reads an STL file, welding bit-identical positions in first-occurrence order.
@@ -56,33 +55,48 @@ fn read_binary(r: &mut Input<'_>, n: usize) -> Result<(Mesh, u64), ReadErrorKind
     let mut welder = Welder::with_capacity(n / 2 + 16);
     let mut triangles = Vec::with_capacity(n);
     let mut block = vec![0u8; 50 * BLOCK.min(n.max(1))];
+    // A block's corners, as canonical bit patterns with their hashes.
+    let mut corners: Vec<([u32; 3], u64)> = Vec::with_capacity(3 * BLOCK.min(n.max(1)));
     let mut t = 0;
     while t < n {
         let m = BLOCK.min(n - t);
         let buf = &mut block[..50 * m];
         r.read_exact(buf, &|| format!("triangle {t}"))?;
-        for rec in buf.chunks_exact(50) {
-            let mut tri = [0u32; 3];
-            for (k, slot) in tri.iter_mut().enumerate() {
-                let mut p = [0f32; 3];
-                for (c, v) in p.iter_mut().enumerate() {
+        corners.clear();
+        for (j, rec) in buf.chunks_exact(50).enumerate() {
+            for k in 0..3 {
+                let mut key = [0u32; 3];
+                for (c, slot) in key.iter_mut().enumerate() {
                     let o = 12 + 12 * k + 4 * c;
-                    *v = f32::from_le_bytes([rec[o], rec[o + 1], rec[o + 2], rec[o + 3]]);
+                    let v = f32::from_le_bytes([rec[o], rec[o + 1], rec[o + 2], rec[o + 3]]);
                     if !v.is_finite() {
                         return Err(ReadErrorKind::NonFinite {
-                            at: Location::Element { what: "triangle", index: t as u64 },
-                            value: f64::from(*v),
+                            at: Location::Element { what: "triangle", index: (t + j) as u64 },
+                            value: f64::from(v),
                         });
                     }
+                    *slot = canonical_zero(v).to_bits();
                 }
-                *slot = welder.index(p);
+                corners.push((key, key_hash(&key)));
             }
-            triangles.push(tri);
-            t += 1;
         }
+        // In file order (the numbering is first occurrence), with the map's slot of a corner
+        // a little ahead already on its way from memory.
+        for (c, &(key, h)) in corners.iter().enumerate() {
+            if let Some(&(ahead, ha)) = corners.get(c + LOOKAHEAD) {
+                welder.prefetch(&ahead, ha);
+            }
+            let i = welder.index_hashed(key, h);
+            if c % 3 == 0 {
+                triangles.push([i, 0, 0]);
+            } else if let Some(tri) = triangles.last_mut() {
+                tri[c % 3] = i;
+            }
+        }
+        t += m;
     }
-    let Welder { map, positions } = welder;
-    drop(map);
+    let Welder { slots, positions, recent, .. } = welder;
+    drop((slots, recent));
     let mesh = Mesh::new(positions, triangles)?;
     Ok((mesh, 3 * n as u64))
 }
@@ -149,28 +163,127 @@ fn parse_ascii(input: &mut Input<'_>) -> Result<(Mesh, u64), ReadErrorKind> {
     Ok((mesh, corners))
 }
 
+/// How many corners ahead the reader asks for a map slot.
+const LOOKAHEAD: usize = 16;
+
+/// log2 of the recent table's slots: 16,384 × 16 bytes = 256 KiB.
+const RECENT_BITS: u32 = 14;
+
+/// An empty slot's index (no mesh has that many vertices: indices are `u32` below the count).
+const EMPTY: u32 = u32::MAX;
+
+/// The 64-bit hash of a position's bit pattern (its top bits pick the slots).
+fn key_hash(key: &[u32; 3]) -> u64 {
+    (u64::from(key[0]).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ u64::from(key[1]).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
+        ^ u64::from(key[2]).wrapping_mul(0x1656_67B1_9E37_79F9))
+    .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+}
+
+/// Asks the processor to bring the cache line at `p` closer; it changes no result and never
+/// faults, whatever the address.
+#[inline(always)]
+fn prefetch<T>(p: &T) {
+    #[cfg(target_arch = "x86_64")]
+    #[allow(unsafe_code)]
+    // SAFETY: SSE is part of the x86_64 baseline, and a prefetch of a valid reference reads
+    // nothing the program sees.
+    unsafe {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        _mm_prefetch::<_MM_HINT_T0>(std::ptr::from_ref(p).cast());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
 /// Merges bit-identical positions (after `-0.0` → `+0.0`), numbering them in first-occurrence order.
+///
+/// Each vertex is a corner of about six triangles, and a mesh file lists neighbouring triangles
+/// near each other, so most lookups are of a position seen a few hundred corners before: a
+/// small direct-mapped table of the latest positions, which stays in the processor's cache,
+/// answers those. The others go to an open-addressing map (linear probing, at most 3/4 full),
+/// whose slots are scattered over memory far larger than the cache once meshes grow: the binary
+/// reader asks for a slot [`LOOKAHEAD`] corners before it needs it, so those fetches from
+/// memory overlap instead of each waiting for the last (without that, welding cost more per
+/// vertex the larger the mesh). The numbering is the same whichever path answers.
 struct Welder {
-    map: FxHashMap<[u32; 3], u32>,
+    /// `(key, index)`, or `index == EMPTY`.
+    slots: Vec<([u32; 3], u32)>,
+    /// log2 of `slots.len()`.
+    bits: u32,
     positions: Vec<[f32; 3]>,
+    /// `(key, index)` of a recently seen position per slot, or `index == EMPTY`.
+    recent: Vec<([u32; 3], u32)>,
 }
 
 impl Welder {
     fn with_capacity(n: usize) -> Self {
+        let bits = (n.saturating_mul(3) / 2).max(1024).next_power_of_two().trailing_zeros();
         Welder {
-            map: FxHashMap::with_capacity_and_hasher(n, Default::default()),
+            slots: vec![([0; 3], EMPTY); 1 << bits],
+            bits,
             positions: Vec::with_capacity(n),
+            recent: vec![([0; 3], EMPTY); 1 << RECENT_BITS],
+        }
+    }
+
+    fn home(&self, h: u64) -> usize {
+        (h >> (64 - self.bits)) as usize
+    }
+
+    /// Starts fetching the map slot of `key` unless the recent table knows it.
+    fn prefetch(&self, key: &[u32; 3], h: u64) {
+        let r = &self.recent[(h >> (64 - RECENT_BITS)) as usize];
+        if r.1 == EMPTY || r.0 != *key {
+            prefetch(&self.slots[self.home(h)]);
         }
     }
 
     fn index(&mut self, p: [f32; 3]) -> u32 {
-        let p = p.map(canonical_zero);
-        let key = p.map(f32::to_bits);
-        let next = self.positions.len() as u32;
-        *self.map.entry(key).or_insert_with(|| {
-            self.positions.push(p);
-            next
-        })
+        let key = p.map(|v| canonical_zero(v).to_bits());
+        self.index_hashed(key, key_hash(&key))
+    }
+
+    /// The index of the position with bit pattern `key` (hash `h`), numbered now if it is new.
+    fn index_hashed(&mut self, key: [u32; 3], h: u64) -> u32 {
+        let r = (h >> (64 - RECENT_BITS)) as usize;
+        if self.recent[r].1 != EMPTY && self.recent[r].0 == key {
+            return self.recent[r].1;
+        }
+        let mask = self.slots.len() - 1;
+        let mut s = self.home(h);
+        let i = loop {
+            let slot = &mut self.slots[s];
+            if slot.1 == EMPTY {
+                let next = self.positions.len() as u32;
+                *slot = (key, next);
+                self.positions.push(key.map(f32::from_bits));
+                if self.positions.len() > self.slots.len() / 4 * 3 {
+                    self.grow();
+                }
+                break next;
+            }
+            if slot.0 == key {
+                break slot.1;
+            }
+            s = (s + 1) & mask;
+        };
+        self.recent[r] = (key, i);
+        i
+    }
+
+    /// Doubles the map (a mesh with more distinct positions than its triangles suggested).
+    fn grow(&mut self) {
+        self.bits += 1;
+        let old = std::mem::replace(&mut self.slots, vec![([0; 3], EMPTY); 1 << self.bits]);
+        let mask = self.slots.len() - 1;
+        for (key, i) in old.into_iter().filter(|s| s.1 != EMPTY) {
+            let mut s = self.home(key_hash(&key));
+            while self.slots[s].1 != EMPTY {
+                s = (s + 1) & mask;
+            }
+            self.slots[s] = (key, i);
+        }
     }
 }
 
@@ -198,4 +311,75 @@ pub(super) fn write(out: &mut dyn Write, mesh: &Mesh) -> std::io::Result<()> {
         out.write_all(&rec)?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::BTreeMap;
+
+    /// A binary STL of `tris` (corner positions), normals zero.
+    fn binary(tris: &[[[f32; 3]; 3]]) -> Vec<u8> {
+        let mut b = vec![0u8; 80];
+        b.extend_from_slice(&(tris.len() as u32).to_le_bytes());
+        for t in tris {
+            b.extend_from_slice(&[0u8; 12]);
+            for p in t {
+                for c in p {
+                    b.extend_from_slice(&c.to_le_bytes());
+                }
+            }
+            b.extend_from_slice(&[0, 0]);
+        }
+        b
+    }
+
+    /// Welding by a plain ordered map, in first-occurrence order.
+    fn reference(tris: &[[[f32; 3]; 3]]) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+        let mut index: BTreeMap<[u32; 3], u32> = BTreeMap::new();
+        let mut positions = Vec::new();
+        let triangles = tris
+            .iter()
+            .map(|t| {
+                t.map(|p| {
+                    let p = p.map(canonical_zero);
+                    *index.entry(p.map(f32::to_bits)).or_insert_with(|| {
+                        positions.push(p);
+                        (positions.len() - 1) as u32
+                    })
+                })
+            })
+            .collect();
+        (positions, triangles)
+    }
+
+    /// Far more distinct positions than the triangle count suggests (the map grows), repeats
+    /// near and far apart (beyond the recent table), and `-0.0` welding with `+0.0`.
+    #[test]
+    fn welding_matches_a_plain_map_in_first_occurrence_order() {
+        let mut state = 7u64;
+        let mut next = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 33) as u32
+        };
+        let pool: Vec<[f32; 3]> = (0..40_000)
+            .map(|i| if i == 5 { [-0.0, 1.0, 0.0] } else { [(next() % 1000) as f32, i as f32, 0.5] })
+            .collect();
+        let mut tris = Vec::new();
+        for k in 0..30_000usize {
+            // Mostly new positions, some from anywhere before, one with +0.0 for pool[5]'s -0.0.
+            let pick = |n: u32, k: usize| if n % 3 == 0 { pool[(n as usize) % (k + 1)] } else { pool[k] };
+            let a = pick(next(), k);
+            let b = if k == 9 { [0.0, 1.0, 0.0] } else { pick(next(), (k * 7) % 40_000) };
+            let c = pool[(k + 13) % 40_000];
+            tris.push([a, b, c]);
+        }
+        let (mesh, kind, _) = crate::io::parse_mesh(&binary(&tris), crate::io::Format::Stl).expect("reads");
+        assert_eq!(kind, "binary");
+        let (positions, triangles) = reference(&tris);
+        assert!(positions.len() > 30_000 / 2 + 16, "the map had to grow: {}", positions.len());
+        assert_eq!(mesh.positions(), &positions[..]);
+        assert_eq!(mesh.triangles(), &triangles[..]);
+        assert_eq!(mesh.positions().iter().filter(|p| **p == [0.0, 1.0, 0.0]).count(), 1);
+    }
 }
