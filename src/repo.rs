@@ -631,6 +631,18 @@ impl Repo {
             RepoError::UnknownRevision { reason, .. } => unknown(reason),
             other => other,
         })?;
+        // A partial clone's history ends at commits it did not fetch: naming one is not corruption.
+        let shallow = if parsed.steps.is_empty() { Default::default() } else { self.shallow() };
+        let fetched = |id: CommitId| {
+            if shallow.contains(&id) {
+                Err(unknown(format!(
+                    "it reaches commit {}, which this partial clone did not fetch; `relic fetch --deepen N` brings older commits",
+                    id.0.short(12)
+                )))
+            } else {
+                Ok(id)
+            }
+        };
         for step in parsed.steps {
             let (n, first_only) = match step {
                 Step::Parent(n) => (n, false),
@@ -639,15 +651,15 @@ impl Repo {
             if first_only {
                 for k in 0..n {
                     let c = self.commit(&id)?;
-                    id = *c.parents.first().ok_or_else(|| {
+                    id = fetched(*c.parents.first().ok_or_else(|| {
                         unknown(format!("{} generations back reaches the delineation after {k}", n))
-                    })?;
+                    })?)?;
                 }
             } else if n > 0 {
                 let c = self.commit(&id)?;
-                id = *c.parents.get(n - 1).ok_or_else(|| {
+                id = fetched(*c.parents.get(n - 1).ok_or_else(|| {
                     unknown(format!("commit {} has {} parent(s), not {n}", id.0.short(12), c.parents.len()))
-                })?;
+                })?)?;
             }
         }
         Ok(id)

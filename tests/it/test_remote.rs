@@ -316,6 +316,9 @@ fn a_reviewers_partial_clone_of_a_tag_verifies_and_deepens() {
     env.run_in(&r, &["export", "v1", "-o", out.to_str().expect("p")]).ok();
     let hashed = env.run_in(&r, &["hash", out.to_str().expect("p"), "--json"]);
     assert_eq!(json(hashed.ok())["hash"], tip);
+    // A revision beyond what was fetched is named as such, not as a corrupt store.
+    env.run_in(&r, &["show", "v1~1"]).fails(2, "this partial clone did not fetch");
+    env.run_in(&r, &["diff", "v1~2", "v1"]).fails(2, "relic fetch --deepen");
 
     // More history later, two commits at a time, then all of it.
     let deeper = env.run_in(&r, &["fetch", "--deepen", "2"]);
