@@ -33,8 +33,15 @@ impl relic::progress::Progress for Bar {
             return;
         }
         let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
-        if let Ok(style) = ProgressStyle::with_template("{msg:>12} [{bar:30}] {percent:>3}% {elapsed}") {
-            bar.set_style(style.progress_chars("=> "));
+        // A phase of one unit has nothing to count: a spinner and its time, not a bar at 0 %.
+        let style = if total <= 1 {
+            ProgressStyle::with_template("{msg:>12} {spinner} {elapsed}")
+        } else {
+            ProgressStyle::with_template("{msg:>12} [{bar:30}] {percent:>3}% {elapsed}")
+                .map(|s| s.progress_chars("=> "))
+        };
+        if let Ok(style) = style {
+            bar.set_style(style);
         }
         bar.set_message(what.to_string());
         // Redrawn while a phase works, so its elapsed time moves.

@@ -228,12 +228,24 @@ pub fn vertex_diff(a: &Mesh, b: &Mesh, threshold_mm: f64) -> Option<VertexDiff> 
 /// average of the two one-sided means, each summed in vertex order. Also returns B's
 /// per-vertex distances to A, for a heatmap. One surface index exists at a time.
 pub fn surface_distances(a: &Mesh, b: &Mesh) -> (f64, f64, Vec<f64>) {
+    surface_distances_with(a, b, &crate::progress::NoProgress)
+}
+
+/// [`surface_distances`], reporting the points done (both directions) to `progress`.
+pub fn surface_distances_with(
+    a: &Mesh,
+    b: &Mesh,
+    progress: &dyn crate::progress::Progress,
+) -> (f64, f64, Vec<f64>) {
     use crate::mesh::distance::{Surface, sum_max};
+    progress.start("distances", (a.vertex_count() + b.vertex_count()) as u64);
+    let done = |n: usize| progress.advance(n as u64);
     let a_to_b = {
         let sb = Surface::new(b);
-        sum_max(&sb.distances(a.positions()))
+        sum_max(&sb.distances_with(a.positions(), &done))
     };
-    let b_to_a = Surface::new(a).distances(b.positions());
+    let b_to_a = Surface::new(a).distances_with(b.positions(), &done);
+    progress.finish();
     let ba = sum_max(&b_to_a);
     let mean = |(sum, _): (f64, f64), n: usize| sum / n.max(1) as f64;
     let h = ba.1.max(a_to_b.1);
@@ -284,10 +296,7 @@ pub fn compare(
     progress.advance(1);
     progress.finish();
     let vertices = if sa.base == sb.base { vertex_diff(&ma, &mb, threshold_mm) } else { None };
-    progress.start("distances", 1);
-    let (hausdorff_mm, mean_distance_mm, b_to_a) = surface_distances(&ma, &mb);
-    progress.advance(1);
-    progress.finish();
+    let (hausdorff_mm, mean_distance_mm, b_to_a) = surface_distances_with(&ma, &mb, progress);
     let diff = Diff {
         a,
         b,

@@ -485,6 +485,12 @@ impl<'m> Surface<'m> {
     /// minimum over all triangles whatever the seed, so it does not depend on the order or the
     /// number of threads.
     pub fn distances(&self, points: &[Position]) -> Vec<f64> {
+        self.distances_with(points, &|_| {})
+    }
+
+    /// [`Surface::distances`], calling `done(n)` as each block of `n` points is finished (from
+    /// any thread), for a progress bar.
+    pub fn distances_with(&self, points: &[Position], done: &(dyn Fn(usize) + Sync)) -> Vec<f64> {
         let order = morton_order(points);
         let mut sorted = vec![0.0; points.len()];
         sorted.par_chunks_mut(CHUNK).zip(order.par_chunks(CHUNK)).for_each(|(o, idx)| {
@@ -498,6 +504,7 @@ impl<'m> Surface<'m> {
                 seed = (t != u32::MAX).then_some(t);
                 *d = d2.sqrt();
             }
+            done(o.len());
         });
         let mut out = vec![0.0; points.len()];
         for (&i, d) in order.iter().zip(sorted) {
@@ -595,5 +602,21 @@ mod tests {
                 assert_eq!(*d, brute_force_distance(*p, &a), "at {p:?}");
             }
         }
+    }
+
+    #[test]
+    fn reports_every_point_done() {
+        let a = sheet(40, 0.0, 0);
+        let b = sheet(90, 0.37, 7);
+        let s = Surface::new(&a);
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        let calls = std::sync::atomic::AtomicUsize::new(0);
+        let d = s.distances_with(b.positions(), &|n| {
+            done.fetch_add(n, std::sync::atomic::Ordering::Relaxed);
+            calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        });
+        assert_eq!(d, s.distances(b.positions()));
+        assert_eq!(done.into_inner(), b.vertex_count());
+        assert_eq!(calls.into_inner(), b.vertex_count().div_ceil(CHUNK));
     }
 }
