@@ -51,3 +51,20 @@ pub fn dir_size(p: &std::path::Path) -> u64 {
             .sum()
     })
 }
+
+/// The rib's true shape with fragments 4 to 6 turned `deg` degrees about the fracture between
+/// fragments 3 and 4 (two teams' restorations that differ in one joint).
+pub fn turned_rib(r: &relic::demo::Rib, deg: f64) -> relic::mesh::Mesh {
+    let first = r.ground_truth.fragments[3].vertex_range[0] as usize;
+    let pivot = r.ground_truth.fragments[3].axis_points[0];
+    let (s, c) = (deg.to_radians().sin(), deg.to_radians().cos());
+    r.truth
+        .map_positions(|i, p| {
+            if i < first {
+                return p;
+            }
+            let (x, y) = (f64::from(p[0]) - pivot[0], f64::from(p[1]) - pivot[1]);
+            [(pivot[0] + c * x - s * y) as f32, (pivot[1] + s * x + c * y) as f32, p[2]]
+        })
+        .expect("turned")
+}

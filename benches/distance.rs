@@ -46,18 +46,7 @@ fn main() {
     let r = rib(RibParams { seed: 1, vertices }).expect("rib");
     let a = &r.truth;
     // The same vertices, fragments 4 to 6 turned 2° about the fracture between 3 and 4.
-    let first = r.ground_truth.fragments[3].vertex_range[0] as usize;
-    let pivot = r.ground_truth.fragments[3].axis_points[0];
-    let (s, c) = (2f64.to_radians().sin(), 2f64.to_radians().cos());
-    let turned = a
-        .map_positions(|i, p| {
-            if i < first {
-                return p;
-            }
-            let (x, y) = (f64::from(p[0]) - pivot[0], f64::from(p[1]) - pivot[1]);
-            [(pivot[0] + c * x - s * y) as f32, (pivot[1] + s * x + c * y) as f32, p[2]]
-        })
-        .expect("turned");
+    let turned = turned_rib(&r, 2.0);
     row("same vertices, turned 2°", a, &turned);
     drop(turned);
     let other_res = rib(RibParams { seed: 1, vertices: vertices * 9 / 10 }).expect("rib").truth;

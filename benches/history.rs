@@ -17,18 +17,7 @@ fn main() {
     // Two teams' restorations: the same but for fragments 4 to 6, turned 2° further about the
     // fracture between fragments 3 and 4 (the diff test's 10° against 12°).
     let a = &r.truth;
-    let first = r.ground_truth.fragments[3].vertex_range[0] as usize;
-    let pivot = r.ground_truth.fragments[3].axis_points[0];
-    let (s, c) = (2f64.to_radians().sin(), 2f64.to_radians().cos());
-    let turned = a
-        .map_positions(|i, p| {
-            if i < first {
-                return p;
-            }
-            let (x, y) = (f64::from(p[0]) - pivot[0], f64::from(p[1]) - pivot[1]);
-            [(pivot[0] + c * x - s * y) as f32, (pivot[1] + s * x + c * y) as f32, p[2]]
-        })
-        .expect("turned");
+    let turned = turned_rib(&r, 2.0);
     let b = &turned;
     println!("two results of {} vertices, {} triangles each", a.vertex_count(), a.triangle_count());
     let t = Instant::now();
