@@ -554,6 +554,8 @@ fn long_work_shows_progress_on_a_terminal_unless_quiet_or_json() {
     assert!(shown.contains("evaluating") && shown.contains("distances"), "{shown}");
     let shown = on_a_terminal(&env, &["export", "HEAD", "-o", "out.ply"]).expect("script");
     assert!(shown.contains("evaluating") && shown.contains("writing"), "{shown}");
+    let shown = on_a_terminal(&env, &["hash", "out.ply"]).expect("script");
+    assert!(shown.contains("reading") && shown.contains("hashing"), "{shown}");
     let shown = on_a_terminal(&env, &["report", "-o", "report"]).expect("script");
     assert!(shown.contains("building the report"), "{shown}");
     let shown = on_a_terminal(&env, &["animate", "-o", "rib.glb"]).expect("script");

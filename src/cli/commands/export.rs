@@ -131,9 +131,10 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
 
 /// Runs `relic hash`.
 pub fn hash(env: &Env, args: HashArgs) -> CliResult<ExitCode> {
-    let path = if args.file.is_absolute() { args.file.clone() } else { env.cwd.join(&args.file) };
-    let (mesh, _) = super::read_mesh_arg(&path)?;
-    let hash = relic::mesh::result_hash(&mesh);
+    let path = env.path(&args.file);
+    let bar = crate::cli::progress::Bar::new(env.quiet || env.json);
+    let (mesh, _) = bar.phase("reading", || super::read_mesh_arg(&path))?;
+    let hash = bar.phase("hashing", || relic::mesh::result_hash(&mesh));
     if env.json {
         env.print_json(&HashOutput {
             hash,
