@@ -383,6 +383,14 @@ pub enum Choice {
     Value(Vec<f32>),
 }
 
+/// The segment and part of a channel conflict's path `SEGMENT.PART`. Segment names may contain
+/// dots (`seg2.001`), so the part is the known name after the last dot.
+fn channel_path(path: &str) -> Option<(&str, Part)> {
+    let (seg, part) = path.rsplit_once('.')?;
+    let part = Part::ALL.into_iter().find(|x| x.name() == part)?;
+    (!seg.is_empty()).then_some((seg, part))
+}
+
 /// Resolves the conflicts under `path` (`seg4.rotation`, `seg4` for all its parts, `rig`, …).
 pub fn resolve(
     store: &dyn ObjectStore,
@@ -394,7 +402,7 @@ pub fn resolve(
         .conflicts
         .iter()
         .enumerate()
-        .filter(|(_, c)| c.path == path || c.path.strip_prefix(path).is_some_and(|r| r.starts_with('.')))
+        .filter(|(_, c)| c.path == path || channel_path(&c.path).is_some_and(|(seg, _)| seg == path))
         .map(|(i, _)| i)
         .collect();
     if hits.is_empty() {
@@ -412,8 +420,7 @@ pub fn resolve(
     };
     for &i in hits.iter().rev() {
         let c = p.conflicts.remove(i);
-        if let Some((seg, part)) = c.path.split_once('.') {
-            let part = Part::ALL.into_iter().find(|x| x.name() == part).ok_or("unknown part")?;
+        if let Some((seg, part)) = channel_path(&c.path) {
             let k = p.channels.iter().position(|ch| ch.segment == seg).ok_or("unknown segment")?;
             let side = match choice {
                 Choice::Ours => c.ours.clone(),
@@ -441,7 +448,10 @@ pub fn resolve(
                             )));
                         }
                     }
-                    p.channels[k].check().map_err(|e| HistoryError::Refused(e.to_string()))?;
+                    let ch = &p.channels[k];
+                    ch.check()
+                        .and_then(|()| ch.check_scale())
+                        .map_err(|e| HistoryError::Refused(e.to_string()))?;
                 }
                 (None, _) => {}
             }

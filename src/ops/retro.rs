@@ -613,11 +613,22 @@ pub fn pose_change(
         channel: ch.clone(),
     };
     if let Some(s) = req.scale {
-        if s.iter().any(|x| !x.is_finite() || *x == 0.0) {
-            return Err(RigError::Invalid(format!("--scale {s:?} must be finite and non-zero")).into());
+        let shown = s.map(|x| x.to_string()).join(",");
+        if s.iter().any(|x| !x.is_finite()) {
+            return Err(
+                RigError::Invalid(format!("--scale {shown}: the scale factors must be finite")).into()
+            );
+        }
+        if s.iter().any(|x| *x <= 0.0 || (*x as f32) == 0.0) {
+            return Err(RigError::Invalid(format!(
+                "--scale {shown}: the scale factors must be positive (a negative scale mirrors the \
+                 segment and turns its mesh inside out; zero flattens it)"
+            ))
+            .into());
         }
         let s = s.map(|x| x as f32);
         ch.scale = [ch.scale[0] * s[0], ch.scale[1] * s[1], ch.scale[2] * s[2]];
+        ch.check_scale()?;
         change.scale = Some(s);
     }
     let mut compose = |axis_given: String, q: [f64; 4], degrees: f64, axis_channel: [f64; 3]| {

@@ -216,5 +216,6 @@ pub fn channel(segment: &str, c: &BlenderChannel) -> Result<Channel, RigError> {
         scale: c.scale,
     };
     ch.check()?;
+    ch.check_scale()?;
     Ok(ch)
 }

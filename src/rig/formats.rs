@@ -236,7 +236,8 @@ pub fn apply_channel(ch: &mut super::Channel, f: &ChannelFile) -> Result<(), Rig
     if let Some(m) = f.rotation_mode {
         ch.rotation_mode = m;
     }
-    ch.check()
+    ch.check()?;
+    ch.check_scale()
 }
 
 /// Writes a rig as a relic rig file (rolls in degrees).

@@ -69,15 +69,54 @@ pub fn inv_affine(m: &[[f64; 4]; 4]) -> [[f64; 4]; 4] {
     r
 }
 
-/// Angle (degrees) and unit axis of the rotation part of `m` (columns normalised first).
-pub fn rotation_of(m: &[[f64; 4]; 4]) -> (f64, [f64; 3]) {
+/// The orthogonal factor `R` of the polar decomposition `M = R·S` (`S` symmetric positive
+/// semi-definite) of the upper-left 3×3 of `m`, by Higham's iteration `R ← (R + R⁻ᵀ)/2`; a
+/// reflection (negative determinant) is turned into the nearest rotation by negating it. `None`
+/// for a singular matrix, whose rotation is not defined.
+pub fn polar_rotation(m: &[[f64; 4]; 4]) -> Option<[[f64; 3]; 3]> {
     let mut r = [[0f64; 3]; 3];
-    for c in 0..3 {
-        let l = (0..3).map(|k| m[k][c] * m[k][c]).sum::<f64>().sqrt();
-        for k in 0..3 {
-            r[k][c] = if l > 0.0 { m[k][c] / l } else { 0.0 };
+    for i in 0..3 {
+        r[i].copy_from_slice(&m[i][..3]);
+    }
+    let det3 = |a: &[[f64; 3]; 3]| {
+        a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+            + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
+    };
+    let scale = r.iter().flatten().fold(0f64, |a, x| a.max(x.abs()));
+    let det = det3(&r);
+    if !det.is_finite() || scale == 0.0 || det.abs() <= 1e-12 * scale * scale * scale {
+        return None;
+    }
+    if det < 0.0 {
+        r = r.map(|row| row.map(|x| -x));
+    }
+    for _ in 0..100 {
+        let d = det3(&r);
+        // R⁻ᵀ = cofactor(R) / det(R).
+        let mut next = [[0f64; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                let (i1, i2) = ((i + 1) % 3, (i + 2) % 3);
+                let (j1, j2) = ((j + 1) % 3, (j + 2) % 3);
+                let cof = r[i1][j1] * r[i2][j2] - r[i1][j2] * r[i2][j1];
+                next[i][j] = (r[i][j] + cof / d) / 2.0;
+            }
+        }
+        let change = (0..9).map(|k| (next[k / 3][k % 3] - r[k / 3][k % 3]).abs()).fold(0f64, f64::max);
+        r = next;
+        if change <= 1e-15 {
+            break;
         }
     }
+    Some(r)
+}
+
+/// Angle (degrees) and unit axis of the rotation part of `m`: the orthogonal factor of its polar
+/// decomposition, so a scale along any axis (also after a rotation) reports no rotation.
+pub fn rotation_of(m: &[[f64; 4]; 4]) -> (f64, [f64; 3]) {
+    let Some(r) = polar_rotation(m) else {
+        return (0.0, [0.0; 3]);
+    };
     let cos = ((r[0][0] + r[1][1] + r[2][2] - 1.0) / 2.0).clamp(-1.0, 1.0);
     let angle = libm::acos(cos);
     let v = [r[2][1] - r[1][2], r[0][2] - r[2][0], r[1][0] - r[0][1]];

@@ -109,6 +109,20 @@ impl Channel {
         Ok(())
     }
 
+    /// Checks no scale is zero: a zero scale flattens the segment's mesh and no later step can
+    /// undo it. Input (the command line, pose files, merge values) is checked with this;
+    /// evaluation of a recorded history is not.
+    pub fn check_scale(&self) -> Result<(), RigError> {
+        if self.scale.contains(&0.0) {
+            return Err(RigError::Invalid(format!(
+                "the pose of segment {:?} has a zero scale ({}); a zero scale flattens the segment and cannot be undone",
+                self.segment,
+                self.scale.map(|x| x.to_string()).join(",")
+            )));
+        }
+        Ok(())
+    }
+
     /// Returns whether the two channels give the same motion inputs (ignoring unused values).
     pub fn same_motion(&self, other: &Channel) -> bool {
         self.location == other.location

@@ -590,3 +590,59 @@ fn a_corrupt_store_under_revert_and_merge_is_exit_1() {
     let merge = env.run(&["merge", "other"]);
     assert_eq!(merge.code, 1, "merge: {}", merge.stderr);
 }
+
+/// A conflict on a segment whose name has dots (`rig subdivide` makes `seg2.001`) resolves by its
+/// full name, and the segment `seg2` does not take `seg2.001`'s conflicts with it.
+#[test]
+fn conflicts_on_segments_with_dots_in_their_names_resolve() {
+    let env = TestEnv::new();
+    rigged(&env);
+    env.run(&["rig", "subdivide", "seg2", "--parts", "2"]).ok();
+    env.run(&["branch", "b"]).ok();
+    env.run(&["pose", "seg2.001", "--rotate", "Z:4"]).ok();
+    env.run(&["switch", "b"]).ok();
+    env.run(&["pose", "seg2.001", "--rotate", "Z:7"]).ok();
+    env.run(&["switch", "main"]).ok();
+    env.run(&["merge", "b"]).fails(1, "conflict");
+    env.run(&["resolve", "seg2", "--theirs"]).fails(2, "no open conflict");
+    env.run(&["resolve", "seg2.001.rotation", "--theirs"]).ok();
+    let st = json(env.run(&["status", "--json"]).ok());
+    assert_eq!(st["conflicts"].as_array().map(Vec::len), Some(0), "{st:#}");
+}
+
+/// The rotation a step reports is the orthogonal factor of its motion: scaling a rotated segment
+/// along its own axis rotates nothing.
+#[test]
+fn a_scale_step_reports_no_rotation() {
+    let env = TestEnv::new();
+    init_cube(&env);
+    env.run(&["rig", "add", "a", "--head", "0,0,0", "--tail", "0,10,0"]).ok();
+    env.run(&["weights", "auto"]).ok();
+    env.run(&["pose", "a", "--rotate", "Z:30"]).ok();
+    let show = env.run(&["show"]).ok().to_string();
+    assert!(show.contains("rotation     30.000°"), "{show}");
+    env.run(&["pose", "a", "--scale", "0.5,1,1"]).ok();
+    let show = env.run(&["show"]).ok().to_string();
+    assert!(!show.contains("rotation     "), "{show}");
+    assert!(show.contains("scale        0.50000, 1.00000, 1.00000"), "{show}");
+}
+
+/// A negative or zero scale is refused on the command line and in a Blender pose file alike:
+/// exit 2, nothing recorded.
+#[test]
+fn negative_and_zero_scales_are_refused() {
+    let env = TestEnv::new();
+    rigged(&env);
+    let before = head(&env);
+    for s in ["-1", "0", "1,-1,1", "0,1,1"] {
+        env.run(&["pose", "seg1", "--scale", s]).fails(2, "must be positive");
+    }
+    let steps = crate::common::fixture("blender/rib/steps.json");
+    let mut doc = json(&std::fs::read_to_string(steps).expect("steps.json"));
+    let pose = doc["steps"][1]["pose"].as_object_mut().expect("a pose");
+    let seg = pose.keys().next().expect("a segment").clone();
+    pose[&seg]["scale"] = serde_json::json!([0.0, 1.0, 1.0]);
+    std::fs::write(env.path().join("flat.json"), doc.to_string()).expect("write");
+    env.run(&["pose", "import", "--format", "blender", "flat.json"]).fails(2, "zero scale");
+    assert_eq!(head(&env), before, "something was recorded");
+}

@@ -350,7 +350,7 @@ fn bad_rigs_poses_and_weights_are_refused() {
         (vec!["pose", "seg2", "--translate", "nan,0,0"], "is not a finite number"),
         (vec!["pose", "seg2", "--rotate", "Z:inf"], "is not an angle"),
         (vec!["pose", "seg2", "--rotate", "0,0,0:5"], "non-zero vector"),
-        (vec!["pose", "seg2", "--scale", "0"], "non-zero"),
+        (vec!["pose", "seg2", "--scale", "0"], "must be positive"),
         (vec!["pose", "seg2"], "needs --translate"),
         (vec!["rig", "import", "cycle.json"], "form a cycle"),
         (vec!["rig", "import", "zero.json"], "zero length"),
