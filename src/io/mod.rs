@@ -172,25 +172,27 @@ pub struct ImportInfo {
     pub file_blake3: String,
     /// Size of the file in bytes.
     pub file_bytes: u64,
+    /// What the reader skipped that the user may want to know about (one sentence each).
+    pub warnings: Vec<String>,
 }
 
 /// Reads a mesh from `bytes` in `format` (the same readers as [`read_mesh`], over memory).
 pub fn parse_mesh(bytes: &[u8], format: Format) -> Result<(Mesh, &'static str, Option<u64>), ReadErrorKind> {
     let mut r = bytes;
-    read_from(&mut Input::new(&mut r, bytes.len() as u64), format)
+    read_from(&mut Input::new(&mut r, bytes.len() as u64), format).map(|(m, e, c, _)| (m, e, c))
 }
 
-fn read_from(
-    input: &mut Input<'_>,
-    format: Format,
-) -> Result<(Mesh, &'static str, Option<u64>), ReadErrorKind> {
+/// The mesh, its encoding, STL's corner count, and warnings.
+type Read4 = (Mesh, &'static str, Option<u64>, Vec<String>);
+
+fn read_from(input: &mut Input<'_>, format: Format) -> Result<Read4, ReadErrorKind> {
     if input.remaining() == 0 {
         return Err(ReadErrorKind::Empty);
     }
     match format {
-        Format::Stl => stl::read(input),
-        Format::Ply => ply::read(input).map(|(m, e)| (m, e, None)),
-        Format::Obj => obj::read(input).map(|m| (m, "ascii", None)),
+        Format::Stl => stl::read(input).map(|(m, e, c)| (m, e, c, Vec::new())),
+        Format::Ply => ply::read(input).map(|(m, e)| (m, e, None, Vec::new())),
+        Format::Obj => obj::read(input).map(|(m, w)| (m, "ascii", None, w)),
     }
 }
 
@@ -206,7 +208,7 @@ pub fn read_mesh(path: &Path) -> Result<(Mesh, ImportInfo), ReadError> {
     let file = std::fs::File::open(path).map_err(|e| err(ReadErrorKind::Io(e)))?;
     let len = file.metadata().map_err(|e| err(ReadErrorKind::Io(e)))?.len();
     let mut hashing = Hashing { inner: file, hasher: blake3::Hasher::new(), bytes: 0 };
-    let (mesh, encoding, corners_welded) = {
+    let (mesh, encoding, corners_welded, warnings) = {
         let mut buf = std::io::BufReader::with_capacity(1 << 16, &mut hashing);
         let read = read_from(&mut Input::new(&mut buf, len), format).map_err(err)?;
         // Whatever the reader did not need (trailing bytes) is still part of the file's hash.
@@ -219,6 +221,7 @@ pub fn read_mesh(path: &Path) -> Result<(Mesh, ImportInfo), ReadError> {
         corners_welded,
         file_blake3: hashing.hasher.finalize().to_hex().to_string(),
         file_bytes: hashing.bytes,
+        warnings,
     };
     Ok((mesh, info))
 }
@@ -322,7 +325,11 @@ impl<'a> Input<'a> {
             });
         }
         match String::from_utf8(bytes) {
-            Ok(s) => {
+            Ok(mut s) => {
+                // A UTF-8 byte order mark before the first line is not part of it.
+                if self.line == 1 && s.starts_with('\u{feff}') {
+                    s.drain(..'\u{feff}'.len_utf8());
+                }
                 *buf = s;
                 Ok(true)
             }

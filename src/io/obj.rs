@@ -1,5 +1,6 @@
-//! Wavefront OBJ: `v` and `f` lines; everything else (normals, texture coordinates, groups,
-//! objects, materials, lines) is skipped.
+//! Wavefront OBJ: `v` and `f` lines; the other standard statements (normals, texture
+//! coordinates, groups, objects, materials, lines, free-form geometry) are skipped, and lines of
+//! an unknown kind are skipped with a warning.
 //!
 //! Vertex indices are global to the file: the file's i-th `v` line is vertex i, whatever object
 //! or group its faces sit in. Negative indices count back from the last `v` line read so far.
@@ -8,8 +9,50 @@ use super::{Input, Location, ReadErrorKind, parse_f32};
 use crate::mesh::Mesh;
 use std::io::Write;
 
-/// Reads an OBJ file a line at a time, keeping the file's vertex order.
-pub(super) fn read(input: &mut Input<'_>) -> Result<Mesh, ReadErrorKind> {
+/// The OBJ statements relic skips without a word.
+const KNOWN: &[&str] = &[
+    "vn",
+    "vt",
+    "vp",
+    "g",
+    "o",
+    "s",
+    "mg",
+    "usemtl",
+    "mtllib",
+    "l",
+    "p",
+    "cstype",
+    "deg",
+    "bmat",
+    "step",
+    "curv",
+    "curv2",
+    "surf",
+    "parm",
+    "trim",
+    "hole",
+    "scrv",
+    "sp",
+    "end",
+    "con",
+    "bevel",
+    "c_interp",
+    "d_interp",
+    "lod",
+    "shadow_obj",
+    "trace_obj",
+    "ctech",
+    "stech",
+    "call",
+    "csh",
+];
+
+/// Reads an OBJ file a line at a time, keeping the file's vertex order; also returns a warning
+/// when lines of an unknown kind were skipped.
+pub(super) fn read(input: &mut Input<'_>) -> Result<(Mesh, Vec<String>), ReadErrorKind> {
+    // Lines of an unknown kind: how many, and the first one's number and keyword.
+    let mut unknown: (u64, Option<(usize, String)>) = (0, None);
     let mut positions: Vec<[f32; 3]> = Vec::new();
     let mut triangles: Vec<[u32; 3]> = Vec::new();
     // (first triangle, line) of each face with a forward reference, checked at the end.
@@ -69,7 +112,15 @@ pub(super) fn read(input: &mut Input<'_>) -> Result<Mesh, ReadErrorKind> {
                 }
                 super::fan(&poly, &mut triangles);
             }
-            _ => {}
+            Some(word) if word.starts_with('#') || KNOWN.contains(&word) => {}
+            Some(word) => {
+                unknown.0 += 1;
+                if unknown.1.is_none() {
+                    let shown: String = word.chars().take(40).collect();
+                    unknown.1 = Some((lineno, shown));
+                }
+            }
+            None => {}
         }
     }
     let n = positions.len() as u64;
@@ -82,7 +133,14 @@ pub(super) fn read(input: &mut Input<'_>) -> Result<Mesh, ReadErrorKind> {
             });
         }
     }
-    Ok(Mesh::new(positions, triangles)?)
+    let mut warnings = Vec::new();
+    if let (n, Some((line, word))) = unknown {
+        warnings.push(format!(
+            "{n} line{} of unknown kind skipped (first: line {line} `{word}`)",
+            if n == 1 { "" } else { "s" }
+        ));
+    }
+    Ok((Mesh::new(positions, triangles)?, warnings))
 }
 
 /// Writes `v` lines in vertex order with the shortest text that reads back to the same `f32`,

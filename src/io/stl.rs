@@ -8,8 +8,8 @@ use std::io::{Read, Write};
 /// Reads an STL file, welding bit-identical positions in first-occurrence order.
 ///
 /// Binary when the file's size is `84 + 50·n` for the count `n` in its header; ASCII when it
-/// starts with `solid` and its first 84 bytes are text (a binary header may start with `solid`
-/// too, but its count holds a zero byte).
+/// starts with `solid` (in any case) and its first 84 bytes are text (a binary header may start
+/// with `solid` too, but its count holds a zero byte). ASCII keywords are read in any case.
 pub(super) fn read(input: &mut Input<'_>) -> Result<(Mesh, &'static str, Option<u64>), ReadErrorKind> {
     let len = input.remaining();
     let head = input.read_up_to(84)?;
@@ -21,13 +21,16 @@ pub(super) fn read(input: &mut Input<'_>) -> Result<(Mesh, &'static str, Option<
             return Ok((m, "binary", Some(c)));
         }
     }
-    let start = head.iter().position(|b| !b.is_ascii_whitespace()).unwrap_or(head.len());
+    // After a UTF-8 byte order mark and white space.
+    let bom = if head.starts_with(b"\xef\xbb\xbf") { 3 } else { 0 };
+    let start = head[bom..].iter().position(|b| !b.is_ascii_whitespace()).map_or(head.len(), |p| bom + p);
     let text = match std::str::from_utf8(&head) {
         Ok(_) => true,
         // A character cut by the 84-byte boundary is still text.
         Err(e) => e.error_len().is_none(),
     };
-    if head[start..].starts_with(b"solid") && text && !head.contains(&0) {
+    let solid = head[start..].get(..5).is_some_and(|w| w.eq_ignore_ascii_case(b"solid"));
+    if solid && text && !head.contains(&0) {
         let mut rest = (&head[..]).chain(&mut *input.r);
         let (m, c) = parse_ascii(&mut Input::new(&mut rest, len))?;
         return Ok((m, "ascii", Some(c)));
@@ -40,8 +43,14 @@ pub(super) fn read(input: &mut Input<'_>) -> Result<(Mesh, &'static str, Option<
         }),
         Some(n) => Err(ReadErrorKind::Truncated {
             what: format!(
-                "binary STL header announces {n} triangles ({} bytes), but the file has {len} bytes",
-                84 + 50 * n
+                "binary STL header announces {n} triangles ({} bytes), but the file has {len} bytes{}",
+                84 + 50 * n,
+                if solid {
+                    "; the file starts like ASCII STL (`solid`), but its first 84 bytes are not \
+                     plain text (a zero byte or a broken UTF-8 character)"
+                } else {
+                    ""
+                }
             ),
         }),
     }
@@ -99,7 +108,8 @@ fn parse_ascii(input: &mut Input<'_>) -> Result<(Mesh, u64), ReadErrorKind> {
         let lineno = input.line_number();
         let mut toks = line.split_whitespace();
         let Some(word) = toks.next() else { continue };
-        match word {
+        let lower = word.to_ascii_lowercase();
+        match lower.as_str() {
             "solid" | "endsolid" | "outer" | "endloop" => {}
             "facet" => {
                 if in_facet {
@@ -134,8 +144,8 @@ fn parse_ascii(input: &mut Input<'_>) -> Result<(Mesh, u64), ReadErrorKind> {
                 }
                 super::fan(&corners, &mut triangles);
             }
-            other => {
-                return Err(syntax(lineno, format!("unexpected {other:?} in ASCII STL")));
+            _ => {
+                return Err(syntax(lineno, format!("unexpected {word:?} in ASCII STL")));
             }
         }
     }

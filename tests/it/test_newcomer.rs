@@ -646,3 +646,38 @@ fn negative_and_zero_scales_are_refused() {
     env.run(&["pose", "import", "--format", "blender", "flat.json"]).fails(2, "zero scale");
     assert_eq!(head(&env), before, "something was recorded");
 }
+
+/// ASCII STL keywords are read in any case; a file that starts like ASCII STL but is not text
+/// is refused with a word about it.
+#[test]
+fn upper_case_ascii_stl_reads_and_a_broken_one_says_what_it_looks_like() {
+    let env = TestEnv::new();
+    let text = std::fs::read_to_string(crate::common::fixture("small/cube_ascii.stl")).expect("fixture");
+    std::fs::write(env.path().join("upper.stl"), text.to_ascii_uppercase()).expect("write");
+    env.run(&["init", "upper.stl"]).ok();
+    let show = env.run(&["show"]).ok().to_string();
+    assert!(show.contains("8 vertices (8 used), 12 triangles"), "{show}");
+    let mut bytes = text.to_ascii_uppercase().into_bytes();
+    bytes[20] = 0;
+    let other = TestEnv::new();
+    std::fs::write(other.path().join("broken.stl"), bytes).expect("write");
+    other.run(&["init", "broken.stl"]).fails(2, "starts like ASCII STL");
+}
+
+/// An OBJ that starts with a byte order mark keeps its first vertex; lines of an unknown kind are
+/// skipped with a warning naming the first.
+#[test]
+fn obj_byte_order_mark_and_unknown_lines() {
+    let env = TestEnv::new();
+    let obj = "\u{feff}v 0 0 0\nv 1 0 0\nv 0 1 0\nvx 1 2 3\nvn 0 0 1\n# a comment\nf 1 2 3\nvx 4 5 6\n";
+    std::fs::write(env.path().join("bom.obj"), obj).expect("write");
+    let out = env.run(&["init", "bom.obj"]);
+    out.ok();
+    assert!(
+        out.stderr.contains("bom.obj: 2 lines of unknown kind skipped (first: line 4 `vx`)"),
+        "{}",
+        out.stderr
+    );
+    let show = env.run(&["show"]).ok().to_string();
+    assert!(show.contains("3 vertices (3 used)"), "{show}");
+}
