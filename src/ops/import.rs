@@ -94,6 +94,8 @@ pub struct PlannedStep {
     pub message: String,
     /// The file and step, for errors.
     pub label: String,
+    /// What the step will do that the user may not expect (one sentence each, naming the file).
+    pub warnings: Vec<String>,
 }
 
 /// A step's error, naming the file and the step; a store failure stays one.
@@ -139,6 +141,7 @@ pub fn plan_rig(
         state: next,
         message: message.unwrap_or_else(|| format!("rig import {}", file.source.file)),
         label: format!("rig {}", file.source.file),
+        warnings: Vec::new(),
     })
 }
 
@@ -165,15 +168,33 @@ pub fn plan_weights(
             )));
         }
     }
-    let unused = match retro::armature(store, state).map_err(plain)? {
+    let unused: Vec<&crate::rig::Group> = match retro::armature(store, state).map_err(plain)? {
         Some(a) => weights
             .groups
             .iter()
             .filter(|g| a.rig.index_of(&g.name).is_none_or(|i| !a.rig.segments[i].deform))
-            .map(|g| g.name.clone())
             .collect(),
         None => vec![],
     };
+    let mut warnings = Vec::new();
+    if !unused.is_empty() {
+        let named: Vec<String> = unused
+            .iter()
+            .map(|g| format!("{:?} ({})", g.name, super::plural(g.weights.len() as u64, "vertex")))
+            .collect();
+        warnings.push(format!(
+            "{}: {} no deforming segment and {} nothing: {}",
+            file.path.display(),
+            if unused.len() == 1 {
+                "1 group names".to_string()
+            } else {
+                format!("{} groups name", unused.len())
+            },
+            if unused.len() == 1 { "moves" } else { "move" },
+            named.join(", ")
+        ));
+    }
+    let unused: Vec<String> = unused.iter().map(|g| g.name.clone()).collect();
     let next =
         retro::set_weights(store, state, &weights, Some(file.source.clone())).map_err(|e| match e {
             StepError::Rig(r) => file.rig_err()(r),
@@ -192,6 +213,7 @@ pub fn plan_weights(
         state: next,
         message: message.unwrap_or_else(|| format!("weights import {}", file.source.file)),
         label: format!("weights {}", file.source.file),
+        warnings,
     })
 }
 
@@ -299,7 +321,13 @@ fn plan_blender_steps(
             description: step.description.clone(),
             segments: moved,
         });
-        plans.push(PlannedStep { op, state: next.clone(), message: step.name.clone(), label });
+        plans.push(PlannedStep {
+            op,
+            state: next.clone(),
+            message: step.name.clone(),
+            label,
+            warnings: Vec::new(),
+        });
         state = next;
     }
     Ok(plans)
@@ -354,7 +382,7 @@ fn plan_relic_steps(
             description: None,
             segments: moved,
         });
-        plans.push(PlannedStep { op, state: next.clone(), message: name, label });
+        plans.push(PlannedStep { op, state: next.clone(), message: name, label, warnings: Vec::new() });
         state = next;
     }
     Ok(plans)

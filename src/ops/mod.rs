@@ -143,14 +143,19 @@ impl Operation {
     pub fn summary(&self) -> String {
         match self {
             Operation::Delineation(d) => format!(
-                "delineation: {} ({} vertices, {} triangles{})",
+                "delineation: {} ({}, {}{})",
                 d.source,
-                d.vertices,
-                d.triangles,
+                plural(d.vertices, "vertex"),
+                plural(d.triangles, "triangle"),
                 d.specimen.as_ref().map(|s| format!(", specimen {s}")).unwrap_or_default()
             ),
             Operation::RigImport(r) => {
-                format!("rig import: {} ({} segments, {} format)", r.source, r.segments.len(), r.format)
+                format!(
+                    "rig import: {} ({}, {} format)",
+                    r.source,
+                    plural(r.segments.len() as u64, "segment"),
+                    r.format
+                )
             }
             Operation::RigAdd(r) => format!(
                 "rig add: segment {}{}",
@@ -165,7 +170,12 @@ impl Operation {
                 r.blend_mm
             ),
             Operation::WeightsImport(w) => {
-                format!("weights import: {} ({} groups, {} entries)", w.source, w.groups, w.entries)
+                format!(
+                    "weights import: {} ({}, {})",
+                    w.source,
+                    plural(w.groups, "group"),
+                    plural(w.entries, "entry")
+                )
             }
             Operation::WeightsAuto(w) => format!(
                 "weights auto: {} to {}, blend {} mm ({} blended)",
@@ -178,29 +188,38 @@ impl Operation {
                 format!("pose: {}", p.changes.iter().map(|c| c.describe()).collect::<Vec<_>>().join("; "))
             }
             Operation::PoseImport(p) => {
-                format!("pose import: {} step {} ({} segments set)", p.source, p.step, p.segments.len())
+                format!(
+                    "pose import: {} step {} ({} set)",
+                    p.source,
+                    p.step,
+                    plural(p.segments.len() as u64, "segment")
+                )
             }
             Operation::Axes(a) => {
                 format!("axes: anterior {}, dorsal {}, lateral {}", a.anterior, a.dorsal, a.lateral)
             }
             Operation::CommitMesh(c) => format!(
-                "commit {} ({}) as a {}; {} vertices moved, {} added",
-                c.source, c.edit, c.representation, c.moved_vertices, c.added_vertices
+                "commit {} ({}) as a {}; {} moved, {} added",
+                c.source,
+                c.edit,
+                c.representation,
+                plural(c.moved_vertices, "vertex"),
+                c.added_vertices
             ),
             Operation::FillHoles(f) => format!(
-                "fill-holes (max {} edges): {} loops filled with {} triangles, {} left",
+                "fill-holes (max {} edges): {} filled with {}, {} left",
                 f.max_edges,
-                f.filled.len(),
-                f.triangles_added,
+                plural(f.filled.len() as u64, "loop"),
+                plural(f.triangles_added, "triangle"),
                 f.left.len()
             ),
             Operation::Smooth(s) => format!(
-                "smooth: {} x{} (factor {}){}; {} vertices moved",
+                "smooth: {} x{} (factor {}){}; {} moved",
                 s.method,
                 s.iterations,
                 s.factor,
                 s.region.as_ref().map(|r| format!(" in {r}")).unwrap_or_default(),
-                s.moved_vertices
+                plural(s.moved_vertices, "vertex")
             ),
             Operation::RemoveIslands(r) => format!(
                 "remove-islands (< {} triangles): {}, {}, {} removed",
@@ -235,6 +254,7 @@ pub fn plural(n: u64, noun: &str) -> String {
     match (n, noun) {
         (1, _) => format!("1 {noun}"),
         (_, "vertex") => format!("{n} vertices"),
+        (_, "entry") => format!("{n} entries"),
         _ => format!("{n} {noun}s"),
     }
 }

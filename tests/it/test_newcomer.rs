@@ -681,3 +681,59 @@ fn obj_byte_order_mark_and_unknown_lines() {
     let show = env.run(&["show"]).ok().to_string();
     assert!(show.contains("3 vertices (3 used)"), "{show}");
 }
+
+/// `bisect run --check tension>X` says what X is, in --help and in docs/cli.md.
+#[test]
+fn bisect_tension_check_says_what_x_is() {
+    let env = TestEnv::new();
+    let help = env.run(&["bisect", "run", "--help"]).ok().to_string();
+    assert!(help.contains("largest edge-length ratio"), "{help}");
+    let doc = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/cli.md"))
+        .expect("docs/cli.md");
+    assert!(doc.contains("X is the largest edge-length ratio"), "docs/cli.md");
+}
+
+/// Singular forms: one segment set, one vertex moved, one commit left behind.
+#[test]
+fn one_of_a_thing_is_singular() {
+    let env = TestEnv::new();
+    init_cube(&env);
+    env.run(&["checkout", "HEAD"]).ok();
+    env.run(&["reflect", "--plane", "X=0.5"]).ok();
+    let out = env.run(&["switch", "main"]);
+    out.ok();
+    assert!(out.stderr.contains("you are leaving 1 commit behind"), "{}", out.stderr);
+    assert!(out.stderr.contains("to keep it: relic branch NAME"), "{}", out.stderr);
+    let faces = "f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
+    let tet = TestEnv::new();
+    let base = format!("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n{faces}");
+    std::fs::write(tet.path().join("tet.obj"), base).expect("write");
+    tet.run(&["init", "tet.obj"]).ok();
+    let moved = format!("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1.5\n{faces}");
+    std::fs::write(tet.path().join("moved.obj"), moved).expect("write");
+    let out = tet.run(&["commit", "--mesh", "moved.obj", "-m", "lift the tip"]).ok().to_string();
+    let show = tet.run(&["show"]).ok().to_string();
+    assert!(show.contains("; 1 vertex moved, 0 added"), "{out}{show}");
+}
+
+/// Imported weights whose group names no segment are kept but move nothing: a warning names
+/// the group and how many vertices it holds.
+#[test]
+fn weights_of_a_group_naming_no_segment_warn() {
+    let env = TestEnv::new();
+    let dir = crate::common::fixture("blender/rib");
+    let d = |f: &str| dir.join(f).display().to_string();
+    env.run(&["init", &d("base.obj")]).ok();
+    env.run(&["rig", "import", "--format", "blender", &d("rig.json")]).ok();
+    let out = env.run(&["weights", "import", "--format", "blender", &d("weights.json")]);
+    out.ok();
+    assert!(!out.stderr.contains("warning"), "{}", out.stderr);
+    let mut doc = json(&std::fs::read_to_string(dir.join("weights.json")).expect("weights.json"));
+    doc["groups"][0]["name"] = serde_json::json!("tail");
+    let n = doc["groups"][0]["weights"].as_array().expect("weights").len();
+    std::fs::write(env.path().join("renamed.json"), doc.to_string()).expect("write");
+    let out = env.run(&["weights", "import", "--format", "blender", "renamed.json"]);
+    out.ok();
+    let want = format!("1 group names no deforming segment and moves nothing: \"tail\" ({n} vertices)");
+    assert!(out.stderr.contains("warning: ") && out.stderr.contains(&want), "{}", out.stderr);
+}

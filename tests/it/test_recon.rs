@@ -257,7 +257,6 @@ fn bad_reconstruction_input_is_refused() {
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (vec!["commit", "--mesh", "nan.obj", "-m", "x"], "not finite"),
         (vec!["commit", "--mesh", "missing.ply", "-m", "x"], "cannot read"),
-        (vec!["commit", "--mesh", "same.ply", "-m", "x"], "nothing to commit"),
         (vec!["smooth", "--region", "1000,1000,1000,1"], "holds no vertex"),
         (vec!["smooth", "--region", "0,0,0,-1"], "radius must be positive"),
         (vec!["smooth", "--iterations", "0"], "--iterations 0"),
@@ -278,6 +277,7 @@ fn bad_reconstruction_input_is_refused() {
     for (args, needle) in [
         (vec!["fill-holes"], "nothing to fill"),
         (vec!["remove-islands", "--min-triangles", "10"], "nothing to remove"),
+        (vec!["commit", "--mesh", "same.ply", "-m", "x"], "nothing committed"),
     ] {
         let out = env.run(&args);
         out.ok();

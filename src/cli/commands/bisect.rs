@@ -37,7 +37,9 @@ pub enum BisectCommand {
 /// Arguments of `relic bisect run`.
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// tension>X, hausdorff(FILE)>MM, volume-change>PCT, self-intersections>0, boundary-edges>N
+    /// tension>X, hausdorff(FILE)>MM, volume-change>PCT, self-intersections>0, boundary-edges>N.
+    /// X is the largest edge-length ratio (an edge's length in the result over its length in the
+    /// delineated mesh; 1.2 = some edge stretched by 20 %), as `relic show` reports it
     #[arg(long, conflicts_with = "command")]
     pub check: Option<String>,
     /// A command: exit 0 good, 1–124 bad, 125 skip ({mesh} is replaced by a PLY of the result)

@@ -207,7 +207,8 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
         &dir.join("sculpted.ply"),
         super::recon::KindArg::Sculpt,
         "sculpt the missing edges",
-    )?;
+    )?
+    .ok_or_else(|| CliError::internal(anyhow::anyhow!("the sculpted mesh equals the filled result")))?;
     rows.push(Row { step: "sculpt (commit --mesh)".into(), id, score: score(&repo, &id)? });
     // The smoothing region: the rebuilt vertices (their neighbours hold them in place).
     let text: String = (before..sculpted.vertex_count() as u32).map(|v| format!("{v}\n")).collect();

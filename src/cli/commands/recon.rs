@@ -118,14 +118,21 @@ fn current(repo: &relic::repo::Repo, state: &State) -> CliResult<relic::mesh::Me
 pub fn commit(env: &Env, args: CommitArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     let (_, state) = head_state(&repo)?;
-    let (id, _) = commit_mesh(env, &repo, &state, &args.mesh, args.kind, &args.message)?;
+    let Some((id, _)) = commit_mesh(env, &repo, &state, &args.mesh, args.kind, &args.message)? else {
+        // Nothing recorded: no commit to describe.
+        if env.json {
+            env.print_json(&serde_json::Value::Null)?;
+        }
+        return Ok(ExitCode::SUCCESS);
+    };
     if env.json {
         env.print_json(&relic::json::LogEntry::new(id, &repo.commit(&id)?))?;
     }
     Ok(ExitCode::SUCCESS)
 }
 
-/// Records `file` as an edit of the result of `state`; returns the commit and its state.
+/// Records `file` as an edit of the result of `state`; returns the commit and its state, or
+/// (after saying so) nothing when the file equals the result.
 pub fn commit_mesh(
     env: &Env,
     repo: &relic::repo::Repo,
@@ -133,7 +140,7 @@ pub fn commit_mesh(
     file: &std::path::Path,
     kind: KindArg,
     message: &str,
-) -> CliResult<(relic::store::CommitId, State)> {
+) -> CliResult<Option<(relic::store::CommitId, State)>> {
     let path = if file.is_absolute() { file.to_path_buf() } else { env.cwd.join(file) };
     let (target, info) = super::read_mesh_arg(&path)?;
     let cur = current(repo, state)?;
@@ -147,17 +154,15 @@ pub fn commit_mesh(
     let (data, representation, moved, added) = if same {
         let (offsets, pins) = recon::displacement(&cur, &target);
         let moved = (offsets.len() + pins.len()) as u64;
+        if moved == 0 {
+            env.note(format!("{}: the mesh equals the current result; nothing committed", path.display()));
+            return Ok(None);
+        }
         (recon::write_displace(repo.store(), &offsets, &pins)?, "displacement", moved, 0)
     } else {
         let (remesh, added) = recon::remesh_from(&cur, &target);
         (recon::write_remesh(repo.store(), &remesh)?, "remesh", 0, added)
     };
-    if same && moved == 0 {
-        return Err(CliError::usage(format!(
-            "{}: the mesh equals the current result; nothing to commit",
-            path.display()
-        )));
-    }
     let next = push(state, kind, data);
     // The step must reproduce the file exactly.
     let want = relic::mesh::result_hash(&target);
@@ -178,7 +183,7 @@ pub fn commit_mesh(
         added_vertices: added,
     });
     let id = record(env, repo, op, &next, message)?;
-    Ok((id, next))
+    Ok(Some((id, next)))
 }
 
 /// Runs `relic fill-holes`.
@@ -193,9 +198,9 @@ pub fn fill_holes(env: &Env, args: FillArgs) -> CliResult<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     };
     env.note(format!(
-        "filled {} loop(s) with {} triangles; left {} (sizes {:?})",
-        report.filled.len(),
-        report.triangles_added,
+        "filled {} with {}; left {} (sizes {:?})",
+        relic::ops::plural(report.filled.len() as u64, "loop"),
+        relic::ops::plural(report.triangles_added, "triangle"),
         report.left.len(),
         report.left
     ));

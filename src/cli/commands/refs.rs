@@ -146,7 +146,8 @@ pub fn switch(env: &Env, args: SwitchArgs) -> CliResult<ExitCode> {
             msg.push_str(&format!("\n  … and {} more", behind.len() - 5));
         }
         msg.push_str(&format!(
-            "\nto keep them: relic branch NAME {} (or `relic undo` to go back)",
+            "\nto keep {}: relic branch NAME {} (or `relic undo` to go back)",
+            if behind.len() == 1 { "it" } else { "them" },
             behind[0].0.0.short(12)
         ));
         env.note(msg);

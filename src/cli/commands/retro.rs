@@ -269,7 +269,16 @@ fn import_weights(
         format.into(),
         message,
     )?;
-    Ok((record(env, repo, p.op, &p.state, &p.message)?, p.state))
+    let id = record(env, repo, p.op, &p.state, &p.message)?;
+    warn_all(&p.warnings);
+    Ok((id, p.state))
+}
+
+/// Prints each warning on stderr (also under `-q`: they are about the user's data).
+fn warn_all(warnings: &[String]) {
+    for w in warnings {
+        let _ = std::io::Write::write_fmt(&mut std::io::stderr(), format_args!("warning: {w}\n"));
+    }
 }
 
 fn parse_vec<const N: usize>(s: &str, what: &str) -> CliResult<[f64; N]> {
@@ -401,7 +410,11 @@ fn rig_export(env: &Env, repo: &Repo, rev: Option<&str>, output: &Path) -> CliRe
     text.push(b'\n');
     relic::io::atomic_write(&path, |w| w.write_all(&text))
         .map_err(|e| CliError::internal(anyhow::anyhow!("{}: {e}", path.display())))?;
-    env.note(format!("wrote {} ({} segments)", path.display(), file.segments.len()));
+    env.note(format!(
+        "wrote {} ({})",
+        path.display(),
+        relic::ops::plural(file.segments.len() as u64, "segment")
+    ));
     Ok(ExitCode::SUCCESS)
 }
 
@@ -640,14 +653,20 @@ fn pose_import(env: &Env, file: &Path, format: FileFormat) -> CliResult<ExitCode
     super::history::refuse_during_merge(&repo)?;
     let (_, state) = head_state(&repo)?;
     let plans = import::plan_pose_import(repo.store(), &state, &file, format.into())?;
+    let warnings: Vec<String> = plans.iter().flat_map(|p| p.warnings.iter().cloned()).collect();
     let ids = import::record_planned(&repo, &env.context()?, &file.path, plans)?;
+    warn_all(&warnings);
     if !env.json {
         for id in &ids {
             out!("{} {}", id.0.short(12), repo.commit(id)?.op.summary());
         }
     }
     print_json_commit(env, &repo, &ids)?;
-    env.note(format!("{} commit(s) recorded from {}", ids.len(), file.path.display()));
+    env.note(format!(
+        "{} recorded from {}",
+        relic::ops::plural(ids.len() as u64, "commit"),
+        file.path.display()
+    ));
     Ok(ExitCode::SUCCESS)
 }
 
