@@ -592,3 +592,150 @@ fn a_corrupt_store_under_revert_and_merge_is_exit_1() {
     let merge = env.run(&["merge", "other"]);
     assert_eq!(merge.code, 1, "merge: {}", merge.stderr);
 }
+
+/// A conflict on a segment whose name has dots (`rig subdivide` makes `seg2.001`) resolves by its
+/// full name, and the segment `seg2` does not take `seg2.001`'s conflicts with it.
+#[test]
+fn conflicts_on_segments_with_dots_in_their_names_resolve() {
+    let env = TestEnv::new();
+    rigged(&env);
+    env.run(&["rig", "subdivide", "seg2", "--parts", "2"]).ok();
+    env.run(&["branch", "b"]).ok();
+    env.run(&["pose", "seg2.001", "--rotate", "Z:4"]).ok();
+    env.run(&["switch", "b"]).ok();
+    env.run(&["pose", "seg2.001", "--rotate", "Z:7"]).ok();
+    env.run(&["switch", "main"]).ok();
+    env.run(&["merge", "b"]).fails(1, "conflict");
+    env.run(&["resolve", "seg2", "--theirs"]).fails(2, "no open conflict");
+    env.run(&["resolve", "seg2.001.rotation", "--theirs"]).ok();
+    let st = json(env.run(&["status", "--json"]).ok());
+    assert_eq!(st["conflicts"].as_array().map(Vec::len), Some(0), "{st:#}");
+}
+
+/// The rotation a step reports is the orthogonal factor of its motion: scaling a rotated segment
+/// along its own axis rotates nothing.
+#[test]
+fn a_scale_step_reports_no_rotation() {
+    let env = TestEnv::new();
+    init_cube(&env);
+    env.run(&["rig", "add", "a", "--head", "0,0,0", "--tail", "0,10,0"]).ok();
+    env.run(&["weights", "auto"]).ok();
+    env.run(&["pose", "a", "--rotate", "Z:30"]).ok();
+    let show = env.run(&["show"]).ok().to_string();
+    assert!(show.contains("rotation     30.000°"), "{show}");
+    env.run(&["pose", "a", "--scale", "0.5,1,1"]).ok();
+    let show = env.run(&["show"]).ok().to_string();
+    assert!(!show.contains("rotation     "), "{show}");
+    assert!(show.contains("scale        0.50000, 1.00000, 1.00000"), "{show}");
+}
+
+/// A negative or zero scale is refused on the command line and in a Blender pose file alike:
+/// exit 2, nothing recorded.
+#[test]
+fn negative_and_zero_scales_are_refused() {
+    let env = TestEnv::new();
+    rigged(&env);
+    let before = head(&env);
+    for s in ["-1", "0", "1,-1,1", "0,1,1"] {
+        env.run(&["pose", "seg1", "--scale", s]).fails(2, "must be positive");
+    }
+    let steps = crate::common::fixture("blender/rib/steps.json");
+    let mut doc = json(&std::fs::read_to_string(steps).expect("steps.json"));
+    let pose = doc["steps"][1]["pose"].as_object_mut().expect("a pose");
+    let seg = pose.keys().next().expect("a segment").clone();
+    pose[&seg]["scale"] = serde_json::json!([0.0, 1.0, 1.0]);
+    std::fs::write(env.path().join("flat.json"), doc.to_string()).expect("write");
+    env.run(&["pose", "import", "--format", "blender", "flat.json"]).fails(2, "zero scale");
+    assert_eq!(head(&env), before, "something was recorded");
+}
+
+/// ASCII STL keywords are read in any case; a file that starts like ASCII STL but is not text
+/// is refused with a word about it.
+#[test]
+fn upper_case_ascii_stl_reads_and_a_broken_one_says_what_it_looks_like() {
+    let env = TestEnv::new();
+    let text = std::fs::read_to_string(crate::common::fixture("small/cube_ascii.stl")).expect("fixture");
+    std::fs::write(env.path().join("upper.stl"), text.to_ascii_uppercase()).expect("write");
+    env.run(&["init", "upper.stl"]).ok();
+    let show = env.run(&["show"]).ok().to_string();
+    assert!(show.contains("8 vertices (8 used), 12 triangles"), "{show}");
+    let mut bytes = text.to_ascii_uppercase().into_bytes();
+    bytes[20] = 0;
+    let other = TestEnv::new();
+    std::fs::write(other.path().join("broken.stl"), bytes).expect("write");
+    other.run(&["init", "broken.stl"]).fails(2, "starts like ASCII STL");
+}
+
+/// An OBJ that starts with a byte order mark keeps its first vertex; lines of an unknown kind are
+/// skipped with a warning naming the first.
+#[test]
+fn obj_byte_order_mark_and_unknown_lines() {
+    let env = TestEnv::new();
+    let obj = "\u{feff}v 0 0 0\nv 1 0 0\nv 0 1 0\nvx 1 2 3\nvn 0 0 1\n# a comment\nf 1 2 3\nvx 4 5 6\n";
+    std::fs::write(env.path().join("bom.obj"), obj).expect("write");
+    let out = env.run(&["init", "bom.obj"]);
+    out.ok();
+    assert!(
+        out.stderr.contains("bom.obj: 2 lines of unknown kind skipped (first: line 4 `vx`)"),
+        "{}",
+        out.stderr
+    );
+    let show = env.run(&["show"]).ok().to_string();
+    assert!(show.contains("3 vertices (3 used)"), "{show}");
+}
+
+/// `bisect run --check tension>X` says what X is, in --help and in docs/cli.md.
+#[test]
+fn bisect_tension_check_says_what_x_is() {
+    let env = TestEnv::new();
+    let help = env.run(&["bisect", "run", "--help"]).ok().to_string();
+    assert!(help.contains("largest edge-length ratio"), "{help}");
+    let doc = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/cli.md"))
+        .expect("docs/cli.md");
+    assert!(doc.contains("X is the largest edge-length ratio"), "docs/cli.md");
+}
+
+/// Singular forms: one segment set, one vertex moved, one commit left behind.
+#[test]
+fn one_of_a_thing_is_singular() {
+    let env = TestEnv::new();
+    init_cube(&env);
+    env.run(&["checkout", "HEAD"]).ok();
+    env.run(&["reflect", "--plane", "X=0.5"]).ok();
+    let out = env.run(&["switch", "main"]);
+    out.ok();
+    assert!(out.stderr.contains("you are leaving 1 commit behind"), "{}", out.stderr);
+    assert!(out.stderr.contains("to keep it: relic branch NAME"), "{}", out.stderr);
+    let faces = "f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
+    let tet = TestEnv::new();
+    let base = format!("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n{faces}");
+    std::fs::write(tet.path().join("tet.obj"), base).expect("write");
+    tet.run(&["init", "tet.obj"]).ok();
+    let moved = format!("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1.5\n{faces}");
+    std::fs::write(tet.path().join("moved.obj"), moved).expect("write");
+    let out = tet.run(&["commit", "--mesh", "moved.obj", "-m", "lift the tip"]).ok().to_string();
+    let show = tet.run(&["show"]).ok().to_string();
+    assert!(show.contains("; 1 vertex moved, 0 added"), "{out}{show}");
+}
+
+/// Imported weights whose group names no segment are kept but move nothing: a warning names
+/// the group and how many vertices it holds.
+#[test]
+fn weights_of_a_group_naming_no_segment_warn() {
+    let env = TestEnv::new();
+    let dir = crate::common::fixture("blender/rib");
+    let d = |f: &str| dir.join(f).display().to_string();
+    env.run(&["init", &d("base.obj")]).ok();
+    env.run(&["rig", "import", "--format", "blender", &d("rig.json")]).ok();
+    let out = env.run(&["weights", "import", "--format", "blender", &d("weights.json")]);
+    out.ok();
+    assert!(!out.stderr.contains("warning"), "{}", out.stderr);
+    let mut doc = json(&std::fs::read_to_string(dir.join("weights.json")).expect("weights.json"));
+    doc["groups"][0]["name"] = serde_json::json!("tail");
+    let n = doc["groups"][0]["weights"].as_array().expect("weights").len();
+    std::fs::write(env.path().join("renamed.json"), doc.to_string()).expect("write");
+    let out = env.run(&["weights", "import", "--format", "blender", "renamed.json"]);
+    out.ok();
+    let want = format!("1 group names no deforming segment and moves nothing: \"tail\" ({n} vertices)");
+    assert!(out.stderr.contains("warning: ") && out.stderr.contains(&want), "{}", out.stderr);
+}
