@@ -922,6 +922,18 @@ pub fn fetch_scoped(
         f.bytes = bytes;
         f
     });
+    if result.is_ok() {
+        // What was fetched and verified stays named (`refs/relic-have/*`), so the next fetch
+        // tells the remote it has it: git then sends only what is new, not the history again.
+        for r in git.references_glob("refs/relic-fetch/*")? {
+            let r = r?;
+            if let (Some(name), Some(oid)) =
+                (r.name().and_then(|n| n.strip_prefix("refs/relic-fetch/")), r.target())
+            {
+                git.reference(&format!("refs/relic-have/{name}"), oid, true, "relic fetch")?;
+            }
+        }
+    }
     clear(&git)?;
     result
 }

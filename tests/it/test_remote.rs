@@ -324,6 +324,9 @@ fn a_reviewers_partial_clone_of_a_tag_verifies_and_deepens() {
     let deeper = env.run_in(&r, &["fetch", "--deepen", "2"]);
     deeper.ok();
     assert_eq!(fetched_counts(&deeper.stderr).0, 2, "{}", deeper.stderr);
+    // What the clone brought (the delineated mesh above all) is not sent again.
+    let again = fetched_counts(&deeper.stderr).2;
+    assert!(again * 4 < bytes, "deepen received {again} bytes, the clone {bytes}");
     // The tag's history (the ref fetched) is now 3 deep.
     let messages: Vec<String> =
         log(&env, &r).iter().map(|c| c["message"].as_str().expect("m").to_string()).collect();
