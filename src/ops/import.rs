@@ -217,12 +217,6 @@ pub fn plan_weights(
     })
 }
 
-/// The blake3 of a file a pose file names, read from beside it.
-fn digest_of(path: &Path) -> Result<String, ImportError> {
-    let bytes = std::fs::read(path).map_err(|e| input(format!("{}: cannot read: {e}", path.display())))?;
-    Ok(blake3::hash(&bytes).to_hex().to_string())
-}
-
 /// Plans every step of a pose file onto `state`, in order. A Blender export's steps may name
 /// the rig and weights files they were made with (beside the pose file); a step whose file
 /// differs from the state's imports it first, as a step of its own.
@@ -264,29 +258,37 @@ fn plan_blender_steps(
         changes.push(serde_json::to_string(&changed).unwrap_or_default());
     }
     let mut plans = Vec::new();
+    // The rig and weights files the steps name, each read once however many steps name it.
+    let mut named: BTreeMap<String, SourceFile> = BTreeMap::new();
+    let mut read_named = |name: &str| -> Result<SourceFile, ImportError> {
+        if let Some(f) = named.get(name) {
+            return Ok(f.clone());
+        }
+        let f = SourceFile::read(&folder.join(name))?;
+        named.insert(name.to_string(), f.clone());
+        Ok(f)
+    };
     for (step, sets) in steps.into_iter().zip(changes).filter(|(s, _)| s.index >= 1) {
         if let Some(rf) = &step.rig_file {
             let current = retro::armature(store, &state).map_err(plain)?;
-            let digest = digest_of(&folder.join(rf))?;
+            let rig_file = read_named(rf)?;
             if current.as_ref().and_then(|a| a.source.as_ref()).map(|s| s.blake3.as_str())
-                != Some(digest.as_str())
+                != Some(rig_file.source.blake3.as_str())
             {
-                let mut p =
-                    plan_rig(store, &state, &SourceFile::read(&folder.join(rf))?, Format::Blender, None)?;
+                let mut p = plan_rig(store, &state, &rig_file, Format::Blender, None)?;
                 p.label = format!("step {} (rig {rf})", step.index);
                 state = p.state.clone();
                 plans.push(p);
             }
         }
         if let Some(wf) = &step.weights_file {
-            let digest = digest_of(&folder.join(wf))?;
+            let weights_file = read_named(wf)?;
             let current = match state.weights {
                 Some(w) => store::read_weights_object(store, &w)?.source.map(|s| s.blake3),
                 None => None,
             };
-            if current.as_deref() != Some(digest.as_str()) {
-                let mut p =
-                    plan_weights(store, &state, &SourceFile::read(&folder.join(wf))?, Format::Blender, None)?;
+            if current.as_deref() != Some(weights_file.source.blake3.as_str()) {
+                let mut p = plan_weights(store, &state, &weights_file, Format::Blender, None)?;
                 p.label = format!("step {} (weights {wf})", step.index);
                 state = p.state.clone();
                 plans.push(p);
