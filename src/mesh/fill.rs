@@ -3,26 +3,61 @@
 
 use super::Mesh;
 use super::topology::boundary_loops;
+use std::collections::BTreeMap;
 
 /// What [`fill_holes`] did.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct FillReport {
     /// Sizes (vertices, the edges of the patch's outline) of the loops filled.
     pub filled: Vec<u32>,
-    /// Sizes of the loops left (too long, or not simple).
+    /// Sizes of the loops left (too long, not simple, or in `non_manifold`).
     pub left: Vec<u32>,
+    /// Sizes of the loops left because every patch relic makes for them would give an edge of
+    /// the surface a third triangle (a pocket beside a non-manifold edge); also in `left`.
+    pub non_manifold: Vec<u32>,
 }
 
 /// Triangulates every simple boundary loop of at most `max_edges` edges; returns the new
 /// triangles (over existing vertices) and what was filled and left.
+///
+/// A patch never makes an edge non-manifold: a loop whose only closing would add a third
+/// triangle to an edge that had one or two (a chain closed through an ordinary surface edge, or
+/// a diagonal that is already an edge of the surface) is left, and counted in `left`.
 pub fn fill_holes(mesh: &Mesh, max_edges: usize) -> (Vec<[u32; 3]>, FillReport) {
     let mut out = Vec::new();
-    let mut report = FillReport { filled: vec![], left: vec![] };
+    let mut report = FillReport { filled: vec![], left: vec![], non_manifold: vec![] };
     let loops = boundary_loops(mesh);
-    let edges = if loops.iter().any(|l| !l.simple) { super::edge_use_counts(mesh) } else { Vec::new() };
+    if loops.is_empty() {
+        return (out, report);
+    }
+    let edges = super::edge_use_counts(mesh);
     let key = |a: u32, b: u32| if a < b { (a, b) } else { (b, a) };
-    let boundary =
-        |a: u32, b: u32| edges.binary_search_by(|e| e.0.cmp(&key(a, b))).is_ok_and(|i| edges[i].1 == 1);
+    let base = |a: u32, b: u32| edges.binary_search_by(|e| e.0.cmp(&key(a, b))).map_or(0, |i| edges[i].1);
+    let boundary = |a: u32, b: u32| base(a, b) == 1;
+    // Uses of each edge by the patches accepted so far (loops may share vertices and edges).
+    let mut added: BTreeMap<(u32, u32), u32> = BTreeMap::new();
+    // Accepts `patch` when no edge goes from at most two triangles to more than two.
+    let accept = |patch: &[[u32; 3]], added: &mut BTreeMap<(u32, u32), u32>| -> bool {
+        let mut inc: BTreeMap<(u32, u32), u32> = BTreeMap::new();
+        for t in patch {
+            if t[0] == t[1] || t[1] == t[2] || t[2] == t[0] {
+                return false;
+            }
+            for k in 0..3 {
+                *inc.entry(key(t[k], t[(k + 1) % 3])).or_default() += 1;
+            }
+        }
+        let fits = inc.iter().all(|(&(a, b), &n)| {
+            let before = base(a, b) + added.get(&(a, b)).copied().unwrap_or(0);
+            before > 2 || before + n <= 2
+        });
+        if fits {
+            for (e, n) in inc {
+                *added.entry(e).or_default() += n;
+            }
+        }
+        fits
+    };
     for l in loops {
         let n = l.vertices.len();
         if n > max_edges || n < 2 {
@@ -43,6 +78,7 @@ pub fn fill_holes(mesh: &Mesh, max_edges: usize) -> (Vec<[u32; 3]>, FillReport) 
                     })
                 })
                 .map(|t| [t[0], t[2], t[1]])
+                .filter(|t| accept(std::slice::from_ref(t), &mut added))
                 .collect();
             if fins.is_empty() {
                 report.left.push(n as u32);
@@ -56,14 +92,23 @@ pub fn fill_holes(mesh: &Mesh, max_edges: usize) -> (Vec<[u32; 3]>, FillReport) 
             report.left.push(n as u32);
             continue;
         }
-        out.extend(ear_clip(mesh, &l.vertices));
+        // A diagonal must be a new edge: one the surface already has would gain two triangles.
+        let known = |a: u32, b: u32| base(a, b) + added.get(&key(a, b)).copied().unwrap_or(0) > 0;
+        let patch = ear_clip(mesh, &l.vertices, &known);
+        if !accept(&patch, &mut added) {
+            report.left.push(n as u32);
+            report.non_manifold.push(n as u32);
+            continue;
+        }
+        out.extend(patch);
         report.filled.push(n as u32);
     }
     (out, report)
 }
 
-/// Ear clipping of a (roughly planar) polygon, counter-clockwise about its Newell normal.
-fn ear_clip(mesh: &Mesh, poly: &[u32]) -> Vec<[u32; 3]> {
+/// Ear clipping of a (roughly planar) polygon, counter-clockwise about its Newell normal; an ear
+/// whose diagonal joins two vertices `known` calls joined already is not clipped while another is.
+fn ear_clip(mesh: &Mesh, poly: &[u32], known: &dyn Fn(u32, u32) -> bool) -> Vec<[u32; 3]> {
     let pts: Vec<[f64; 3]> = poly.iter().map(|&v| mesh.positions()[v as usize].map(f64::from)).collect();
     let n = pts.len();
     let mut normal = [0f64; 3];
@@ -103,7 +148,7 @@ fn ear_clip(mesh: &Mesh, poly: &[u32]) -> Vec<[u32; 3]> {
         for k in 0..m {
             let (a, b, c) = (idx[(k + m - 1) % m], idx[k], idx[(k + 1) % m]);
             let ar = area2(p2[a], p2[b], p2[c]);
-            if ar <= 0.0 {
+            if ar <= 0.0 || known(poly[a], poly[c]) {
                 continue;
             }
             let inside = idx.iter().any(|&o| {

@@ -142,19 +142,32 @@ fn a_pose_change_after_a_sculpt_keeps_the_sculpt_on_its_vertices() {
 fn fill_holes_closes_the_craniums_small_loops_and_leaves_the_molars_big_one() {
     let env = TestEnv::new();
     init(&env, "real/neanderthal_saccopastore1_cranium.ply");
-    env.run(&["fill-holes", "--max-edges", "3"]).ok();
+    let out = env.run(&["fill-holes", "--max-edges", "3"]);
+    out.ok();
     let show = json(env.run(&["show", "--json"]).ok());
     let filled: Vec<u64> =
         show["op"]["filled"].as_array().expect("filled").iter().map(|v| v.as_u64().expect("n")).collect();
     let left: Vec<u64> =
         show["op"]["left"].as_array().expect("left").iter().map(|v| v.as_u64().expect("n")).collect();
     assert_eq!(filled.len() + left.len(), 32, "the cranium has 32 small loops");
-    assert!(filled.iter().all(|&n| n <= 3) && left.iter().all(|&n| n > 3));
+    // Loops of ≤ 3 edges are left only when a patch would make an edge non-manifold, and said so.
+    let pockets = left.iter().filter(|&&n| n <= 3).count();
+    assert!(filled.iter().all(|&n| n <= 3) && pockets > 0, "{left:?}");
+    assert!(out.stderr.contains(&format!("{pockets} loops of ")), "{}", out.stderr);
+    assert!(out.stderr.contains("would give an edge of the surface a third triangle"), "{}", out.stderr);
+    assert_eq!(show["mesh"]["non_manifold_edges"], 75, "no new non-manifold edge");
     let partial = show["mesh"]["boundary_edges"].as_u64().expect("b");
     assert!(partial > 0 && partial < 57);
     env.run(&["fill-holes", "--max-edges", "7"]).ok();
     let show = json(env.run(&["show", "--json"]).ok());
-    assert_eq!(show["mesh"]["boundary_edges"], 0, "every loop of ≤ 7 edges is closed");
+    // The cranium's holes are pockets beside its 75 non-manifold edges: a patch closing one
+    // through an ordinary two-triangle edge would make that edge non-manifold, so such pockets
+    // are left; every other loop of ≤ 7 edges is closed.
+    assert_eq!(show["mesh"]["non_manifold_edges"], 75, "no new non-manifold edge");
+    let rest = show["mesh"]["boundary_edges"].as_u64().expect("b");
+    assert!(rest < partial, "{rest} boundary edges left");
+    let left = show["op"]["left"].as_array().expect("left").len();
+    assert!(left > 0 && left < 32, "{left} loops left");
     env.run(&["verify", "--all"]).ok();
 
     let env = TestEnv::new();

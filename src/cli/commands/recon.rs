@@ -204,13 +204,27 @@ pub fn fill_holes(env: &Env, args: FillArgs) -> CliResult<ExitCode> {
         report.left.len(),
         report.left
     ));
+
     if env.json {
         env.print_json(&relic::json::LogEntry::new(id, &repo.commit(&id)?))?;
     }
     Ok(ExitCode::SUCCESS)
 }
 
+/// Says which loops were left because a patch would make an edge non-manifold.
+fn non_manifold_note(sizes: &[u32]) -> Option<String> {
+    (!sizes.is_empty()).then(|| {
+        format!(
+            "{} of {} edges left open: each is a pocket beside a non-manifold edge, and any patch \
+             would give an edge of the surface a third triangle",
+            relic::ops::plural(sizes.len() as u64, "loop"),
+            sizes.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", ")
+        )
+    })
+}
+
 /// Records a fill-holes step on `state`; with no loop to fill, says so and records nothing.
+/// Says too which loops were left because a patch would make an edge non-manifold.
 pub fn fill_step(
     env: &Env,
     repo: &relic::repo::Repo,
@@ -234,6 +248,9 @@ pub fn fill_step(
                 report.left.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", ")
             )
         });
+        if let Some(why) = non_manifold_note(&report.non_manifold) {
+            env.note(why);
+        }
         return Ok(None);
     }
     let next = push(state, ReconKind::Infill, recon::write_add_triangles(repo.store(), &tris)?);
@@ -247,6 +264,9 @@ pub fn fill_step(
         format!("infill: {} holes of at most {} edges", report.filled.len(), args.max_edges)
     });
     let id = record(env, repo, Operation::FillHoles(op.clone()), &next, &msg)?;
+    if let Some(why) = non_manifold_note(&report.non_manifold) {
+        env.note(why);
+    }
     Ok(Some((id, next, op)))
 }
 
