@@ -139,6 +139,18 @@ impl Operation {
         }
     }
 
+    /// Whether this step touched `segment`: a rig import that defines it, `rig add` that added
+    /// it, `rig subdivide` that split it or made it, or a pose step that set its channel. These
+    /// are the steps `relic log --segment` lists.
+    pub fn touches_segment(&self, segment: &str) -> bool {
+        match self {
+            Operation::RigImport(r) => r.segments.iter().any(|s| s == segment),
+            Operation::RigAdd(a) => a.segment.name == segment,
+            Operation::RigSubdivide(s) => s.segment == segment || s.new_segments.iter().any(|n| n == segment),
+            op => op.posed_segments().iter().any(|s| s == segment),
+        }
+    }
+
     /// Returns a one-line description in the user's words.
     pub fn summary(&self) -> String {
         match self {

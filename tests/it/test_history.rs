@@ -300,8 +300,13 @@ fn log_per_segment_and_blame() {
     env.run(&["pose", "seg4", "--rotate", "Z:5", "-m", "turn 4"]).ok();
     env.run(&["pose", "seg2", "--translate", "0,0.5,0", "-m", "move 2 again"]).ok();
     let log = env.run(&["log", "--segment", "seg2", "--oneline"]).ok().to_string();
-    assert_eq!(log.lines().count(), 2, "{log}");
+    assert_eq!(log.lines().count(), 3, "{log}");
     assert!(log.contains("move 2 again") && log.contains("move 2") && !log.contains("turn 4"));
+    // The rig import that created the segment is one of the steps that touched it.
+    let oldest = log.lines().last().unwrap_or_default();
+    assert!(oldest.contains("rig import"), "{log}");
+    let full = env.run(&["log", "--segment", "seg2"]).ok().to_string();
+    assert!(full.contains("Step:   rig import: rig.json"), "{full}");
     let blame = env.run(&["blame", "-o", "blame.ply"]).ok().to_string();
     // seg2's second move carries seg3 … seg6 with it; seg1's vertices last changed when the
     // rest pose was first evaluated (float32 rounding of the weights import).

@@ -16,7 +16,8 @@ pub struct LogArgs {
     /// One line per commit
     #[arg(long)]
     pub oneline: bool,
-    /// Only the steps that moved, added or split this segment
+    /// Only the steps that touched this segment: the rig import or `rig add` that defined it,
+    /// splits, pose steps
     #[arg(long)]
     pub segment: Option<String>,
 }
@@ -131,11 +132,7 @@ pub fn log(env: &Env, args: LogArgs) -> CliResult<ExitCode> {
     let start = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
     let mut commits = relic::history::walk::ancestors(repo.store(), &[start])?;
     if let Some(seg) = &args.segment {
-        commits.retain(|(_, c)| match &c.op {
-            relic::ops::Operation::RigAdd(a) => a.segment.name == *seg,
-            relic::ops::Operation::RigSubdivide(s) => s.segment == *seg || s.new_segments.contains(seg),
-            op => op.posed_segments().contains(seg),
-        });
+        commits.retain(|(_, c)| c.op.touches_segment(seg));
     }
     if env.json {
         let entries: Vec<LogEntry> = commits.iter().map(|(id, c)| LogEntry::new(*id, c)).collect();
