@@ -57,6 +57,9 @@ pub enum RepoError {
         /// Seconds waited.
         waited: u64,
     },
+    /// A bad value given to the library (the name of the value and why).
+    #[error("{0}")]
+    BadInput(String),
     /// A merge or bisection in progress forbids the command.
     #[error("{0}")]
     InProgress(String),
@@ -433,6 +436,9 @@ impl Repo {
 
     /// Creates a repository in `dir` whose first commit imports `mesh` with `op`.
     ///
+    /// `mesh` is in `op.units` (one of [`ops::UNITS`]); the repository keeps it in millimetres,
+    /// the length every measurement, pose vector and export uses.
+    ///
     /// Everything is built in a temporary folder and renamed into place last, so a failure
     /// leaves no `.relic`.
     pub fn init(
@@ -446,6 +452,19 @@ impl Repo {
         if dot.exists() {
             return Err(RepoError::AlreadyExists(dir.to_path_buf()));
         }
+        let Some(factor) = ops::units_in_mm(&op.units) else {
+            return Err(RepoError::BadInput(format!(
+                "--units {:?}: not a unit relic knows (mm, um or µm, cm, m)",
+                op.units
+            )));
+        };
+        let scaled;
+        let mesh = if factor == 1.0 {
+            mesh
+        } else {
+            scaled = ops::to_millimetres(mesh, factor)?;
+            &scaled
+        };
         let tmp = dir.join(format!(".relic.init-{}-{}", std::process::id(), crate::io::unique_suffix()));
         let result = (|| {
             for sub in ["refs/heads", "refs/tags"] {

@@ -55,6 +55,7 @@ impl From<RepoError> for CliError {
             | RepoError::AlreadyExists(_)
             | RepoError::UnknownRevision { .. }
             | RepoError::BadRef(_)
+            | RepoError::BadInput(_)
             | RepoError::InProgress(_) => 2,
             _ => 1,
         };

@@ -155,11 +155,12 @@ impl Operation {
     pub fn summary(&self) -> String {
         match self {
             Operation::Delineation(d) => format!(
-                "delineation: {} ({}, {}{})",
+                "delineation: {} ({}, {}{}{})",
                 d.source,
                 plural(d.vertices, "vertex"),
                 plural(d.triangles, "triangle"),
-                d.specimen.as_ref().map(|s| format!(", specimen {s}")).unwrap_or_default()
+                d.specimen.as_ref().map(|s| format!(", specimen {s}")).unwrap_or_default(),
+                if d.units == "mm" { String::new() } else { format!(", read in {} and kept in mm", d.units) }
             ),
             Operation::RigImport(r) => {
                 format!(
@@ -259,6 +260,41 @@ impl Operation {
             ),
         }
     }
+}
+
+/// The units `relic init --units` accepts, as recorded in the delineation: a spelling for each
+/// (`um` also as `µm`) and how many millimetres one unit is.
+pub const UNITS: [(&str, f64); 4] = [("mm", 1.0), ("um", 0.001), ("cm", 10.0), ("m", 1000.0)];
+
+/// The recorded name of the units `given` spells (`mm`, `um` or `µm`, `cm`, `m`; case
+/// ignored), or `None` for anything else.
+pub fn parse_units(given: &str) -> Option<&'static str> {
+    let g = given.trim().to_ascii_lowercase();
+    let g = g.replace(['µ', 'μ'], "u");
+    UNITS.iter().find(|(name, _)| *name == g).map(|(name, _)| *name)
+}
+
+/// How many millimetres one of the recorded `units` is ([`UNITS`]); `None` for others.
+pub fn units_in_mm(units: &str) -> Option<f64> {
+    UNITS.iter().find(|(name, _)| *name == units).map(|(_, f)| *f)
+}
+
+/// Returns `mesh` with its coordinates, `mm_per_unit` millimetres each, in millimetres. Each
+/// coordinate is rounded once from the exact value (a factor below 1 is applied as a division
+/// by its reciprocal, 1000 for micrometres); a coordinate out of `f32` range is an error.
+pub fn to_millimetres(mesh: &Mesh, mm_per_unit: f64) -> Result<Mesh, crate::mesh::MeshError> {
+    if mm_per_unit == 1.0 {
+        return Ok(mesh.clone());
+    }
+    let scale = |x: f32| -> f32 {
+        if mm_per_unit < 1.0 {
+            (f64::from(x) / (1.0 / mm_per_unit)) as f32
+        } else {
+            (f64::from(x) * mm_per_unit) as f32
+        }
+    };
+    let positions = mesh.positions().iter().map(|p| p.map(scale)).collect();
+    Mesh::new(positions, mesh.triangles().to_vec())
 }
 
 /// `n` and the noun, in the plural unless `n` is 1 ("1 component", "2 vertices").

@@ -250,3 +250,55 @@ fn demo_builds_a_rib_and_scores_it() {
     assert_eq!(a[0]["result"], b[0]["result"]);
     env.run(&["demo", "rib"]).fails(2, "already holds a relic repository");
 }
+
+#[test]
+fn init_units_are_checked_recorded_and_turned_into_millimetres() {
+    let bbox = |env: &TestEnv| -> Vec<f64> {
+        let show = json(env.run(&["show", "--json"]).ok());
+        show["mesh"]["bbox"]
+            .as_array()
+            .expect("bbox")
+            .iter()
+            .flat_map(|c| c.as_array().expect("corner").clone())
+            .map(|v| v.as_f64().expect("n"))
+            .collect()
+    };
+    let mm = TestEnv::new();
+    mm.copy_fixture("small/tet_le.ply");
+    mm.run(&["init", "tet_le.ply"]).ok();
+    let show = json(mm.run(&["show", "--json"]).ok());
+    assert_eq!(show["op"]["units"], "mm");
+    // In millimetres the result is the file itself.
+    let hash = mm.run(&["hash", "tet_le.ply"]).ok().to_string();
+    assert!(hash.contains(show["result"].as_str().expect("result")), "{hash}");
+    let want = bbox(&mm);
+    assert!(want.iter().any(|&v| v != 0.0));
+
+    // An unknown unit is refused naming it, and nothing is written.
+    for bad in ["furlong", "", "mm2", "inch"] {
+        let env = TestEnv::new();
+        env.copy_fixture("small/tet_le.ply");
+        env.run(&["init", "tet_le.ply", "--units", bad]).fails(2, &format!("--units {bad:?}"));
+        assert!(!env.path().join(".relic").exists(), "--units {bad:?} wrote a repository");
+    }
+
+    for (given, stored, factor) in
+        [("cm", "cm", 10.0), ("M", "m", 1000.0), ("µm", "um", 0.001), ("um", "um", 0.001)]
+    {
+        let env = TestEnv::new();
+        env.copy_fixture("small/tet_le.ply");
+        env.run(&["init", "tet_le.ply", "--units", given]).ok();
+        let show = json(env.run(&["show", "--json"]).ok());
+        assert_eq!(show["op"]["units"], stored, "--units {given}");
+        let text = env.run(&["show"]).ok().to_string();
+        assert!(text.contains(&format!("read in {stored} and kept in mm")), "{text}");
+        // The repository keeps millimetres: every length relic prints or exports is in mm.
+        for (got, w) in bbox(&env).iter().zip(&want) {
+            assert!(
+                (got - w * factor).abs() <= 1e-6 * (w * factor).abs().max(1e-3),
+                "--units {given}: {got} vs {w} × {factor}"
+            );
+        }
+        env.run(&["verify", "--all"]).ok();
+    }
+}

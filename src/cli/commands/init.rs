@@ -17,7 +17,7 @@ pub struct InitArgs {
     /// The specimen's name (e.g. a catalogue number)
     #[arg(long = "name", value_name = "SPECIMEN")]
     pub name: Option<String>,
-    /// Units of the mesh's coordinates
+    /// Units of the mesh's coordinates: mm, um (µm), cm or m; the repository keeps millimetres
     #[arg(long, default_value = "mm")]
     pub units: String,
     /// Message of the first commit
@@ -27,9 +27,12 @@ pub struct InitArgs {
 
 /// Imports `mesh` into a new repository in `dir`; returns it and the first commit.
 pub fn init_repo(env: &Env, dir: &Path, args: &InitArgs) -> CliResult<(Repo, relic::store::CommitId)> {
-    if args.units.trim().is_empty() {
-        return Err(CliError::usage("--units must not be empty"));
-    }
+    let Some(units) = relic::ops::parse_units(&args.units) else {
+        return Err(CliError::usage(format!(
+            "--units {:?}: not a unit relic knows; give mm, um (or µm), cm or m",
+            args.units
+        )));
+    };
     let mesh_path = if args.mesh.is_absolute() { args.mesh.clone() } else { env.cwd.join(&args.mesh) };
     let bar = Bar::new(env.quiet || env.json);
     let (mesh, info) = bar.phase("importing", || super::read_mesh_arg(&mesh_path))?;
@@ -40,7 +43,7 @@ pub fn init_repo(env: &Env, dir: &Path, args: &InitArgs) -> CliResult<(Repo, rel
         format: info.format.name().to_string(),
         encoding: info.encoding.to_string(),
         specimen: args.name.clone(),
-        units: args.units.clone(),
+        units: units.to_string(),
         vertices: mesh.vertex_count() as u64,
         triangles: mesh.triangle_count() as u64,
         welded_corners: info.corners_welded,
