@@ -358,8 +358,12 @@ impl OplogEntry {
 /// One branch in `relic branch --json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct BranchEntry {
-    /// The branch name (without `refs/heads/`).
+    /// The branch name: without `refs/heads/`, or `REMOTE/BRANCH` for a remote-tracking branch
+    /// (`relic branch -r` or `-a`).
     pub name: String,
+    /// The remote of a remote-tracking branch; absent for a local branch.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub remote: Option<String>,
     /// The commit it points at.
     pub commit: CommitId,
     /// Whether it is the current branch.
@@ -373,7 +377,8 @@ pub struct BranchEntry {
 pub struct BranchList {
     /// The commit of a detached HEAD; none when HEAD is on a branch.
     pub detached: Option<CommitId>,
-    /// Every branch, by name.
+    /// Every branch listed, by name: local ones, then (`-a`) remote-tracking ones; with `-r`
+    /// only the remote-tracking ones.
     pub branches: Vec<BranchEntry>,
 }
 

@@ -159,6 +159,59 @@ impl RefFiles {
     }
 }
 
+/// Which branches [`list_branches`] lists, as `relic branch`, `branch -r` and `branch -a` do.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BranchScope {
+    /// This repository's branches (`refs/heads/`).
+    Local,
+    /// The remote-tracking branches (`refs/remotes/REMOTE/BRANCH`), as the last fetch left them.
+    Remote,
+    /// Both, local first.
+    All,
+}
+
+/// One branch of a [`list_branches`] listing.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ListedBranch {
+    /// The short name: `main`, or `REMOTE/BRANCH` for a remote-tracking branch.
+    pub name: String,
+    /// The remote of a remote-tracking branch; `None` for a local one.
+    pub remote: Option<String>,
+    /// The commit it names.
+    pub commit: CommitId,
+    /// Whether it is the branch HEAD is on.
+    pub current: bool,
+}
+
+/// Lists the branches `scope` asks for, each group in ascending order of full name; a bad
+/// ref file is left out, as [`RefFiles::list`] does.
+pub fn list_branches(
+    repo: &crate::repo::Repo,
+    scope: BranchScope,
+) -> crate::repo::RepoResult<Vec<ListedBranch>> {
+    let current = match repo.head()? {
+        crate::repo::Head::Branch(b, _) => Some(b),
+        crate::repo::Head::Detached(_) => None,
+    };
+    let mut out = Vec::new();
+    if scope != BranchScope::Remote {
+        for (full, commit) in repo.list_refs(HEADS)? {
+            let name = full.trim_start_matches(HEADS).to_string();
+            let current = current.as_deref() == Some(name.as_str());
+            out.push(ListedBranch { name, remote: None, commit, current });
+        }
+    }
+    if scope != BranchScope::Local {
+        for (full, commit) in repo.list_refs(REMOTES)? {
+            let name = full.trim_start_matches(REMOTES).to_string();
+            let Some((remote, _)) = name.split_once('/') else { continue };
+            let remote = Some(remote.to_string());
+            out.push(ListedBranch { name, remote, commit, current: false });
+        }
+    }
+    Ok(out)
+}
+
 fn is_temp(name: &str) -> bool {
     name.rsplit('/').next().is_some_and(|f| f.starts_with('.') && f.contains(".tmp-"))
 }

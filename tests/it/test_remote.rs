@@ -444,3 +444,57 @@ fn a_clone_of_a_tag_fetches_only_its_first_parent_path() {
         assert_eq!(json(hashed.ok())["hash"], merged["result"]);
     }
 }
+
+#[test]
+fn branch_r_and_a_list_the_remote_tracking_branches() {
+    let env = TestEnv::new();
+    let a = env.path().join("a");
+    history(&env, &a);
+    let bare = env.path().join("specimen.git");
+    git(&["init", "-q", "--bare", bare.to_str().expect("p")]);
+    env.run_in(&a, &["remote", "add", "origin", bare.to_str().expect("p")]).ok();
+    env.run_in(&a, &["branch", "team-b", "HEAD~1"]).ok();
+    env.run_in(&a, &["push"]).ok();
+    env.run_in(&a, &["push", "origin", "team-b"]).ok();
+    env.run(&["clone", bare.to_str().expect("p"), "b"]).ok();
+    let b = env.path().join("b");
+    let ids = |dir: &Path| -> Vec<Value> { log(&env, dir).iter().map(|c| c["id"].clone()).collect() };
+    let (tip, before) = (ids(&a)[0].clone(), ids(&a)[1].clone());
+    // Plain `branch` lists the local branches only.
+    let local = env.run_in(&b, &["branch"]).ok().to_string();
+    assert!(local.contains("* main") && !local.contains("origin/"), "{local}");
+    let remotes = env.run_in(&b, &["branch", "-r"]).ok().to_string();
+    let lines: Vec<&str> = remotes.lines().collect();
+    assert_eq!(lines.len(), 2, "{remotes}");
+    assert!(lines[0].trim_start().starts_with("origin/main") && lines[0].contains("rotate 4"), "{remotes}");
+    assert!(
+        lines[1].trim_start().starts_with("origin/team-b") && lines[1].contains("translate 2"),
+        "{remotes}"
+    );
+    let all = env.run_in(&b, &["branch", "-a"]).ok().to_string();
+    assert!(
+        all.contains("* main")
+            && all.contains("remotes/origin/main")
+            && all.contains("remotes/origin/team-b")
+    );
+    let j = json(env.run_in(&b, &["branch", "-r", "--json"]).ok());
+    let entries = j["branches"].as_array().expect("branches");
+    assert_eq!(entries.len(), 2, "{j}");
+    assert_eq!(entries[0]["name"], "origin/main");
+    assert_eq!(entries[0]["remote"], "origin");
+    assert_eq!(entries[0]["commit"], tip);
+    assert_eq!(entries[0]["current"], false);
+    assert_eq!(entries[1]["name"], "origin/team-b");
+    assert_eq!(entries[1]["commit"], before);
+    let j = json(env.run_in(&b, &["branch", "--all", "--json"]).ok());
+    let names: Vec<&str> =
+        j["branches"].as_array().expect("branches").iter().map(|e| e["name"].as_str().expect("n")).collect();
+    assert_eq!(names, ["main", "origin/main", "origin/team-b"]);
+    assert!(j["branches"][0].get("remote").is_none(), "a local branch names no remote: {j}");
+    // A repository with no remote lists none, and -r takes no name.
+    let c = env.path().join("c");
+    std::fs::create_dir_all(&c).expect("dir");
+    env.run_in(&c, &["init", &fixture("blender/rib").join("base.obj").display().to_string()]).ok();
+    assert_eq!(env.run_in(&c, &["branch", "-r"]).ok().trim(), "");
+    env.run_in(&b, &["branch", "-r", "x"]).fails(2, "cannot be used");
+}

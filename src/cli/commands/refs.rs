@@ -3,7 +3,7 @@
 use crate::cli::Env;
 use crate::cli::error::{CliError, CliResult};
 use clap::Args;
-use relic::history::refs::{HEAD, HEADS, RefName, RefNameError, TAGS};
+use relic::history::refs::{BranchScope, HEAD, HEADS, RefName, RefNameError, TAGS, list_branches};
 use relic::repo::{Head, RefChange};
 use relic::store::RefTarget;
 use std::process::ExitCode;
@@ -18,6 +18,12 @@ pub struct BranchArgs {
     /// Delete the branch NAME
     #[arg(short = 'd', long = "delete", value_name = "NAME", conflicts_with_all = ["name", "start"])]
     pub delete: Option<String>,
+    /// List the remote-tracking branches (REMOTE/BRANCH, as the last fetch left them)
+    #[arg(short = 'r', long = "remotes", conflicts_with_all = ["name", "start", "delete", "all"])]
+    pub remotes: bool,
+    /// List the local and the remote-tracking branches
+    #[arg(short = 'a', long = "all", conflicts_with_all = ["name", "start", "delete"])]
+    pub all: bool,
 }
 
 /// Arguments of `relic switch`.
@@ -71,30 +77,38 @@ pub fn branch(env: &Env, args: BranchArgs) -> CliResult<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     let Some(name) = args.name else {
-        let current = match &head {
-            Head::Branch(b, _) => Some(b.clone()),
-            Head::Detached(_) => None,
+        let scope = match (args.remotes, args.all) {
+            (true, _) => BranchScope::Remote,
+            (false, true) => BranchScope::All,
+            (false, false) => BranchScope::Local,
         };
+        let listed = list_branches(&repo, scope)?;
+        let detached = matches!(head, Head::Detached(_)).then(|| head.commit());
         if env.json {
             let mut branches = Vec::new();
-            for (full, c) in repo.list_refs(HEADS)? {
-                let name = full.trim_start_matches(HEADS).to_string();
-                let message = repo.commit(&c)?.message.lines().next().unwrap_or("").to_string();
-                let current = current.as_deref() == Some(name.as_str());
-                branches.push(relic::json::BranchEntry { name, commit: c, current, message });
+            for b in listed {
+                let message = repo.commit(&b.commit)?.message.lines().next().unwrap_or("").to_string();
+                branches.push(relic::json::BranchEntry {
+                    name: b.name,
+                    remote: b.remote,
+                    commit: b.commit,
+                    current: b.current,
+                    message,
+                });
             }
-            let detached = current.is_none().then(|| head.commit());
             env.print_json(&relic::json::BranchList { detached, branches })?;
             return Ok(ExitCode::SUCCESS);
         }
-        if current.is_none() {
-            out!("* (HEAD detached at {})", head.commit().0.short(12));
+        if let (Some(c), false) = (detached, args.remotes) {
+            out!("* (HEAD detached at {})", c.0.short(12));
         }
-        for (full, c) in repo.list_refs(HEADS)? {
-            let short = full.trim_start_matches(HEADS);
-            let mark = if current.as_deref() == Some(short) { "*" } else { " " };
-            let msg = repo.commit(&c)?.message;
-            out!("{mark} {short:<20} {} {}", c.0.short(12), msg.lines().next().unwrap_or(""));
+        for b in &listed {
+            let mark = if b.current { "*" } else { " " };
+            // As git: `-a` shows remote-tracking branches as remotes/REMOTE/BRANCH.
+            let shown =
+                if args.all && b.remote.is_some() { format!("remotes/{}", b.name) } else { b.name.clone() };
+            let msg = repo.commit(&b.commit)?.message;
+            out!("{mark} {shown:<20} {} {}", b.commit.0.short(12), msg.lines().next().unwrap_or(""));
         }
         return Ok(ExitCode::SUCCESS);
     };
