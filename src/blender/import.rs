@@ -226,45 +226,81 @@ pub fn plan(dir: &Path, blend_name: &str, blend_bytes: &[u8]) -> Result<ImportPl
     // A dry run: every object built once in memory, so recording cannot fail on the data.
     let scratch = MemStore::new();
     let base_id = store::write_mesh(&scratch, &plan.mesh)?;
-    plan.states(&scratch, State::of_base(base_id), &mut |_, _, _| Ok(()))?;
+    plan.states(&scratch, State::of_base(base_id), false, &mut |_, _, _| Ok(()))?;
     Ok(plan)
 }
 
 impl ImportPlan {
     /// Builds each state in turn and hands it to `each` with its op and message.
+    ///
+    /// Onto an existing history (`onto_history`) whose armature is the file's, the file
+    /// continues that history and only what it changes is recorded: the weights when they
+    /// differ from `start`'s, then the steps after the last one whose pose is `start`'s (a
+    /// `.blend` relic wrote keys the whole history, ending at the pose it was written at),
+    /// leaving out any step that moves no segment. An unchanged file records nothing. With
+    /// another armature, everything is recorded (rig, weights, every step).
     fn states(
         &self,
         store: &dyn store::ObjectStore,
         start: State,
+        onto_history: bool,
         each: &mut dyn FnMut(Operation, &State, &str) -> Result<(), BridgeError>,
     ) -> Result<State, BridgeError> {
-        let (state, kept) =
-            retro::import_rig(store, &start, self.rig.clone(), Some(self.rig_source.clone()))?;
-        let op = Operation::RigImport(RigImport {
-            source: self.rig_source.file.clone(),
-            format: "blender".into(),
-            source_blake3: self.rig_source.blake3.clone(),
-            segments: self.rig.segments.iter().map(|s| s.name.clone()).collect(),
-            kept_pose: kept,
-        });
-        each(
-            op,
-            &state,
-            &format!("rig import: armature {:?} of {}", self.report.armature, self.delineation.source),
-        )?;
-        let state = retro::set_weights(store, &state, &self.weights, Some(self.weights_source.clone()))?;
-        let op = Operation::WeightsImport(WeightsImport {
-            source: self.weights_source.file.clone(),
-            format: "blender".into(),
-            source_blake3: self.weights_source.blake3.clone(),
-            groups: self.weights.groups.len() as u64,
-            entries: self.weights.groups.iter().map(|g| g.weights.len() as u64).sum(),
-            unused_groups: self.unused_groups.clone(),
-        });
-        each(op, &state, &format!("weights import: vertex groups of {:?}", self.report.mesh))?;
+        let before = if onto_history { retro::armature(store, &start)? } else { None };
+        // The file continues this history: its armature is HEAD's.
+        let continues = before.as_ref().is_some_and(|a| a.rig == self.rig);
+        let state = if continues {
+            start
+        } else {
+            let (state, kept) =
+                retro::import_rig(store, &start, self.rig.clone(), Some(self.rig_source.clone()))?;
+            let op = Operation::RigImport(RigImport {
+                source: self.rig_source.file.clone(),
+                format: "blender".into(),
+                source_blake3: self.rig_source.blake3.clone(),
+                segments: self.rig.segments.iter().map(|s| s.name.clone()).collect(),
+                kept_pose: kept,
+            });
+            each(
+                op,
+                &state,
+                &format!("rig import: armature {:?} of {}", self.report.armature, self.delineation.source),
+            )?;
+            state
+        };
+        let same_weights = match (continues, state.weights) {
+            (true, Some(w)) => store::read_weights(store, &w)?.0 == self.weights,
+            _ => false,
+        };
+        let state = if same_weights {
+            state
+        } else {
+            let state = retro::set_weights(store, &state, &self.weights, Some(self.weights_source.clone()))?;
+            let op = Operation::WeightsImport(WeightsImport {
+                source: self.weights_source.file.clone(),
+                format: "blender".into(),
+                source_blake3: self.weights_source.blake3.clone(),
+                groups: self.weights.groups.len() as u64,
+                entries: self.weights.groups.iter().map(|g| g.weights.len() as u64).sum(),
+                unused_groups: self.unused_groups.clone(),
+            });
+            each(op, &state, &format!("weights import: vertex groups of {:?}", self.report.mesh))?;
+            state
+        };
+        let mut first = 0;
+        if continues && let Some(a) = retro::armature(store, &state)? {
+            let at = |s: &PlannedStep| {
+                s.channels.len() == a.pose.channels.len()
+                    && s.channels.iter().zip(&a.pose.channels).all(|(x, y)| x.same_motion(y))
+            };
+            first = self.steps.iter().rposition(at).map_or(0, |k| k + 1);
+        }
         let mut state = state;
-        for s in &self.steps {
+        for s in &self.steps[first..] {
             let (next, moved) = retro::set_channels(store, &state, &s.channels)?;
+            if continues && moved.is_empty() {
+                continue;
+            }
             let op = Operation::PoseImport(PoseImport {
                 source: self.steps_source.file.clone(),
                 format: "blender".into(),
@@ -288,6 +324,7 @@ impl ImportPlan {
         ctx: &CommandContext,
     ) -> Result<(Repo, Vec<CommitId>), BridgeError> {
         let mut ids = Vec::new();
+        let onto_history = repo.is_some();
         let repo = match repo {
             Some(r) => {
                 let head = r.head()?.commit();
@@ -318,11 +355,18 @@ impl ImportPlan {
         // Every step in one transaction: one operation, and one `relic undo`, for the import.
         let mut tx = repo.begin(ctx)?;
         let staged = tx.store();
-        self.states(staged, start, &mut |op, state, msg| {
-            ids.push(tx.record(op, state, msg, None)?);
+        let mut recorded = Vec::new();
+        self.states(staged, start, onto_history, &mut |op, state, msg| {
+            recorded.push(tx.record(op, state, msg, None)?);
             Ok(())
         })?;
-        tx.commit()?;
+        if recorded.is_empty() {
+            // Nothing differs from HEAD: no transaction to land, nothing written.
+            drop(tx);
+        } else {
+            tx.commit()?;
+        }
+        ids.extend(recorded);
         Ok((repo, ids))
     }
 }

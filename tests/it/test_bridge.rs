@@ -206,9 +206,14 @@ fn explicit_steps_source_and_current_pose() {
     assert_eq!(rows.len(), 4);
     assert_eq!(rows[3].0, "current pose");
     assert_eq!(rows[3].1, hash_file(&eval.join("step_01.obj")));
-    // A second import into the same repository adds to it (same delineated mesh).
+    // A second import into the same repository (same delineated mesh) continues it: its rig
+    // and weights are HEAD's and frame 1 is HEAD's pose, so frames 2 to 6 are recorded.
     blend_import(&env, &repo, &blend, &exe, &[]).ok();
-    assert_eq!(log(&env, &repo).len(), 4 + 2 + 6);
+    let rows = log(&env, &repo);
+    assert_eq!(rows.len(), 4 + 5, "{rows:?}");
+    let frames: Vec<&str> = rows[4..].iter().map(|r| r.0.as_str()).collect();
+    assert_eq!(frames, ["frame 2", "frame 3", "frame 4", "frame 5", "frame 6"]);
+    assert!(rows[4..].iter().all(|r| r.2 == "pose-import"));
 }
 
 #[test]
@@ -619,4 +624,25 @@ fn blender_open_keeps_object_matrices_and_edge_poses_exactly() {
         "{}",
         out.stderr
     );
+}
+
+#[test]
+fn importing_an_unchanged_blend_records_nothing() {
+    let Some(exe) = blender() else { return };
+    let env = TestEnv::new();
+    rib_history(&env);
+    let before = log(&env, env.path());
+    let exe_s = exe.to_str().expect("utf-8");
+    env.run(&["blender", "open", "-o", "scene.blend", "--blender", exe_s]).ok();
+    let blend = env.path().join("scene.blend");
+    // Back in unchanged: the rig, the weights and the pose are HEAD's.
+    let out = blend_import(&env, env.path(), &blend, &exe, &[]);
+    out.ok();
+    assert!(out.stderr.contains("nothing changed"), "{}", out.stderr);
+    assert!(out.stdout.trim().is_empty(), "{}", out.stdout);
+    assert_eq!(log(&env, env.path()), before, "nothing recorded");
+    let out = blend_import(&env, env.path(), &blend, &exe, &["--json"]);
+    assert_eq!(out.ok().trim(), "[]");
+    assert_eq!(log(&env, env.path()), before);
+    env.run(&["fsck"]).ok();
 }

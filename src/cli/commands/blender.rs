@@ -229,6 +229,16 @@ fn import(
     let ctx = env.context()?;
     let (repo, ids) = plan.record(repo, &env.cwd, &ctx).map_err(bridge_err)?;
     drop(scratch);
+    if ids.is_empty() {
+        env.note(format!(
+            "nothing changed: the rig, weights and pose of {} are those at HEAD; nothing committed",
+            scene.display()
+        ));
+        if env.json {
+            env.print_json(&Vec::<relic::json::LogEntry>::new())?;
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
     if env.json {
         let entries: Vec<_> = ids
             .iter()
