@@ -8,20 +8,25 @@ use serde::{Deserialize, Serialize};
 
 /// How a segment inherits its parent's scale (Blender's `inherit_scale`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema, Default)]
-#[serde(rename_all = "SCREAMING_SNAKE_CASE")]
 pub enum InheritScale {
     /// Rotation and scale, shear included.
     #[default]
+    #[serde(rename = "FULL")]
     Full,
     /// Rotation and scale without shear.
+    #[serde(rename = "FIX_SHEAR")]
     FixShear,
     /// Scale along the segment's own axes.
+    #[serde(rename = "ALIGNED")]
     Aligned,
     /// The average scale.
+    #[serde(rename = "AVERAGE")]
     Average,
     /// No scale.
+    #[serde(rename = "NONE")]
     None,
     /// Blender's pre-2.81 "no scale".
+    #[serde(rename = "NONE_LEGACY")]
     NoneLegacy,
 }
 
@@ -29,30 +34,34 @@ pub enum InheritScale {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Segment {
     /// Unique name.
+    #[serde(rename = "name")]
     pub name: String,
     /// Head (armature space, mm).
+    #[serde(rename = "head")]
     pub head: V3,
     /// Tail (armature space, mm); the segment's Y axis points from head to tail.
+    #[serde(rename = "tail")]
     pub tail: V3,
     /// Roll about the segment's axis (radians, armature space, Blender's edit-bone roll).
+    #[serde(rename = "roll")]
     pub roll: f32,
     /// The parent segment.
-    #[serde(default)]
+    #[serde(rename = "parent", default)]
     pub parent: Option<String>,
     /// Whether the head sticks to the parent's tail (its location channel is then ignored).
-    #[serde(default)]
+    #[serde(rename = "connect", default)]
     pub connect: bool,
     /// Whether it follows the parent's rotation.
-    #[serde(default = "yes")]
+    #[serde(rename = "inherit_rotation", default = "yes")]
     pub inherit_rotation: bool,
     /// How it follows the parent's scale.
-    #[serde(default)]
+    #[serde(rename = "inherit_scale", default)]
     pub inherit_scale: InheritScale,
     /// Whether its location channel is in its own axes (else in armature axes).
-    #[serde(default = "yes")]
+    #[serde(rename = "local_location", default = "yes")]
     pub local_location: bool,
     /// Whether it deforms the mesh.
-    #[serde(default = "yes")]
+    #[serde(rename = "deform", default = "yes")]
     pub deform: bool,
 }
 
@@ -64,12 +73,16 @@ fn yes() -> bool {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Rest {
     /// Rest matrix in armature space (`matrix_local`), column-major.
+    #[serde(rename = "arm_mat")]
     pub arm_mat: M4,
     /// Rest orientation relative to the parent (`Bone.matrix`), column-major.
+    #[serde(rename = "bone_mat")]
     pub bone_mat: M3,
     /// Head relative to the parent's tail, in the parent's frame (`Bone.head`).
+    #[serde(rename = "head_l")]
     pub head_l: V3,
     /// Length.
+    #[serde(rename = "length")]
     pub length: f32,
 }
 

@@ -46,16 +46,22 @@ pub enum RigError {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Rig {
     /// Segments in rig order (depth-first, parents first).
+    #[serde(rename = "segments")]
     pub segments: Vec<Segment>,
     /// The armature object's world matrix, column-major.
+    #[serde(rename = "armature_world")]
     pub armature_world: M4,
     /// The mesh object's world matrix, column-major.
+    #[serde(rename = "mesh_world")]
     pub mesh_world: M4,
     /// Each segment's rest data, in rig order.
+    #[serde(rename = "rest")]
     pub rest: Vec<Rest>,
     /// Mesh local → armature space.
+    #[serde(rename = "premat")]
     pub premat: M4,
     /// Armature space → mesh local.
+    #[serde(rename = "postmat")]
     pub postmat: M4,
 }
 
@@ -90,5 +96,45 @@ impl Rig {
     /// Returns a lookup from segment name to index (built once, for loops over many names).
     pub fn name_index(&self) -> std::collections::BTreeMap<&str, usize> {
         self.segments.iter().enumerate().map(|(i, s)| (s.name.as_str(), i)).collect()
+    }
+}
+
+#[cfg(test)]
+mod frozen {
+    /// The rig types relic stores (inside rig and pose objects, hashed into their ids) name every
+    /// field and variant explicitly, as the other stored types do, so renaming a Rust field or
+    /// variant cannot change an encoding.
+    #[test]
+    fn stored_rig_types_name_every_field_and_variant() {
+        let sources = [
+            ("mod.rs", include_str!("mod.rs"), "struct Rig"),
+            ("armature.rs", include_str!("armature.rs"), "struct Segment"),
+            ("armature.rs", include_str!("armature.rs"), "struct Rest"),
+            ("armature.rs", include_str!("armature.rs"), "enum InheritScale"),
+            ("pose.rs", include_str!("pose.rs"), "struct Channel"),
+            ("pose.rs", include_str!("pose.rs"), "enum RotationMode"),
+            ("weights.rs", include_str!("weights.rs"), "struct Group"),
+        ];
+        let mut missing = Vec::new();
+        for (file, text, item) in sources {
+            let start = text.find(&format!("pub {item} {{")).unwrap_or_else(|| panic!("{item} in {file}"));
+            let body = &text[start..];
+            let body = &body[..body.find("\n}").unwrap_or(body.len())];
+            let lines: Vec<&str> = body.lines().skip(1).map(str::trim).collect();
+            for (i, l) in lines.iter().enumerate() {
+                let name = if item.starts_with("struct") {
+                    l.strip_prefix("pub ").and_then(|r| r.split(':').next())
+                } else {
+                    l.strip_suffix(',').filter(|v| v.chars().all(|c| c.is_ascii_alphanumeric()))
+                };
+                let Some(name) = name else { continue };
+                let attrs =
+                    lines[..i].iter().rev().take_while(|a| a.starts_with("#[") || a.starts_with("///"));
+                if !attrs.clone().any(|a| a.starts_with("#[serde(rename = ")) {
+                    missing.push(format!("{file}: {item}::{name}"));
+                }
+            }
+        }
+        assert!(missing.is_empty(), "stored without an explicit #[serde(rename = ...)]: {missing:?}");
     }
 }

@@ -60,18 +60,25 @@ impl RotationMode {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Channel {
     /// The segment.
+    #[serde(rename = "segment")]
     pub segment: String,
     /// Location (mm, the segment's rest axes carried by its posed parent); ignored when connected.
+    #[serde(rename = "location")]
     pub location: V3,
     /// Which rotation value applies.
+    #[serde(rename = "rotation_mode")]
     pub rotation_mode: RotationMode,
     /// Quaternion (w, x, y, z); normalised when used.
+    #[serde(rename = "quaternion")]
     pub quaternion: [f32; 4],
     /// Euler angles (radians).
+    #[serde(rename = "euler")]
     pub euler: V3,
     /// Axis-angle (angle in radians, x, y, z).
+    #[serde(rename = "axis_angle")]
     pub axis_angle: [f32; 4],
     /// Scale per axis.
+    #[serde(rename = "scale")]
     pub scale: V3,
 }
 

@@ -11,8 +11,10 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Group {
     /// The group's name: the segment it belongs to (matched exactly, case-sensitive).
+    #[serde(rename = "name")]
     pub name: String,
     /// `(vertex, weight)` in ascending vertex order; weights in [0, 1].
+    #[serde(rename = "weights")]
     pub weights: Vec<(u32, f32)>,
 }
 
