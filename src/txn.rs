@@ -18,10 +18,12 @@
 //! before it reads anything, so the repository is at the new operation. Nothing in between is
 //! ever seen after a crash.
 //!
-//! The lock file records its owner (pid, host, process start, time, command). A lock whose process
-//! is gone (same host, no such process or another process under that pid) is broken, with a
-//! message; a live one is waited for, with a progress message, for at most
-//! [`Hooks::lock_timeout`]. Within one process the lock is shared, so a command that holds it
+//! The lock file records its owner (pid, host, process start, time, command), written before
+//! the lock appears (a hard link of the synced record), so the lock never exists without it. A
+//! lock whose process is gone (same host, no such process or another process under that pid)
+//! while the lock still holds that record is broken, with a message; a lock is never judged by
+//! its age while its holder lives. A live one is waited for, with a progress message, for at
+//! most [`Hooks::lock_timeout`]. Within one process the lock is shared, so a command that holds it
 //! for its whole run ([`crate::repo::Repo::lock`]) can run transactions inside.
 
 use crate::history::bisect::Bisect;
@@ -203,11 +205,37 @@ fn process_start(pid: u32) -> Option<String> {
 pub(crate) fn lock_is_stale(dot: &Path) -> bool {
     let path = dot.join("lock");
     let Ok(bytes) = std::fs::read(&path) else { return false };
-    match serde_json::from_slice::<LockOwner>(&bytes) {
-        Ok(o) => o.is_gone(),
-        Err(_) => std::fs::metadata(&path)
+    judge(&path, &bytes).1
+}
+
+/// Reads the owner record `seen` of the lock at `path` and judges it stale: its process is gone
+/// (same host, no process with that pid and start) and the lock still holds that very record.
+///
+/// The second read is what makes the judgement sound: a holder removes its lock before it
+/// exits, so a holder that finished between the first read and the look at `/proc` leaves no
+/// lock (or another command's), never its own record. A lock file always carries its owner's
+/// record from the moment it exists ([`acquire`] publishes it whole), so a record that does
+/// not parse is no live command's: it is judged stale by the same second read once it has
+/// stayed unchanged for 5 s (a damaged file, or one left by an older relic).
+fn judge(path: &Path, seen: &[u8]) -> (Option<LockOwner>, bool) {
+    let owner: Option<LockOwner> = serde_json::from_slice(seen).ok();
+    let gone = match &owner {
+        Some(o) => o.is_gone(),
+        None => std::fs::metadata(path)
             .and_then(|m| m.modified())
             .is_ok_and(|t| t.elapsed().is_ok_and(|d| d > Duration::from_secs(5))),
+    };
+    let stale = gone && std::fs::read(path).is_ok_and(|again| again == seen);
+    (owner, stale)
+}
+
+/// The owner record written beside the lock, published as `.relic/lock` by a hard link so the
+/// lock never exists without it; removed when acquiring ends.
+struct Draft(PathBuf);
+
+impl Drop for Draft {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
     }
 }
 
@@ -238,15 +266,22 @@ pub(crate) fn acquire(dot: &Path, hooks: &Hooks, command: &str) -> RepoResult<Ar
     }
     let me = LockOwner::me(command);
     let text = serde_json::to_vec(&me).map_err(|e| RepoError::Corrupt(e.to_string()))?;
+    // The record is written and synced first, then linked into place: whoever reads
+    // `.relic/lock` reads its owner, never an empty file of a holder still writing it.
+    let draft = Draft(dot.join(format!(".lock.tmp-{}-{}", std::process::id(), crate::io::unique_suffix())));
+    {
+        use std::io::Write;
+        let io = |source| RepoError::Io { action: "write", path: draft.0.clone(), source };
+        let mut f = std::fs::OpenOptions::new().write(true).create_new(true).open(&draft.0).map_err(io)?;
+        f.write_all(&text).and_then(|_| f.sync_all()).map_err(io)?;
+    }
     let began = Instant::now();
     let mut reported = Duration::ZERO;
     loop {
-        match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
-            Ok(mut f) => {
-                use std::io::Write;
-                let written = f.write_all(&text).and_then(|_| f.sync_all());
+        match std::fs::hard_link(&draft.0, &path) {
+            Ok(()) => {
                 let guard = Arc::new(LockGuard { path: path.clone() });
-                written.map_err(|source| RepoError::Io { action: "write", path: path.clone(), source })?;
+                drop(draft);
                 crate::io::sync_dir(dot);
                 map.insert(path.clone(), Arc::downgrade(&guard));
                 hooks.failpoints.hit("lock");
@@ -256,14 +291,10 @@ pub(crate) fn acquire(dot: &Path, hooks: &Hooks, command: &str) -> RepoResult<Ar
             Err(source) => return Err(RepoError::Io { action: "create", path, source }),
         }
         let seen = std::fs::read(&path).unwrap_or_default();
-        let owner: Option<LockOwner> = serde_json::from_slice(&seen).ok();
-        let stale = match &owner {
-            Some(o) => o.is_gone(),
-            // A lock without an owner record: its writer died between creating and writing it.
-            None => std::fs::metadata(&path)
-                .and_then(|m| m.modified())
-                .is_ok_and(|t| t.elapsed().is_ok_and(|d| d > Duration::from_secs(5))),
-        };
+        if seen.is_empty() && !path.exists() {
+            continue; // released meanwhile: take it
+        }
+        let (owner, stale) = judge(&path, &seen);
         if stale && break_stale(&path, &seen) {
             hooks.note(&format!(
                 "broke a stale lock {} left by {} (that process is gone)",
@@ -691,5 +722,57 @@ impl<'r> Transaction<'r> {
         fp.hit("journal");
         apply(self.repo, self.repo.hooks(), &journal)?;
         Ok(op)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The record of a process that has exited (and been reaped), on this host.
+    fn gone_owner() -> LockOwner {
+        let mut child = std::process::Command::new("true").spawn().expect("spawn true");
+        let pid = child.id();
+        let start = process_start(pid).unwrap_or_default();
+        child.wait().expect("wait");
+        LockOwner { pid, host: host_name(), start, since: 0, command: "relic smooth".into() }
+    }
+
+    #[test]
+    fn a_lock_is_stale_only_while_it_still_holds_the_gone_owners_record() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let path = dir.path().join("lock");
+        let gone = serde_json::to_vec(&gone_owner()).expect("json");
+        // Left by a command that died holding it: stale.
+        std::fs::write(&path, &gone).expect("write");
+        assert!(judge(&path, &gone).1);
+        assert!(lock_is_stale(dir.path()));
+        // Read while its holder was finishing: the holder removed it, then exited. Judging the
+        // record read earlier by the process now gone is wrong: nothing is stale.
+        std::fs::remove_file(&path).expect("rm");
+        assert!(!judge(&path, &gone).1, "a released lock is not stale");
+        // … or another command took the lock meanwhile: its lock is live, not stale.
+        let live = serde_json::to_vec(&LockOwner::me("relic tag")).expect("json");
+        std::fs::write(&path, &live).expect("write");
+        assert!(!judge(&path, &gone).1, "a lock retaken by a live command is not stale");
+        assert!(!judge(&path, &live).1);
+        assert!(!lock_is_stale(dir.path()));
+    }
+
+    #[test]
+    fn a_taken_lock_always_holds_its_owners_record_and_is_released_on_drop() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let g = acquire(dir.path(), &Hooks::default(), "relic smooth").expect("acquire");
+        let owner: LockOwner =
+            serde_json::from_slice(&std::fs::read(dir.path().join("lock")).expect("lock")).expect("record");
+        assert_eq!(owner.pid, std::process::id());
+        assert!(!owner.is_gone() && !lock_is_stale(dir.path()));
+        let names: Vec<String> = std::fs::read_dir(dir.path())
+            .expect("dir")
+            .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["lock"], "no draft left beside the lock");
+        drop(g);
+        assert!(!dir.path().join("lock").exists());
     }
 }
