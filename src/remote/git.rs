@@ -7,8 +7,10 @@
 //! git commit's author, time and message are the relic commit's, so the mapping is
 //! deterministic: the same relic history always gives the same git commit ids.
 //!
-//! Fetched objects are checked against their names, staged in memory, and their commits
-//! re-evaluated, before anything is written to the local store or any ref moves.
+//! Fetched objects are checked against their names and their commits re-evaluated before
+//! anything is written to the local store or any ref moves. Until then they stay where the
+//! transfer put them, in the mapping repository, and are read back (and hashed again) one at a
+//! time when a check needs them: a clone never holds the whole history in memory.
 
 use crate::repo::{Repo, RepoError};
 use crate::store::{
@@ -70,12 +72,29 @@ pub struct RelicJson {
     pub relic_version: String,
 }
 
+/// Objects larger than this are packed whole, without a delta search: relic's object blobs
+/// (chunks of 2^16 elements, states, rigs) share no byte runs git could reuse (a push of the
+/// 1M-vertex demo found 16 deltas, 4.5 kB of its 44.7 MB), and searching them cost half of a
+/// push's CPU. The small objects (trees, `relic.json`) keep their deltas.
+pub const DELTA_SEARCH_LIMIT: i64 = 64 << 10;
+
 fn mapping_repo(repo: &Repo) -> RemoteResult<git2::Repository> {
     let path = repo.dot_dir().join("git");
-    Ok(match git2::Repository::open_bare(&path) {
+    let git = match git2::Repository::open_bare(&path) {
         Ok(r) => r,
         Err(_) => git2::Repository::init_bare(&path)?,
-    })
+    };
+    // The pack a push builds honours these: libgit2 1.9 reads its big-file threshold (objects
+    // above it skip the delta search) from `pack.deltaCacheSize`; git itself, and libgit2
+    // once that is mended, from `pack.bigFileThreshold`.
+    let mut config = git.config()?;
+    for key in ["pack.deltaCacheSize", "pack.bigFileThreshold"] {
+        if config.get_i64(key).ok() != Some(DELTA_SEARCH_LIMIT) {
+            config.set_i64(key, DELTA_SEARCH_LIMIT)?;
+        }
+    }
+    drop(config);
+    Ok(git)
 }
 
 fn map_path(repo: &Repo) -> PathBuf {
@@ -244,8 +263,15 @@ pub fn git_id(repo: &Repo, id: CommitId) -> RemoteResult<String> {
 /// The network timeout when none is given: for connecting, and for each read and write.
 pub const DEFAULT_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(60);
 
+/// How much of a pack file libgit2 maps at once, and in all: the pages it maps count in the
+/// process's memory, and by default it keeps a whole pack (hundreds of MB at 10M vertices)
+/// mapped while a fetch reads it.
+const PACK_WINDOW_BYTES: usize = 8 << 20;
+const PACK_MAPPED_BYTES: usize = 64 << 20;
+
 /// Sets libgit2's connect and read/write timeouts for every later fetch, push and clone, so a
-/// server that accepts and never answers fails after `timeout` instead of hanging.
+/// server that accepts and never answers fails after `timeout` instead of hanging; and caps
+/// how much of a pack it keeps mapped in memory (8 MiB windows, 64 MiB in all).
 ///
 /// # Safety
 /// libgit2 keeps these in process-wide variables without synchronisation: call this before
@@ -254,10 +280,12 @@ pub const DEFAULT_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(
 pub unsafe fn set_network_timeout(timeout: std::time::Duration) -> RemoteResult<()> {
     let ms = i32::try_from(timeout.as_millis()).unwrap_or(i32::MAX).max(1);
     // SAFETY: the caller guarantees no other thread exists (see above); the values are plain
-    // integers libgit2 reads when it opens and uses a socket.
+    // integers libgit2 reads when it opens and uses a socket or maps a pack.
     unsafe {
         git2::opts::set_server_connect_timeout_in_milliseconds(ms)?;
         git2::opts::set_server_timeout_in_milliseconds(ms)?;
+        git2::opts::set_mwindow_size(PACK_WINDOW_BYTES)?;
+        git2::opts::set_mwindow_mapped_limit(PACK_MAPPED_BYTES)?;
     }
     Ok(())
 }
@@ -464,7 +492,7 @@ fn check_remote_ref(name: &str) -> RemoteResult<()> {
 struct Verifier<'a> {
     repo: &'a Repo,
     git: &'a git2::Repository,
-    staged: MemStore,
+    staged: Staged,
     /// The relic → git mapping, growing as commits are verified.
     map: BTreeMap<String, String>,
     /// git commits known to be exactly what relic writes, with their relic commit.
@@ -485,6 +513,39 @@ struct Verifier<'a> {
 impl Verifier<'_> {
     fn overlay(&self) -> Overlay<'_> {
         Overlay { staged: &self.staged, local: self.repo.store() }
+    }
+
+    /// The objects this fetch brings, each after the objects it names (a commit after its
+    /// state and its parents): the order they reach the store in, so an interrupted import
+    /// never leaves an object naming a missing one.
+    fn import_order(&self) -> Vec<ObjectId> {
+        let mut order = Vec::with_capacity(self.staged.blobs.len());
+        let mut done = std::collections::BTreeSet::new();
+        for c in &self.new_commits {
+            // Depth first, an object once all it names is placed.
+            let mut stack = vec![(c.0, false)];
+            while let Some((o, expanded)) = stack.pop() {
+                if expanded {
+                    if self.staged.blobs.contains_key(&o) {
+                        order.push(o);
+                    }
+                    continue;
+                }
+                if !done.insert(o) {
+                    continue;
+                }
+                stack.push((o, true));
+                for r in self.written.get(&o).map(|(_, refs)| refs.as_slice()).unwrap_or_default() {
+                    if !done.contains(r) {
+                        stack.push((*r, false));
+                    }
+                }
+            }
+        }
+        // Anything a check read that no new commit reaches (none, for what relic writes).
+        let placed: std::collections::BTreeSet<ObjectId> = order.iter().copied().collect();
+        order.extend(self.staged.blobs.keys().filter(|o| !placed.contains(*o)));
+        order
     }
 
     /// The git commit relic writes for relic commit `p`, when it is verified or local.
@@ -550,7 +611,7 @@ impl Verifier<'_> {
                         codec::decode(&bytes)
                             .map_err(|e| refuse(format!("{path}: object {id} does not decode: {e}")))?;
                         if !self.repo.store().contains(&id) {
-                            self.staged.write_bytes(&id, &bytes)?;
+                            self.staged.blobs.insert(id, e.id());
                         }
                         self.blobs.insert(e.id(), id);
                     }
@@ -978,7 +1039,11 @@ fn verify_fetched(
     let mut v = Verifier {
         repo,
         git,
-        staged: MemStore::new(),
+        staged: Staged {
+            git: std::sync::Mutex::new(git2::Repository::open_bare(git.path())?),
+            blobs: BTreeMap::new(),
+            written: MemStore::new(),
+        },
         map,
         known,
         blobs: BTreeMap::new(),
@@ -1030,13 +1095,17 @@ fn verify_fetched(
             }
         }
     }
-    // Into the repository's store, one object at a time (each is held once): while the command
-    // holds the lock they are staged there too, and reach the disk with the transaction that
-    // moves the refs.
-    let ids = v.staged.list()?;
+    // Into the repository's object folder, one object at a time, read back from the mapping
+    // repository (and hashed again), each after the objects it names. Straight to disk, not
+    // through the command's in-memory stage: everything here is checked, the refs move only
+    // with the transaction after this, and an object no ref reaches is harmless (`gc` removes
+    // it) — the history is never held in memory whole.
+    let ids = v.import_order();
+    drop(overlay);
     for id in &ids {
-        if let Some(bytes) = v.staged.take(id) {
-            repo.store().write_bytes(id, &bytes)?;
+        let bytes = v.overlay().read_bytes(id)?;
+        if !repo.store().contains(id) {
+            repo.store().disk().write_bytes(id, &bytes)?;
         }
     }
     write_map(repo, &v.map)?;
@@ -1056,9 +1125,44 @@ fn verify_fetched(
     })
 }
 
+/// The fetched objects checked so far, left where the transfer put them.
+struct Staged {
+    /// A handle of the mapping repository of its own: checks read objects from several threads.
+    git: std::sync::Mutex<git2::Repository>,
+    /// Each object and the git blob that holds it (checked to hash to the object's id).
+    blobs: BTreeMap<ObjectId, git2::Oid>,
+    /// Objects written through the overlay (a fetch's checks write none).
+    written: MemStore,
+}
+
+impl Staged {
+    fn contains(&self, id: &ObjectId) -> bool {
+        self.blobs.contains_key(id) || self.written.contains(id)
+    }
+
+    /// Reads `id` back from its blob and checks it still hashes to its id.
+    fn read_bytes(&self, id: &ObjectId) -> StoreResult<Vec<u8>> {
+        let Some(oid) = self.blobs.get(id) else { return self.written.read_bytes(id) };
+        let corrupt = |reason: String| StoreError::Corrupt { id: *id, reason };
+        let bytes = {
+            let git = self.git.lock().unwrap_or_else(|p| p.into_inner());
+            let blob = git
+                .find_blob(*oid)
+                .map_err(|e| corrupt(format!("git blob {oid} of the mapping repository: {e}")))?;
+            blob.content().to_vec()
+        };
+        if codec::id_of(&bytes) != *id {
+            return Err(corrupt(format!(
+                "git blob {oid} of the mapping repository changed since it was checked"
+            )));
+        }
+        Ok(bytes)
+    }
+}
+
 /// Reads staged objects first, then the local store.
 struct Overlay<'a> {
-    staged: &'a MemStore,
+    staged: &'a Staged,
     local: &'a dyn ObjectStore,
 }
 
@@ -1067,7 +1171,7 @@ impl ObjectStore for Overlay<'_> {
         if self.staged.contains(id) { self.staged.read_bytes(id) } else { self.local.read_bytes(id) }
     }
     fn write_bytes(&self, id: &ObjectId, bytes: &[u8]) -> StoreResult<()> {
-        self.staged.write_bytes(id, bytes)
+        self.staged.written.write_bytes(id, bytes)
     }
     fn contains(&self, id: &ObjectId) -> bool {
         self.staged.contains(id) || self.local.contains(id)
@@ -1076,7 +1180,8 @@ impl ObjectStore for Overlay<'_> {
         !self.staged.contains(id) && self.local.is_shallow_boundary(id)
     }
     fn list(&self) -> StoreResult<Vec<ObjectId>> {
-        let mut v = self.staged.list()?;
+        let mut v: Vec<ObjectId> = self.staged.blobs.keys().copied().collect();
+        v.extend(self.staged.written.list()?);
         v.extend(self.local.list()?);
         v.sort();
         v.dedup();

@@ -63,6 +63,13 @@ fn push_to_a_bare_repository_and_clone_it_back() {
             .iter()
             .any(|e| e["command"].as_str().expect("c").starts_with("relic init"))
     );
+    // The remote is a normal git repository: git checks every object and link of it, and a
+    // plain clone checks out relic.json and the objects of the tip.
+    git(&["--git-dir", bare.to_str().expect("p"), "fsck", "--strict", "--full", "--no-dangling"]);
+    let plain = env.path().join("plain");
+    git(&["clone", "-q", "-b", "main", bare.to_str().expect("p"), plain.to_str().expect("p")]);
+    assert_eq!(json(&std::fs::read_to_string(plain.join("relic.json")).expect("relic.json")), rj);
+    assert!(plain.join("objects").join(&rj["id"].as_str().expect("id")[..2]).is_dir());
     // Pushing again changes nothing.
     let tip = git(&["--git-dir", bare.to_str().expect("p"), "rev-parse", "main"]);
     env.run_in(&a, &["push"]).ok();
