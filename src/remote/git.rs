@@ -8,14 +8,12 @@
 //! deterministic: the same relic history always gives the same git commit ids.
 //!
 //! Fetched objects are checked against their names and their commits re-evaluated before
-//! anything is written to the local store or any ref moves. Until then they stay where the
-//! transfer put them, in the mapping repository, and are read back (and hashed again) one at a
+//! anything is written to the local store or any ref moves. Until then they wait on disk, in a
+//! folder of the mapping repository (`Staged`), and are read back (and hashed again) one at a
 //! time when a check needs them: a clone never holds the whole history in memory.
 
 use crate::repo::{Repo, RepoError};
-use crate::store::{
-    self, Commit, CommitId, MemStore, Object, ObjectId, ObjectStore, StoreError, StoreResult, codec,
-};
+use crate::store::{self, Commit, CommitId, Object, ObjectId, ObjectStore, StoreError, StoreResult, codec};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -519,14 +517,14 @@ impl Verifier<'_> {
     /// state and its parents): the order they reach the store in, so an interrupted import
     /// never leaves an object naming a missing one.
     fn import_order(&self) -> Vec<ObjectId> {
-        let mut order = Vec::with_capacity(self.staged.blobs.len());
+        let mut order = Vec::with_capacity(self.staged.ids.len());
         let mut done = std::collections::BTreeSet::new();
         for c in &self.new_commits {
             // Depth first, an object once all it names is placed.
             let mut stack = vec![(c.0, false)];
             while let Some((o, expanded)) = stack.pop() {
                 if expanded {
-                    if self.staged.blobs.contains_key(&o) {
+                    if self.staged.ids.contains(&o) {
                         order.push(o);
                     }
                     continue;
@@ -544,7 +542,7 @@ impl Verifier<'_> {
         }
         // Anything a check read that no new commit reaches (none, for what relic writes).
         let placed: std::collections::BTreeSet<ObjectId> = order.iter().copied().collect();
-        order.extend(self.staged.blobs.keys().filter(|o| !placed.contains(*o)));
+        order.extend(self.staged.ids.iter().filter(|o| !placed.contains(*o)));
         order
     }
 
@@ -611,7 +609,7 @@ impl Verifier<'_> {
                         codec::decode(&bytes)
                             .map_err(|e| refuse(format!("{path}: object {id} does not decode: {e}")))?;
                         if !self.repo.store().contains(&id) {
-                            self.staged.blobs.insert(id, e.id());
+                            self.staged.write_bytes(&id, &bytes)?;
                         }
                         self.blobs.insert(e.id(), id);
                     }
@@ -1039,11 +1037,7 @@ fn verify_fetched(
     let mut v = Verifier {
         repo,
         git,
-        staged: Staged {
-            git: std::sync::Mutex::new(git2::Repository::open_bare(git.path())?),
-            blobs: BTreeMap::new(),
-            written: MemStore::new(),
-        },
+        staged: Staged::new(git)?,
         map,
         known,
         blobs: BTreeMap::new(),
@@ -1095,18 +1089,14 @@ fn verify_fetched(
             }
         }
     }
-    // Into the repository's object folder, one object at a time, read back from the mapping
-    // repository (and hashed again), each after the objects it names. Straight to disk, not
-    // through the command's in-memory stage: everything here is checked, the refs move only
-    // with the transaction after this, and an object no ref reaches is harmless (`gc` removes
-    // it) — the history is never held in memory whole.
+    // Into the repository's object folder, each after the objects it names, moved from where
+    // the checks staged it. Straight to disk, not through the command's in-memory stage:
+    // everything here is checked, the refs move only with the transaction after this, and an
+    // object no ref reaches is harmless (`gc` removes it) — the history is never held in
+    // memory whole.
     let ids = v.import_order();
-    drop(overlay);
     for id in &ids {
-        let bytes = v.overlay().read_bytes(id)?;
-        if !repo.store().contains(id) {
-            repo.store().disk().write_bytes(id, &bytes)?;
-        }
+        v.staged.land(repo, id)?;
     }
     write_map(repo, &v.map)?;
     repo.hooks().failpoints.hit("map");
@@ -1125,38 +1115,67 @@ fn verify_fetched(
     })
 }
 
-/// The fetched objects checked so far, left where the transfer put them.
+/// The fetched objects checked so far, in a folder of the mapping repository laid out (and
+/// read, hashes checked again) as `.relic/objects` is; removed when the fetch ends.
 struct Staged {
-    /// A handle of the mapping repository of its own: checks read objects from several threads.
-    git: std::sync::Mutex<git2::Repository>,
-    /// Each object and the git blob that holds it (checked to hash to the object's id).
-    blobs: BTreeMap<ObjectId, git2::Oid>,
-    /// Objects written through the overlay (a fetch's checks write none).
-    written: MemStore,
+    store: crate::store::FsStore,
+    /// Every object staged.
+    ids: std::collections::BTreeSet<ObjectId>,
 }
 
 impl Staged {
-    fn contains(&self, id: &ObjectId) -> bool {
-        self.blobs.contains_key(id) || self.written.contains(id)
+    /// The folder, emptied of what an interrupted fetch left there.
+    fn new(git: &git2::Repository) -> RemoteResult<Staged> {
+        let dir = git.path().join("relic-incoming");
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir).map_err(|source| StoreError::Io {
+                action: "remove",
+                path: dir.clone(),
+                source,
+            })?;
+        }
+        Ok(Staged { store: crate::store::FsStore::new(dir)?, ids: Default::default() })
     }
 
-    /// Reads `id` back from its blob and checks it still hashes to its id.
+    fn write_bytes(&mut self, id: &ObjectId, bytes: &[u8]) -> StoreResult<()> {
+        self.store.write_bytes(id, bytes)?;
+        self.ids.insert(*id);
+        Ok(())
+    }
+
+    fn contains(&self, id: &ObjectId) -> bool {
+        self.ids.contains(id) || self.store.contains(id)
+    }
+
     fn read_bytes(&self, id: &ObjectId) -> StoreResult<Vec<u8>> {
-        let Some(oid) = self.blobs.get(id) else { return self.written.read_bytes(id) };
-        let corrupt = |reason: String| StoreError::Corrupt { id: *id, reason };
-        let bytes = {
-            let git = self.git.lock().unwrap_or_else(|p| p.into_inner());
-            let blob = git
-                .find_blob(*oid)
-                .map_err(|e| corrupt(format!("git blob {oid} of the mapping repository: {e}")))?;
-            blob.content().to_vec()
-        };
-        if codec::id_of(&bytes) != *id {
-            return Err(corrupt(format!(
-                "git blob {oid} of the mapping repository changed since it was checked"
-            )));
+        self.store.read_bytes(id)
+    }
+
+    /// Moves `id` into `repo`'s object folder (nothing to do when it is there already).
+    fn land(&self, repo: &Repo, id: &ObjectId) -> StoreResult<()> {
+        if repo.store().contains(id) {
+            return Ok(());
         }
-        Ok(bytes)
+        let (from, to) = (self.store.path_of(id), repo.store().path_of(id));
+        let io = |action, path: &Path| {
+            let path = path.to_path_buf();
+            move |source| StoreError::Io { action, path, source }
+        };
+        let parent = to.parent().unwrap_or(repo.store().dir());
+        if !parent.is_dir() {
+            std::fs::create_dir_all(parent).map_err(io("create", parent))?;
+            crate::io::sync_dir(repo.store().dir());
+        }
+        std::fs::rename(&from, &to).map_err(io("move", &to))?;
+        // The rename is durable only once the folder's entry is on disk.
+        crate::io::sync_dir(parent);
+        Ok(())
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(self.store.dir());
     }
 }
 
@@ -1171,7 +1190,7 @@ impl ObjectStore for Overlay<'_> {
         if self.staged.contains(id) { self.staged.read_bytes(id) } else { self.local.read_bytes(id) }
     }
     fn write_bytes(&self, id: &ObjectId, bytes: &[u8]) -> StoreResult<()> {
-        self.staged.written.write_bytes(id, bytes)
+        self.staged.store.write_bytes(id, bytes)
     }
     fn contains(&self, id: &ObjectId) -> bool {
         self.staged.contains(id) || self.local.contains(id)
@@ -1180,8 +1199,7 @@ impl ObjectStore for Overlay<'_> {
         !self.staged.contains(id) && self.local.is_shallow_boundary(id)
     }
     fn list(&self) -> StoreResult<Vec<ObjectId>> {
-        let mut v: Vec<ObjectId> = self.staged.blobs.keys().copied().collect();
-        v.extend(self.staged.written.list()?);
+        let mut v = self.staged.store.list()?;
         v.extend(self.local.list()?);
         v.sort();
         v.dedup();
