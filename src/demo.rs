@@ -294,45 +294,22 @@ pub fn rib(params: RibParams) -> Result<Rib, MeshError> {
         absolutes.push(mul(&chain, &swell));
     }
 
-    let mut truth: Vec<V3> = Vec::new();
-    let mut owner: Vec<usize> = Vec::new();
-    let mut triangles: Vec<[u32; 3]> = Vec::new();
+    // The topology first (the vertices numbered fragment by fragment, as generated), then the
+    // positions, each computed once and stored straight at its place in first-use order: no
+    // f64 copy of the rib, and the two meshes share one triangle list.
+    let rings: Vec<usize> = (0..6)
+        .map(|f| (((bounds[f + 1] - bounds[f]) * m as f64 / perimeter).round() as usize).max(2))
+        .collect();
+    let generated: usize = rings.iter().map(|r| (r + 1) * m + 2).sum();
+    let mut triangles: Vec<[u32; 3]> = Vec::with_capacity(rings.iter().map(|r| 2 * (r + 1) * m).sum());
     let mut missing = 0;
     let mut removed: Vec<[u32; 3]> = Vec::new();
     let mut ranges = Vec::new();
-    for f in 0..6 {
+    let mut first = 0u32;
+    for (f, &rings) in rings.iter().enumerate() {
         let (s0, s1) = (bounds[f], bounds[f + 1]);
-        let rings = (((s1 - s0) * m as f64 / perimeter).round() as usize).max(2);
-        let first = truth.len() as u32;
-        let start_fracture = f.checked_sub(1).map(|i| &fractures[i]);
-        let end_fracture = fractures.get(f);
-        for j in 0..=rings {
-            let t = j as f64 / rings as f64;
-            for i in 0..m {
-                let alpha = 2.0 * std::f64::consts::PI * i as f64 / m as f64;
-                let d0 = start_fracture.map_or(0.0, |fr| fr.offset(alpha));
-                let d1 = end_fracture.map_or(0.0, |fr| fr.offset(alpha));
-                let s = s0 + (s1 - s0) * t + d0 * (1.0 - t) + d1 * t;
-                let (c, _, n, b) = frame(s);
-                let (a, bb, tw) = section(s);
-                let (ca, sa) = (libm::cos(alpha), libm::sin(alpha));
-                let (ct, st) = (libm::cos(tw), libm::sin(tw));
-                let u = a * ca * ct - bb * sa * st;
-                let v = a * ca * st + bb * sa * ct;
-                truth.push(add(c, add(scale(n, u), scale(b, v))));
-                owner.push(f);
-            }
-        }
-        let centre = |s: f64| {
-            let (c, _, _, _) = frame(s);
-            c
-        };
-        let cap0 = truth.len() as u32;
-        truth.push(centre(s0));
-        owner.push(f);
-        let cap1 = truth.len() as u32;
-        truth.push(centre(s1));
-        owner.push(f);
+        let cap0 = first + ((rings + 1) * m) as u32;
+        let cap1 = cap0 + 1;
         let idx = |j: usize, i: usize| first + (j * m + i % m) as u32;
         // A missing piece at the fracture edge of fragments 2 and 5: two rings of four quads,
         // and with them the three vertices only they used.
@@ -363,11 +340,12 @@ pub fn rib(params: RibParams) -> Result<Rib, MeshError> {
             triangles.push([cap0, idx(0, i + 1), idx(0, i)]);
             triangles.push([cap1, idx(rings, i), idx(rings, i + 1)]);
         }
-        ranges.push((first, truth.len() as u32, s0, s1));
+        ranges.push((first, cap1 + 1, s0, s1));
+        first = cap1 + 1;
     }
 
     // Number vertices in first-use order, so a binary STL of the mesh welds back to this order.
-    let mut order = vec![u32::MAX; truth.len()];
+    let mut order = vec![u32::MAX; generated];
     let mut next = 0u32;
     for t in &mut triangles {
         for i in t.iter_mut() {
@@ -379,39 +357,54 @@ pub fn rib(params: RibParams) -> Result<Rib, MeshError> {
         }
     }
     let used = next as usize;
+    // The generated vertices no triangle uses (the lost ones), in generation order.
+    let lost_old: Vec<u32> = (0..generated as u32).filter(|&old| order[old as usize] == u32::MAX).collect();
     let mut truth_pos = vec![[0f32; 3]; used];
     let mut frag_pos = vec![[0f32; 3]; used];
-    let mut lost: Vec<[f32; 3]> = Vec::new();
-    let mut lost_index = vec![u32::MAX; truth.len()];
-    for (old, p) in truth.iter().enumerate() {
-        if order[old] == u32::MAX {
-            lost_index[old] = lost.len() as u32;
-            lost.push(p.map(|x| x as f32));
-            continue;
+    let mut lost: Vec<[f32; 3]> = Vec::with_capacity(lost_old.len());
+    for (f, &rings) in rings.iter().enumerate() {
+        let (s0, s1) = (bounds[f], bounds[f + 1]);
+        let first = ranges[f].0 as usize;
+        let start_fracture = f.checked_sub(1).map(|i| &fractures[i]);
+        let end_fracture = fractures.get(f);
+        let mut place = |old: usize, p: V3| {
+            if order[old] == u32::MAX {
+                lost.push(p.map(|x| x as f32));
+            } else {
+                let new = order[old] as usize;
+                truth_pos[new] = p.map(|x| x as f32);
+                frag_pos[new] = apply(&absolutes[f], p).map(|x| x as f32);
+            }
+        };
+        for j in 0..=rings {
+            let t = j as f64 / rings as f64;
+            for i in 0..m {
+                let alpha = 2.0 * std::f64::consts::PI * i as f64 / m as f64;
+                let d0 = start_fracture.map_or(0.0, |fr| fr.offset(alpha));
+                let d1 = end_fracture.map_or(0.0, |fr| fr.offset(alpha));
+                let s = s0 + (s1 - s0) * t + d0 * (1.0 - t) + d1 * t;
+                let (c, _, n, b) = frame(s);
+                let (a, bb, tw) = section(s);
+                let (ca, sa) = (libm::cos(alpha), libm::sin(alpha));
+                let (ct, st) = (libm::cos(tw), libm::sin(tw));
+                let u = a * ca * ct - bb * sa * st;
+                let v = a * ca * st + bb * sa * ct;
+                place(first + j * m + i, add(c, add(scale(n, u), scale(b, v))));
+            }
         }
-        let new = order[old] as usize;
-        truth_pos[new] = p.map(|x| x as f32);
-        frag_pos[new] = apply(&absolutes[owner[old]], *p).map(|x| x as f32);
+        let cap0 = first + (rings + 1) * m;
+        place(cap0, frame(s0).0);
+        place(cap0 + 1, frame(s1).0);
     }
     let patch: Vec<[PatchRef; 3]> = removed
         .iter()
         .map(|t| {
-            t.map(|old| {
-                if order[old as usize] == u32::MAX {
-                    PatchRef::New(lost_index[old as usize])
-                } else {
-                    PatchRef::Existing(order[old as usize])
-                }
+            t.map(|old| match order[old as usize] {
+                u32::MAX => PatchRef::New(lost_old.binary_search(&old).unwrap_or_default() as u32),
+                new => PatchRef::Existing(new),
             })
         })
         .collect();
-    let complete = {
-        let mut pos = truth_pos.clone();
-        pos.extend(&lost);
-        let mut tris = triangles.clone();
-        tris.extend(patch.iter().map(|t| t.map(|r| r.index(used as u32))));
-        Mesh::new(pos, tris)?
-    };
     let fragments = ranges
         .iter()
         .enumerate()
@@ -425,9 +418,20 @@ pub fn rib(params: RibParams) -> Result<Rib, MeshError> {
             chain: chains[f],
         })
         .collect();
+    drop(order);
+    let complete = {
+        let mut pos = Vec::with_capacity(used + lost.len());
+        pos.extend_from_slice(&truth_pos);
+        pos.extend_from_slice(&lost);
+        let mut tris = Vec::with_capacity(triangles.len() + patch.len());
+        tris.extend_from_slice(&triangles);
+        tris.extend(patch.iter().map(|t| t.map(|r| r.index(used as u32))));
+        Mesh::new(pos, tris)?
+    };
+    let truth = Mesh::new(truth_pos, triangles)?;
     Ok(Rib {
-        fragmented: Mesh::new(frag_pos, triangles.clone())?,
-        truth: Mesh::new(truth_pos, triangles)?,
+        fragmented: truth.with_positions(frag_pos)?,
+        truth,
         complete,
         missing: Missing { vertices: lost, triangles: patch },
         ground_truth: GroundTruth {
@@ -541,17 +545,22 @@ pub fn rib_steps(truth: &GroundTruth) -> Vec<DemoStep> {
 ///
 /// Returns `None` when the vertex counts differ.
 pub fn vertex_distance(a: &Mesh, b: &Mesh) -> Option<(f64, f64)> {
-    if a.vertex_count() != b.vertex_count() {
+    position_distance(a.positions(), b.positions())
+}
+
+/// [`vertex_distance`] of two position lists: `(rms, max)` in mm, `None` when their lengths differ.
+pub fn position_distance(a: &[[f32; 3]], b: &[[f32; 3]]) -> Option<(f64, f64)> {
+    if a.len() != b.len() {
         return None;
     }
     let mut sum = 0.0f64;
     let mut max = 0.0f64;
-    for (p, q) in a.positions().iter().zip(b.positions()) {
+    for (p, q) in a.iter().zip(b) {
         let d2: f64 = (0..3).map(|k| (f64::from(p[k]) - f64::from(q[k])).powi(2)).sum();
         sum += d2;
         max = max.max(d2);
     }
-    Some(((sum / a.vertex_count().max(1) as f64).sqrt(), max.sqrt()))
+    Some(((sum / a.len().max(1) as f64).sqrt(), max.sqrt()))
 }
 
 #[cfg(test)]

@@ -32,17 +32,11 @@ pub struct MeshStats {
 /// Returns, for every distinct undirected edge in ascending `(low, high)` order, how many
 /// triangles use it.
 pub fn edge_use_counts(mesh: &Mesh) -> Vec<((u32, u32), u32)> {
-    use rayon::slice::ParallelSliceMut;
-    let mut edges: Vec<u64> = Vec::with_capacity(mesh.triangle_count() * 3);
-    for t in mesh.triangles() {
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-            edges.push((u64::from(lo) << 32) | u64::from(hi));
-        }
-    }
-    edges.par_sort_unstable();
-    let mut out = Vec::with_capacity(edges.len() / 2 + 1);
+    let edges = sorted_edges(mesh);
+    // Exactly as long as the number of distinct edges: an open mesh has more than 3/2 a
+    // triangle, and a doubled list would outweigh the mesh.
+    let distinct = edges.iter().enumerate().filter(|&(i, e)| i == 0 || edges[i - 1] != *e).count();
+    let mut out = Vec::with_capacity(distinct);
     let mut i = 0;
     while i < edges.len() {
         let mut j = i + 1;
@@ -54,6 +48,22 @@ pub fn edge_use_counts(mesh: &Mesh) -> Vec<((u32, u32), u32)> {
         i = j;
     }
     out
+}
+
+/// Every triangle's three edges as `low << 32 | high`, sorted: an edge appears once per
+/// triangle using it (8 bytes a corner).
+pub(crate) fn sorted_edges(mesh: &Mesh) -> Vec<u64> {
+    use rayon::slice::ParallelSliceMut;
+    let mut edges: Vec<u64> = Vec::with_capacity(mesh.triangle_count() * 3);
+    for t in mesh.triangles() {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+            edges.push((u64::from(lo) << 32) | u64::from(hi));
+        }
+    }
+    edges.par_sort_unstable();
+    edges
 }
 
 /// Returns, per vertex, the smallest vertex index of its connected component (union-find).

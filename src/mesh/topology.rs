@@ -16,9 +16,16 @@ impl Neighbors {
     /// Builds the table from the mesh's edges.
     pub fn new(mesh: &Mesh) -> Neighbors {
         let n = mesh.vertex_count();
-        let edges = super::edge_use_counts(mesh);
+        // Each distinct edge of the sorted list once (no table of counts beside it).
+        let all = super::metrics::sorted_edges(mesh);
+        let edges = || {
+            all.iter()
+                .enumerate()
+                .filter(|&(i, e)| i == 0 || all[i - 1] != *e)
+                .map(|(_, &e)| ((e >> 32) as u32, e as u32))
+        };
         let mut count = vec![0u32; n + 1];
-        for &((a, b), _) in &edges {
+        for (a, b) in edges() {
             count[a as usize + 1] += 1;
             count[b as usize + 1] += 1;
         }
@@ -27,7 +34,7 @@ impl Neighbors {
         }
         let mut fill = count.clone();
         let mut list = vec![0u32; count[n] as usize];
-        for &((a, b), _) in &edges {
+        for (a, b) in edges() {
             list[fill[a as usize] as usize] = b;
             fill[a as usize] += 1;
             list[fill[b as usize] as usize] = a;
@@ -48,10 +55,11 @@ impl Neighbors {
 /// Returns, per vertex, whether it lies on a boundary edge (an edge of one triangle).
 pub fn boundary_vertices(mesh: &Mesh) -> Vec<bool> {
     let mut on = vec![false; mesh.vertex_count()];
-    for ((a, b), n) in super::edge_use_counts(mesh) {
-        if n == 1 {
-            on[a as usize] = true;
-            on[b as usize] = true;
+    let edges = super::metrics::sorted_edges(mesh);
+    for (i, &e) in edges.iter().enumerate() {
+        if (i == 0 || edges[i - 1] != e) && edges.get(i + 1) != Some(&e) {
+            on[(e >> 32) as usize] = true;
+            on[e as u32 as usize] = true;
         }
     }
     on
@@ -72,17 +80,27 @@ pub struct BoundaryLoop {
 
 /// Finds the holes, in order of their smallest vertex (deterministic).
 pub fn boundary_loops(mesh: &Mesh) -> Vec<BoundaryLoop> {
-    let all_edges = super::edge_use_counts(mesh);
-    if all_edges.iter().all(|e| e.1 != 1) {
+    // The sorted edge list itself (an edge once per triangle using it), not a table of counts
+    // beside it: the largest thing filling holes holds.
+    let all_edges = super::metrics::sorted_edges(mesh);
+    let alone = |i: usize| {
+        (i == 0 || all_edges[i - 1] != all_edges[i]) && all_edges.get(i + 1) != Some(&all_edges[i])
+    };
+    let boundary_set: std::collections::BTreeSet<(u32, u32)> = (0..all_edges.len())
+        .filter(|&i| alone(i))
+        .map(|i| ((all_edges[i] >> 32) as u32, all_edges[i] as u32))
+        .collect();
+    if boundary_set.is_empty() {
         return Vec::new();
     }
     let count = |a: u32, b: u32| -> Option<u32> {
-        let k = if a < b { (a, b) } else { (b, a) };
-        all_edges.binary_search_by(|e| e.0.cmp(&k)).ok().map(|i| all_edges[i].1)
+        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+        let k = (u64::from(lo) << 32) | u64::from(hi);
+        let first = all_edges.partition_point(|&e| e < k);
+        let n = all_edges[first..].partition_point(|&e| e == k);
+        (n > 0).then_some(n as u32)
     };
     let nb = std::cell::OnceCell::new();
-    let boundary_set: std::collections::BTreeSet<(u32, u32)> =
-        all_edges.iter().filter(|e| e.1 == 1).map(|e| e.0).collect();
     // Undirected boundary graph, and the direction each boundary edge runs in its triangle.
     let mut adj: std::collections::BTreeMap<u32, Vec<u32>> = Default::default();
     let mut runs: std::collections::BTreeSet<(u32, u32)> = Default::default();

@@ -545,7 +545,7 @@ impl rstar::PointDistance for Indexed {
 /// `(new vertex, previous vertex or u32::MAX, offset or position)`.
 pub type Anchor = (u32, u32, [f32; 3]);
 
-fn pack(pairs: Vec<Anchor>) -> (Vec<[u32; 3]>, Vec<Anchor>) {
+fn pack(pairs: impl IntoIterator<Item = Anchor>) -> (Vec<[u32; 3]>, Vec<Anchor>) {
     let mut runs: Vec<[u32; 3]> = Vec::new();
     let mut anchors = Vec::new();
     for (dst, src, d) in pairs {
@@ -565,62 +565,126 @@ fn pack(pairs: Vec<Anchor>) -> (Vec<[u32; 3]>, Vec<Anchor>) {
     (runs, anchors)
 }
 
-/// The new topology `target` relative to `current`: vertices at a bit-identical position copy
-/// it, the others are anchored to the nearest vertex of `current` with an exact offset.
-pub fn remesh_from(current: &Mesh, target: &Mesh) -> (Remesh, u64) {
-    let mut exact: std::collections::HashMap<[u32; 3], u32> =
-        std::collections::HashMap::with_capacity(current.vertex_count());
-    for (v, p) in current.positions().iter().enumerate() {
-        exact.entry(p.map(f32::to_bits)).or_insert(v as u32);
+/// The first vertex of a mesh at each bit pattern: open addressing over vertex indices (4 bytes
+/// a slot, at most 3/4 full), the positions themselves holding the keys.
+struct FirstAt<'a> {
+    positions: &'a [Position],
+    slots: Vec<u32>,
+}
+
+impl<'a> FirstAt<'a> {
+    fn new(positions: &'a [Position]) -> Self {
+        let n = (positions.len().saturating_mul(4) / 3 + 1).max(16).next_power_of_two();
+        let mut map = FirstAt { positions, slots: vec![u32::MAX; n] };
+        for (v, p) in positions.iter().enumerate() {
+            let s = map.slot(p);
+            if map.slots[s] == u32::MAX {
+                map.slots[s] = v as u32;
+            }
+        }
+        map
     }
-    let tree = rstar::RTree::bulk_load(
-        current.positions().iter().enumerate().map(|(v, &p)| Indexed { p, v: v as u32 }).collect(),
-    );
-    let mut added = 0u64;
-    let pairs: Vec<(u32, u32, [f32; 3])> = target
-        .positions()
-        .iter()
-        .enumerate()
-        .map(|(i, t)| {
-            let i = i as u32;
-            if let Some(&v) = exact.get(&t.map(f32::to_bits)) {
-                return (i, v, [0.0; 3]);
+
+    /// The slot holding the first vertex at `p`'s bit pattern, or the empty one it would take.
+    fn slot(&self, p: &Position) -> usize {
+        let key = p.map(f32::to_bits);
+        let h = (u64::from(key[0]).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            ^ u64::from(key[1]).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
+            ^ u64::from(key[2]).wrapping_mul(0x1656_67B1_9E37_79F9))
+        .wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        let mask = self.slots.len() - 1;
+        let mut s = (h >> (64 - self.slots.len().trailing_zeros())) as usize;
+        loop {
+            let v = self.slots[s];
+            if v == u32::MAX || self.positions[v as usize].map(f32::to_bits) == key {
+                return s;
             }
-            added += 1;
-            // Nearest previous vertex; ties go to the lowest index (rstar's order is by distance).
-            let near = tree
-                .nearest_neighbor_iter_with_distance_2(*t)
-                .take_while({
-                    let mut best = None;
-                    move |(_, d)| {
-                        let b = *best.get_or_insert(*d);
-                        *d <= b
-                    }
-                })
-                .map(|(x, _)| x.v)
-                .min();
-            match near {
-                Some(v) => {
-                    let c = current.positions()[v as usize];
-                    match (exact_offset(c[0], t[0]), exact_offset(c[1], t[1]), exact_offset(c[2], t[2])) {
-                        (Some(x), Some(y), Some(z)) => (i, v, [x, y, z]),
-                        _ => (i, u32::MAX, *t),
-                    }
+            s = (s + 1) & mask;
+        }
+    }
+
+    fn get(&self, p: &Position) -> Option<u32> {
+        let v = self.slots[self.slot(p)];
+        (v != u32::MAX).then_some(v)
+    }
+}
+
+/// Up to this many target vertices without a bit-identical previous one are placed by one
+/// pass over the previous vertices; more build a spatial index.
+const SCAN_AT_MOST: usize = 32;
+
+/// The previous vertex nearest each of `points` (squared distance in `f32`, as the spatial
+/// index measures it; ties to the lowest index), by one pass over `positions`.
+fn nearest_by_scan(positions: &[Position], points: &[Position]) -> Vec<Option<u32>> {
+    let mut best: Vec<Option<(f32, u32)>> = vec![None; points.len()];
+    for (v, p) in positions.iter().enumerate() {
+        for (q, b) in points.iter().zip(&mut best) {
+            let d = rstar::PointDistance::distance_2(&Indexed { p: *p, v: v as u32 }, q);
+            if b.is_none_or(|(bd, _)| d < bd) {
+                *b = Some((d, v as u32));
+            }
+        }
+    }
+    best.into_iter().map(|b| b.map(|(_, v)| v)).collect()
+}
+
+/// The new topology `target` relative to `current`: vertices at a bit-identical position copy
+/// the first such vertex, the others are anchored to the nearest vertex of `current` with an
+/// exact offset. The target's triangles move into the result.
+///
+/// Memory: the index of bit patterns is 4 to 8 bytes a previous vertex; a spatial index of
+/// the previous vertices is built only when more than [`SCAN_AT_MOST`] vertices are new (a
+/// sculpt that rebuilds a few lost vertices scans instead).
+pub fn remesh_from(current: &Mesh, target: Mesh) -> (Remesh, u64) {
+    let exact = FirstAt::new(current.positions());
+    let found: Vec<u32> = target.positions().iter().map(|t| exact.get(t).unwrap_or(u32::MAX)).collect();
+    drop(exact);
+    let new: Vec<Position> =
+        found.iter().zip(target.positions()).filter(|(f, _)| **f == u32::MAX).map(|(_, t)| *t).collect();
+    let nearest: Vec<Option<u32>> = if new.len() <= SCAN_AT_MOST {
+        nearest_by_scan(current.positions(), &new)
+    } else {
+        let tree = rstar::RTree::bulk_load(
+            current.positions().iter().enumerate().map(|(v, &p)| Indexed { p, v: v as u32 }).collect(),
+        );
+        new.iter()
+            .map(|t| {
+                // Nearest previous vertex; ties go to the lowest index (rstar's order is by distance).
+                tree.nearest_neighbor_iter_with_distance_2(*t)
+                    .take_while({
+                        let mut best = None;
+                        move |(_, d)| {
+                            let b = *best.get_or_insert(*d);
+                            *d <= b
+                        }
+                    })
+                    .map(|(x, _)| x.v)
+                    .min()
+            })
+            .collect()
+    };
+    let added = new.len() as u64;
+    let mut nearest = nearest.into_iter();
+    let pairs = found.iter().zip(target.positions()).enumerate().map(|(i, (&f, t))| {
+        let i = i as u32;
+        if f != u32::MAX {
+            return (i, f, [0.0; 3]);
+        }
+        match nearest.next().flatten() {
+            Some(v) => {
+                let c = current.positions()[v as usize];
+                match (exact_offset(c[0], t[0]), exact_offset(c[1], t[1]), exact_offset(c[2], t[2])) {
+                    (Some(x), Some(y), Some(z)) => (i, v, [x, y, z]),
+                    _ => (i, u32::MAX, *t),
                 }
-                None => (i, u32::MAX, *t),
             }
-        })
-        .collect();
+            None => (i, u32::MAX, *t),
+        }
+    });
     let (runs, anchors) = pack(pairs);
-    (
-        Remesh {
-            vertex_count: target.vertex_count() as u32,
-            runs,
-            anchors,
-            triangles: target.triangles().to_vec(),
-        },
-        added,
-    )
+    let vertex_count = target.vertex_count() as u32;
+    let (_, triangles) = target.into_parts();
+    (Remesh { vertex_count, runs, anchors, triangles }, added)
 }
 
 /// What [`remove_islands`] removed.
@@ -828,6 +892,55 @@ pub fn parse_plane(s: &str) -> Result<([f64; 3], f64), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A grid of `n × n` vertices (some positions twice: the first copy is the one copied),
+    /// two triangles a cell.
+    fn grid(n: u32, shift: f32) -> Mesh {
+        let mut pos: Vec<Position> =
+            (0..n * n).map(|v| [(v % n) as f32 + shift, (v / n) as f32, 1.5]).collect();
+        pos.push(pos[3]);
+        let mut tris = Vec::new();
+        for j in 0..n - 1 {
+            for i in 0..n - 1 {
+                let v = j * n + i;
+                tris.push([v, v + 1, v + n + 1]);
+                tris.push([v, v + n + 1, v + n]);
+            }
+        }
+        tris.push([n * n, 0, 1]);
+        Mesh::new(pos, tris).expect("grid")
+    }
+
+    /// The nearest previous vertex is the same whether found by a scan (few new vertices) or
+    /// by the spatial index (many), ties going to the lowest index; copies name the first
+    /// vertex at a bit pattern.
+    #[test]
+    fn remesh_anchors_the_same_by_scan_and_by_the_spatial_index() {
+        let current = grid(40, 0.0);
+        // Half-integer x: two previous vertices equally near (but at the grid's edge), told apart
+        // by index.
+        let moved = grid(40, 0.5);
+        let mut pos = current.positions().to_vec();
+        let few = SCAN_AT_MOST - 1;
+        pos.extend(&moved.positions()[..few]);
+        let tris = current.triangles().to_vec();
+        let (by_scan, added) = remesh_from(&current, Mesh::new(pos, tris.clone()).expect("few"));
+        assert_eq!(added, few as u64);
+        let mut pos = current.positions().to_vec();
+        pos.extend(&moved.positions()[..4 * SCAN_AT_MOST]);
+        let (by_tree, added) = remesh_from(&current, Mesh::new(pos, tris).expect("many"));
+        assert_eq!(added, 4 * SCAN_AT_MOST as u64);
+        assert_eq!(by_scan.anchors[..], by_tree.anchors[..few]);
+        assert_eq!(by_scan.runs, by_tree.runs);
+        // Every previous vertex copied, the duplicate of vertex 3 as vertex 3.
+        let n = current.vertex_count() as u32;
+        assert_eq!(by_scan.runs, vec![[0, 0, n - 1], [n - 1, 3, 1]]);
+        // New vertex k sits halfway between grid vertices k and k + 1: the lower index, offset
+        // +0.5 in x (the last of a row has only its left neighbour).
+        for (k, &(new, near, d)) in by_tree.anchors.iter().enumerate() {
+            assert_eq!((new, near, d), (n + k as u32, k as u32, [0.5, 0.0, 0.0]));
+        }
+    }
 
     #[test]
     fn exact_offsets_reproduce_the_target_bits() {

@@ -252,3 +252,31 @@ fn export_verify_and_checkout_of_the_demo_history_stay_within_three_times_the_re
         within_three_times(&env, &dir, args, largest, allowance);
     }
 }
+
+/// `relic demo` at ~250,000 vertices — building the rib and its ground truth, writing them,
+/// importing the STL, and recording every step (pose, infill, sculpt commit, smoothing), each
+/// scored against the truth — stays within 6× the delineated mesh (it peaked at 16× before
+/// the generated meshes shared their triangles and went before the repository read the STL
+/// back, the sculpt commit stopped copying the file's mesh and the previous result, and the
+/// edge tables of filling and smoothing stopped doubling). Not yet the 3× rule: the smoothing
+/// step's neighbour and edge tables beside the result, and the allocator's free lists, remain.
+#[test]
+fn the_demo_stays_within_six_times_the_mesh() {
+    if !have_time() {
+        return;
+    }
+    let env = TestEnv::new();
+    let allowance = allowance(&env);
+    let peak = peak_rss(&env, env.path(), &["demo", "rib", "--vertices", "250000", "-q"]);
+    let (mesh, _) = relic::io::read_mesh(&env.path().join("rib").join("rib.stl")).expect("the demo's STL");
+    let mesh_bytes = 12 * (mesh.vertex_count() + mesh.triangle_count()) as u64;
+    assert!(mesh.vertex_count() > 240_000, "{} vertices", mesh.vertex_count());
+    let mib = |b: u64| b as f64 / 1048576.0;
+    assert!(
+        peak <= 6 * mesh_bytes + allowance,
+        "relic demo peaked at {:.1} MiB: above 6 × the {:.1} MiB mesh + {:.1} MiB for the binary",
+        mib(peak),
+        mib(mesh_bytes),
+        mib(allowance)
+    );
+}

@@ -4,7 +4,7 @@
 use crate::cli::Env;
 use crate::cli::error::{CliError, CliResult};
 use clap::Args;
-use relic::demo::{RibParams, rib, vertex_distance};
+use relic::demo::{RibParams, position_distance, rib};
 use relic::io::{Format, atomic_write, write_mesh};
 use relic::repo::Repo;
 use relic::store::CommitId;
@@ -67,6 +67,16 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
     write("rib.stl", &r.fragmented)?;
     write("rib_truth.ply", &r.truth)?;
     write("rib_truth_complete.ply", &r.complete)?;
+    let n0 = r.truth.vertex_count();
+    // Surface samples of the bone in life: at most about 100,000 of its vertices, evenly
+    // strided, and always every lost vertex (where the holes are).
+    let stride = r.complete.vertex_count().div_ceil(100_000).max(1);
+    let samples: Vec<[f32; 3]> = r.complete.positions()[..n0]
+        .iter()
+        .step_by(stride)
+        .chain(&r.complete.positions()[n0..])
+        .copied()
+        .collect();
     let truth_json = serde_json::to_vec_pretty(&r.ground_truth).map_err(|e| CliError::internal(e.into()))?;
     atomic_write(&dir.join("truth.json"), |w| w.write_all(&truth_json))?;
     env.note(format!(
@@ -91,25 +101,21 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
         units: "mm".into(),
         message: "delineation".into(),
     };
+    // Only what scoring and the sculpt step need stays: the positions in life, the samples, the
+    // missing pieces and the ground truth. The meshes go before the repository reads rib.stl
+    // back, so no two copies of the rib are ever held at once.
+    let relic::demo::Rib { fragmented, truth, complete, missing, ground_truth } = r;
+    drop((fragmented, complete));
+    let truth_positions = truth.into_positions();
     let (repo, id) = super::init::init_repo(&sub, &dir, &init)?;
-    let truth = &r.ground_truth;
-    let n0 = r.truth.vertex_count();
-    // Surface samples of the bone in life: at most about 100,000 of its vertices, evenly
-    // strided, and always every lost vertex (where the holes are).
-    let stride = r.complete.vertex_count().div_ceil(100_000).max(1);
-    let samples: Vec<[f32; 3]> = r.complete.positions()[..n0]
-        .iter()
-        .step_by(stride)
-        .chain(&r.complete.positions()[n0..])
-        .copied()
-        .collect();
+    let truth = &ground_truth;
     let score = |repo: &Repo, id: &CommitId| -> CliResult<Score> {
         let c = repo.commit(id)?;
         let mesh = repo.evaluate(&c.state)?;
-        let mut first = mesh.positions().to_vec();
-        first.truncate(n0);
-        let delineated = r.truth.with_positions(first).map_err(|e| CliError::internal(e.into()))?;
-        let (rms, max) = vertex_distance(&delineated, &r.truth)
+        let (rms, max) = mesh
+            .positions()
+            .get(..n0)
+            .and_then(|delineated| position_distance(delineated, &truth_positions))
             .ok_or_else(|| CliError::internal(anyhow::anyhow!("the rib lost vertices")))?;
         let (mean_surface, max_surface) = relic::mesh::distance::one_sided(&samples, &mesh);
         Ok(Score { rms, max, mean_surface, max_surface })
@@ -190,16 +196,22 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
         .ok_or_else(|| CliError::internal(anyhow::anyhow!("the demo rib has no hole to fill")))?;
     rows.push(Row { step: "infill (fill-holes)".into(), id, score: score(&repo, &id)? });
     let restored = repo.evaluate(&repo.commit(&id)?.state)?;
-    let (pos, tris) = restored.into_parts();
-    let kept = tris.len() - fill_op.triangles_added as usize;
-    let before = pos.len() as u32;
-    let mut sculpt_pos = pos;
-    sculpt_pos.extend(&r.missing.vertices);
-    let mut sculpt_tris = tris[..kept].to_vec();
-    sculpt_tris.extend(r.missing.triangles.iter().map(|t| t.map(|p| p.index(before))));
+    // The infilled result becomes the sculpted mesh in place: the fill's triangles give way to
+    // the missing pieces' (the lists grown once, to exactly their new size).
+    let (mut sculpt_pos, mut sculpt_tris) = restored.into_parts();
+    let kept = sculpt_tris.len() - fill_op.triangles_added as usize;
+    let before = sculpt_pos.len() as u32;
+    sculpt_pos.reserve_exact(missing.vertices.len());
+    sculpt_pos.extend(&missing.vertices);
+    sculpt_tris.truncate(kept);
+    sculpt_tris.reserve_exact(missing.triangles.len());
+    sculpt_tris.extend(missing.triangles.iter().map(|t| t.map(|p| p.index(before))));
     let sculpted =
         relic::mesh::Mesh::new(sculpt_pos, sculpt_tris).map_err(|e| CliError::internal(e.into()))?;
     write("sculpted.ply", &sculpted)?;
+    let sculpted_vertices = sculpted.vertex_count() as u32;
+    // `commit --mesh` reads the file back: the mesh is not needed twice.
+    drop(sculpted);
     let (id, sculpted_state) = super::recon::commit_mesh(
         &quiet,
         &repo,
@@ -211,7 +223,7 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
     .ok_or_else(|| CliError::internal(anyhow::anyhow!("the sculpted mesh equals the filled result")))?;
     rows.push(Row { step: "sculpt (commit --mesh)".into(), id, score: score(&repo, &id)? });
     // The smoothing region: the rebuilt vertices (their neighbours hold them in place).
-    let text: String = (before..sculpted.vertex_count() as u32).map(|v| format!("{v}\n")).collect();
+    let text: String = (before..sculpted_vertices).map(|v| format!("{v}\n")).collect();
     atomic_write(&dir.join("patch_region.txt"), |w| w.write_all(text.as_bytes()))?;
     let smooth = super::recon::SmoothArgs {
         method: super::recon::MethodArg::Taubin,

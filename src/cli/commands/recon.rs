@@ -151,21 +151,27 @@ pub fn commit_mesh(
         KindArg::Other => ReconKind::Other,
     };
     let same = cur.vertex_count() == target.vertex_count() && cur.triangles() == target.triangles();
-    let (data, representation, moved, added) = if same {
+    // The file's size, and the hash the step must reproduce (taken before the remesh takes
+    // the mesh itself).
+    let (vertices, triangles) = (target.vertex_count() as u64, target.triangle_count() as u64);
+    let (data, representation, moved, added, want) = if same {
         let (offsets, pins) = recon::displacement(&cur, &target);
         let moved = (offsets.len() + pins.len()) as u64;
         if moved == 0 {
             env.note(format!("{}: the mesh equals the current result; nothing committed", path.display()));
             return Ok(None);
         }
-        (recon::write_displace(repo.store(), &offsets, &pins)?, "displacement", moved, 0)
+        let want = relic::mesh::result_hash(&target);
+        drop(target);
+        (recon::write_displace(repo.store(), &offsets, &pins)?, "displacement", moved, 0, want)
     } else {
-        let (remesh, added) = recon::remesh_from(&cur, &target);
-        (recon::write_remesh(repo.store(), &remesh)?, "remesh", 0, added)
+        let want = relic::mesh::result_hash(&target);
+        let (remesh, added) = recon::remesh_from(&cur, target);
+        (recon::write_remesh(repo.store(), &remesh)?, "remesh", 0, added, want)
     };
+    drop(cur);
     let next = push(state, kind, data);
     // The step must reproduce the file exactly.
-    let want = relic::mesh::result_hash(&target);
     let got = relic::mesh::result_hash(&current(repo, &next)?);
     if got != want {
         return Err(CliError::internal(anyhow::anyhow!(
@@ -177,8 +183,8 @@ pub fn commit_mesh(
         source_blake3: info.file_blake3,
         edit: format!("{kind:?}").to_lowercase(),
         representation: representation.into(),
-        vertices: target.vertex_count() as u64,
-        triangles: target.triangle_count() as u64,
+        vertices,
+        triangles,
         moved_vertices: moved,
         added_vertices: added,
     });
