@@ -324,14 +324,36 @@ pub struct Pushed {
     pub refs: Vec<(String, String)>,
 }
 
-/// Pushes refs (full relic names, `refs/heads/main`) to `url`; `force` allows non-fast-forwards.
+/// Pushes refs (full relic names, `refs/heads/main`) to the remote `remote` at `url`; `force`
+/// allows non-fast-forwards. Once the remote took them, each branch pushed moves its
+/// remote-tracking ref (`refs/remotes/REMOTE/BRANCH`) to what was pushed, in one transaction,
+/// as git does: `relic branch -r` then shows the remote as the push left it.
 pub fn push(
     repo: &Repo,
+    remote: &str,
     url: &str,
     refs: &[String],
     force: bool,
     progress: &dyn crate::progress::Progress,
+    ctx: &crate::repo::CommandContext,
 ) -> RemoteResult<Pushed> {
+    let mut tracking = Vec::new();
+    for name in refs {
+        let Some(branch) = name.strip_prefix(crate::history::refname::HEADS) else { continue };
+        let full = crate::history::refs::RefName::remote_branch(remote, branch)
+            .map_err(|e| RemoteError::Rejected(e.to_string()))?
+            .to_string();
+        if let Some(store::RefTarget::Commit(c)) = repo.read_ref(name)? {
+            let old = repo.read_ref(&full)?;
+            if old != Some(store::RefTarget::Commit(c)) {
+                tracking.push(crate::repo::RefChange {
+                    name: full,
+                    expected: old,
+                    new: Some(store::RefTarget::Commit(c)),
+                });
+            }
+        }
+    }
     let git = mapping_repo(repo)?;
     let mut map = read_map(repo);
     let mut specs = Vec::new();
@@ -384,6 +406,9 @@ pub fn push(
         )));
     }
     repo.hooks().failpoints.hit("push");
+    if !tracking.is_empty() {
+        repo.transact(&tracking, ctx)?;
+    }
     Ok(Pushed { refs: pushed })
 }
 

@@ -505,3 +505,39 @@ fn branch_r_and_a_list_the_remote_tracking_branches() {
     assert_eq!(env.run_in(&c, &["branch", "-r"]).ok().trim(), "");
     env.run_in(&b, &["branch", "-r", "x"]).fails(2, "cannot be used");
 }
+
+#[test]
+fn a_push_moves_the_remote_tracking_branches_it_pushed() {
+    let env = TestEnv::new();
+    let a = env.path().join("a");
+    history(&env, &a);
+    let bare = env.path().join("specimen.git");
+    git(&["init", "-q", "--bare", bare.to_str().expect("p")]);
+    env.run_in(&a, &["remote", "add", "origin", bare.to_str().expect("p")]).ok();
+    env.run_in(&a, &["branch", "team-b", "HEAD~1"]).ok();
+    assert_eq!(env.run_in(&a, &["branch", "-r"]).ok().trim(), "");
+    env.run_in(&a, &["push", "origin", "main"]).ok();
+    let tracking = |dir: &Path| -> Vec<(String, Value)> {
+        json(env.run_in(dir, &["branch", "-r", "--json"]).ok())["branches"]
+            .as_array()
+            .expect("branches")
+            .iter()
+            .map(|e| (e["name"].as_str().expect("n").to_string(), e["commit"].clone()))
+            .collect()
+    };
+    let ids: Vec<Value> = log(&env, &a).iter().map(|c| c["id"].clone()).collect();
+    assert_eq!(tracking(&a), [("origin/main".to_string(), ids[0].clone())]);
+    env.run_in(&a, &["push", "origin", "team-b"]).ok();
+    assert_eq!(
+        tracking(&a),
+        [("origin/main".to_string(), ids[0].clone()), ("origin/team-b".to_string(), ids[1].clone())]
+    );
+    // A later commit pushed moves origin/main with it.
+    env.run_in(&a, &["pose", "seg5", "--translate", "0,0,0.5", "-m", "later step"]).ok();
+    env.run_in(&a, &["push"]).ok();
+    let tip = log(&env, &a)[0]["id"].clone();
+    assert_eq!(tracking(&a)[0], ("origin/main".to_string(), tip.clone()));
+    // The text listing agrees with the JSON.
+    let text = env.run_in(&a, &["branch", "-r"]).ok().to_string();
+    assert!(text.contains("origin/main") && text.contains("origin/team-b"), "{text}");
+}

@@ -200,7 +200,8 @@ pub fn push(env: &Env, args: PushArgs) -> CliResult<ExitCode> {
         refs.extend(repo.list_refs("refs/tags/")?.into_iter().map(|(n, _)| n));
     }
     let bar = crate::cli::progress::Bar::new(env.quiet);
-    let pushed = git::push(&repo, &url, &refs, args.force, &bar).map_err(remote_err)?;
+    let pushed =
+        git::push(&repo, &name, &url, &refs, args.force, &bar, &env.context()?).map_err(remote_err)?;
     for (r, oid) in pushed.refs {
         out!("{r} -> {name} ({})", &oid[..12]);
     }
