@@ -881,6 +881,11 @@ fn is_local_url(url: &str) -> bool {
 /// travel. A server that does not hand out commits by id (git's
 /// `uploadpack.allowReachableSHA1InWant` off) sends the ref as deep as asked along every
 /// parent instead; either way only the first-parent path is checked and kept.
+///
+/// A fetch that fails or is refused leaves the mapping repository as it found it: the packs the
+/// transfer wrote are removed and `FETCH_HEAD` and the shallow list restored, so "the local
+/// repository is unchanged" holds for every file under `.relic`. A crash before that leaves
+/// only a pack no ref names, which changes nothing relic reads.
 pub fn fetch_scoped(
     repo: &Repo,
     url: &str,
@@ -889,6 +894,76 @@ pub fn fetch_scoped(
     progress: &dyn crate::progress::Progress,
 ) -> RemoteResult<Fetched> {
     let git = mapping_repo(repo)?;
+    let before = MappingFiles::read(&git);
+    let result = fetch_into_mapping(repo, &git, url, scope, no_verify, progress);
+    if result.is_err() {
+        before.restore(&git)?;
+    }
+    result
+}
+
+/// What a failed fetch must put back in the mapping repository: its pack files, `FETCH_HEAD`
+/// and the shallow list.
+struct MappingFiles {
+    packs: std::collections::BTreeSet<std::ffi::OsString>,
+    files: Vec<(&'static str, Option<Vec<u8>>)>,
+}
+
+impl MappingFiles {
+    const RESTORED: [&'static str; 2] = ["FETCH_HEAD", "shallow"];
+
+    fn pack_names(git: &git2::Repository) -> std::collections::BTreeSet<std::ffi::OsString> {
+        std::fs::read_dir(git.path().join("objects").join("pack"))
+            .map(|d| d.filter_map(|e| e.ok().map(|e| e.file_name())).collect())
+            .unwrap_or_default()
+    }
+
+    fn read(git: &git2::Repository) -> MappingFiles {
+        MappingFiles {
+            packs: Self::pack_names(git),
+            files: Self::RESTORED.iter().map(|n| (*n, std::fs::read(git.path().join(n)).ok())).collect(),
+        }
+    }
+
+    /// The files as they were (each atomically), then the new packs removed: index first, so
+    /// no index ever names a missing pack.
+    fn restore(&self, git: &git2::Repository) -> RemoteResult<()> {
+        let io = |action: &'static str, path: PathBuf| {
+            move |e: std::io::Error| RemoteError::Store(StoreError::Io { action, path, source: e })
+        };
+        for (name, old) in &self.files {
+            let path = git.path().join(name);
+            let now = std::fs::read(&path).ok();
+            if now == *old {
+                continue;
+            }
+            match old {
+                Some(bytes) => crate::io::atomic_write(&path, |w| w.write_all(bytes))
+                    .map_err(io("write", path.clone()))?,
+                None => std::fs::remove_file(&path).map_err(io("remove", path.clone()))?,
+            }
+        }
+        let dir = git.path().join("objects").join("pack");
+        let mut new: Vec<_> = Self::pack_names(git).difference(&self.packs).cloned().collect();
+        new.sort_by_key(|n| !n.to_string_lossy().ends_with(".idx"));
+        for name in new {
+            let path = dir.join(&name);
+            std::fs::remove_file(&path).map_err(io("remove", path.clone()))?;
+        }
+        crate::io::sync_dir(&dir);
+        Ok(())
+    }
+}
+
+/// [`fetch_scoped`] into the mapping repository `git`.
+fn fetch_into_mapping(
+    repo: &Repo,
+    git: &git2::Repository,
+    url: &str,
+    scope: &FetchScope,
+    no_verify: bool,
+    progress: &dyn crate::progress::Progress,
+) -> RemoteResult<Fetched> {
     let mut remote = git.remote_anonymous(url)?;
     // What an earlier fetch left is not what this remote holds.
     let clear = |git: &git2::Repository| -> RemoteResult<()> {

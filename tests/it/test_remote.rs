@@ -185,6 +185,24 @@ fn two_clones_diverge_pull_merges_and_both_converge() {
     env.run_in(&b, &["fsck"]).ok();
 }
 
+/// Every file under `dir/.relic` and the blake3 hash of its bytes.
+fn dot_files(dir: &Path) -> std::collections::BTreeMap<String, String> {
+    fn walk(d: &Path, base: &Path, out: &mut std::collections::BTreeMap<String, String>) {
+        for e in std::fs::read_dir(d).expect("read_dir") {
+            let p = e.expect("entry").path();
+            if p.is_dir() {
+                walk(&p, base, out);
+            } else {
+                let rel = p.strip_prefix(base).expect("rel").display().to_string();
+                out.insert(rel, blake3::hash(&std::fs::read(&p).expect("read")).to_hex().to_string());
+            }
+        }
+    }
+    let mut out = std::collections::BTreeMap::new();
+    walk(&dir.join(".relic"), dir, &mut out);
+    out
+}
+
 #[test]
 fn a_tampered_object_is_refused_by_fetch_and_clone() {
     let env = TestEnv::new();
@@ -239,9 +257,12 @@ fn a_tampered_object_is_refused_by_fetch_and_clone() {
         env.run_in(&b, &["rev-parse", "HEAD"]).ok().to_string(),
         json(env.run_in(&b, &["fsck", "--json"]).ok())["objects"].clone(),
     );
+    let files_before = dot_files(&b);
     let out = env.run_in(&b, &["fetch"]);
     out.fails(1, "refused");
     assert!(out.stderr.contains(&state_hex), "{}", out.stderr);
+    // Every file under .relic is as it was: no pack of the refused objects, FETCH_HEAD as before.
+    assert_eq!(dot_files(&b), files_before, "a refused fetch wrote into .relic");
     env.run_in(&b, &["rev-parse", "origin/main"]).ok();
     let after = (
         env.run_in(&b, &["rev-parse", "HEAD"]).ok().to_string(),
