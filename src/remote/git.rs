@@ -38,6 +38,9 @@ pub enum RemoteError {
     /// A push the remote would not take.
     #[error("{0}")]
     Rejected(String),
+    /// A value the caller gave that cannot be used (a depth of 0, a revision the remote lacks).
+    #[error("{0}")]
+    BadValue(String),
 }
 
 /// Result of sharing.
@@ -815,7 +818,7 @@ fn resolve_remote_ref(
         .iter()
         .map(|kind| format!("{kind}/{name}"))
         .find(|r| names.contains(&format!("refs/{r}")))
-        .ok_or_else(|| RemoteError::Rejected(format!("{url} has no tag or branch named {name:?}")))
+        .ok_or_else(|| RemoteError::BadValue(format!("{url} has no tag or branch named {name:?}")))
 }
 
 /// The parents a git commit's header names, in order: a shallow commit's too, which git
@@ -980,8 +983,15 @@ fn fetch_into_mapping(
         (None, Some(n)) => Some(local_depth(repo)?.saturating_add(n)),
         (None, None) => None,
     };
-    if depth == Some(0) {
-        return Err(RemoteError::Rejected("a depth of 0 commits fetches nothing; give 1 or more".into()));
+    if scope.depth == Some(0) || depth == Some(0) {
+        return Err(RemoteError::BadValue(
+            "--depth 0: a depth of 0 commits fetches nothing; give 1 or more".into(),
+        ));
+    }
+    if scope.deepen == Some(0) {
+        return Err(RemoteError::BadValue(
+            "--deepen 0: deepening by 0 commits fetches nothing; give 1 or more".into(),
+        ));
     }
     let first_parent = scope.first_parent || depth.is_some();
     let bare = |n: &String| !(n.starts_with("heads/") || n.starts_with("tags/"));
@@ -1034,7 +1044,7 @@ fn fetch_into_mapping(
     for name in &resolved {
         if git.find_reference(&format!("refs/relic-fetch/{name}")).is_err() {
             clear(&git)?;
-            return Err(RemoteError::Rejected(format!("{url} has no refs/{name}")));
+            return Err(RemoteError::BadValue(format!("{url} has no refs/{name}")));
         }
     }
     // The first-parent path of each ref, as deep as asked: what is checked and kept.

@@ -372,9 +372,13 @@ fn a_reviewers_partial_clone_of_a_tag_verifies_and_deepens() {
     );
     env.run_in(&r, &["fsck"]).ok();
 
-    // A revision the remote does not have.
-    env.run(&["clone", &url, "nothing", "--revision", "v9"]).fails(1, "has no tag or branch named \"v9\"");
+    // A revision the remote does not have, and depths that fetch nothing: bad values (exit 2),
+    // nothing written.
+    env.run(&["clone", &url, "nothing", "--revision", "v9"]).fails(2, "has no tag or branch named \"v9\"");
     assert!(!env.path().join("nothing").exists());
+    env.run(&["clone", &url, "zero", "--depth", "0"]).fails(2, "--depth 0");
+    assert!(!env.path().join("zero").exists());
+    env.run_in(&r, &["fetch", "--deepen", "0"]).fails(2, "--deepen 0");
 }
 
 #[test]

@@ -126,6 +126,7 @@ fn set_timeout(seconds: u64) -> CliResult<()> {
 fn remote_err(e: RemoteError) -> CliError {
     match e {
         RemoteError::Refused(_) | RemoteError::Rejected(_) => CliError::check(e.to_string()),
+        RemoteError::BadValue(m) => CliError::usage(m),
         RemoteError::Repo(r) => CliError::from(r),
         other => CliError::internal(other.into()),
     }
