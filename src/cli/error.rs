@@ -43,8 +43,25 @@ impl CliError {
         if broken_pipe {
             return ExitCode::SUCCESS;
         }
-        let _ = writeln!(std::io::stderr(), "error: {:#}", self.error);
+        let _ = writeln!(std::io::stderr(), "error: {}", self.text());
         ExitCode::from(self.code)
+    }
+
+    /// The error and its causes joined by `: `, each cause left out when a message before it
+    /// already says it (an error whose message includes its source's, as `git: …` does).
+    pub fn text(&self) -> String {
+        let mut text = String::new();
+        for e in self.error.chain() {
+            let s = e.to_string();
+            if text.contains(&s) {
+                continue;
+            }
+            if !text.is_empty() {
+                text.push_str(": ");
+            }
+            text.push_str(&s);
+        }
+        text
     }
 }
 

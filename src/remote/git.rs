@@ -23,9 +23,10 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum RemoteError {
-    /// git failed (network, refused push, missing repository).
+    /// git failed (network, refused push, missing repository). The message is git's, once:
+    /// not also given as the error's source, which would print it twice in a chain.
     #[error("git: {0}")]
-    Git(#[from] git2::Error),
+    Git(git2::Error),
     /// The repository failed.
     #[error(transparent)]
     Repo(#[from] RepoError),
@@ -41,6 +42,12 @@ pub enum RemoteError {
     /// A value the caller gave that cannot be used (a depth of 0, a revision the remote lacks).
     #[error("{0}")]
     BadValue(String),
+}
+
+impl From<git2::Error> for RemoteError {
+    fn from(e: git2::Error) -> Self {
+        RemoteError::Git(e)
+    }
 }
 
 /// Result of sharing.
@@ -340,6 +347,7 @@ pub fn push(
     progress: &dyn crate::progress::Progress,
     ctx: &crate::repo::CommandContext,
 ) -> RemoteResult<Pushed> {
+    check_remote(url)?;
     let mut tracking = Vec::new();
     for name in refs {
         let Some(branch) = name.strip_prefix(crate::history::refname::HEADS) else { continue };
@@ -871,9 +879,97 @@ pub fn fetch(
     fetch_scoped(repo, url, &FetchScope::default(), no_verify, progress)
 }
 
+/// How relic reaches a remote: the transports its git library has.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Transport {
+    /// A git repository on this machine: a path or a `file://` URL (git's local transport).
+    Local(PathBuf),
+    /// A git server: `git://`, `ssh://` (or scp-like `user@host:path`), `http://`, `https://`.
+    Network,
+}
+
+/// The URL schemes relic pushes and fetches through, besides paths and scp-like
+/// `user@host:path` (which is ssh).
+pub const SCHEMES: [&str; 7] = ["file", "git", "ssh", "ssh+git", "git+ssh", "http", "https"];
+
+/// What the refusal of a URL says relic accepts.
+const ACCEPTED: &str =
+    "give a path, or a file://, git://, ssh://, http:// or https:// URL, or user@host:path";
+
+/// The transport `url` names, or a [`RemoteError::BadValue`] naming it when it is none relic
+/// has (`ftp://`, an empty URL). A URL with `://` is named by its scheme (any case); without,
+/// a colon before any slash makes it scp-like (`[user@]host:path`, ssh), as git reads it,
+/// and anything else is a path. Whether a path exists is [`check_remote`]'s question.
+pub fn transport(url: &str) -> RemoteResult<Transport> {
+    if url.trim().is_empty() {
+        return Err(RemoteError::BadValue(format!("an empty remote URL; {ACCEPTED}")));
+    }
+    if let Some((scheme, rest)) = url.split_once("://") {
+        let scheme = scheme.to_ascii_lowercase();
+        if scheme == "file" {
+            let path = rest.strip_prefix("localhost").unwrap_or(rest);
+            if !path.starts_with('/') {
+                return Err(RemoteError::BadValue(format!(
+                    "{url}: a file:// URL names an absolute path (file:///srv/specimen.git)"
+                )));
+            }
+            return Ok(Transport::Local(PathBuf::from(path)));
+        }
+        if SCHEMES.contains(&scheme.as_str()) {
+            return Ok(Transport::Network);
+        }
+        return Err(RemoteError::BadValue(format!(
+            "{url}: relic cannot push or fetch through {scheme}://; {ACCEPTED}"
+        )));
+    }
+    // An existing folder is a path whatever its name holds.
+    if Path::new(url).is_dir() {
+        return Ok(Transport::Local(PathBuf::from(url)));
+    }
+    if let Some((host, path)) = url.split_once(':').filter(|(host, _)| !host.contains('/')) {
+        let host = host.rsplit('@').next().unwrap_or(host);
+        if host.is_empty() || path.is_empty() {
+            return Err(RemoteError::BadValue(format!(
+                "{url}: an scp-like URL names a host and a path (user@host:path); {ACCEPTED}"
+            )));
+        }
+        return Ok(Transport::Network);
+    }
+    Ok(Transport::Local(PathBuf::from(url)))
+}
+
+/// [`transport`], and for a remote on this machine that its folder is there and holds a git
+/// repository: otherwise a [`RemoteError::BadValue`] naming the path, before anything is sent.
+pub fn check_remote(url: &str) -> RemoteResult<Transport> {
+    let t = transport(url)?;
+    if let Transport::Local(path) = &t {
+        let shown = if url == path.display().to_string() {
+            url.to_string()
+        } else {
+            format!("{url} ({})", path.display())
+        };
+        if !path.exists() {
+            return Err(RemoteError::BadValue(format!(
+                "{shown} does not exist; a remote on this machine is the folder of a git repository"
+            )));
+        }
+        if !path.is_dir() {
+            return Err(RemoteError::BadValue(format!(
+                "{shown} is a file, not the folder of a git repository"
+            )));
+        }
+        if git2::Repository::open(path).is_err() {
+            return Err(RemoteError::BadValue(format!(
+                "{shown} is not a git repository (`git init --bare` makes an empty one to push to)"
+            )));
+        }
+    }
+    Ok(t)
+}
+
 /// Whether git reaches `url` through its local transport: a `file://` URL or a folder.
 fn is_local_url(url: &str) -> bool {
-    url.starts_with("file://") || (!url.contains("://") && Path::new(url).is_dir())
+    matches!(transport(url), Ok(Transport::Local(_)))
 }
 
 /// [`fetch`] of what `scope` asks for. A partial fetch checks the commits it brings the same
@@ -896,6 +992,7 @@ pub fn fetch_scoped(
     no_verify: bool,
     progress: &dyn crate::progress::Progress,
 ) -> RemoteResult<Fetched> {
+    check_remote(url)?;
     let git = mapping_repo(repo)?;
     let before = MappingFiles::read(&git);
     let result = fetch_into_mapping(repo, &git, url, scope, no_verify, progress);
@@ -977,7 +1074,7 @@ fn fetch_into_mapping(
         }
         Ok(())
     };
-    clear(&git)?;
+    clear(git)?;
     let depth = match (scope.depth, scope.deepen) {
         (Some(d), _) => Some(d),
         (None, Some(n)) => Some(local_depth(repo)?.saturating_add(n)),
@@ -1043,7 +1140,7 @@ fn fetch_into_mapping(
     let mut bytes = transfer(&mut remote, &specs, if first_parent { Some(1) } else { depth })?;
     for name in &resolved {
         if git.find_reference(&format!("refs/relic-fetch/{name}")).is_err() {
-            clear(&git)?;
+            clear(git)?;
             return Err(RemoteError::BadValue(format!("{url} has no refs/{name}")));
         }
     }
@@ -1074,7 +1171,7 @@ fn fetch_into_mapping(
                     deep = true;
                 }
                 if git.find_commit(next).is_err() {
-                    clear(&git)?;
+                    clear(git)?;
                     return Err(RemoteError::Refused(format!(
                         "the remote did not send git commit {next}, the first parent of {}",
                         cur.id()
@@ -1087,7 +1184,7 @@ fn fetch_into_mapping(
     }
     drop(remote);
     repo.hooks().failpoints.hit("fetch");
-    let result = verify_fetched(repo, &git, no_verify, first_parent.then_some(&chains)).map(|mut f| {
+    let result = verify_fetched(repo, git, no_verify, first_parent.then_some(&chains)).map(|mut f| {
         f.bytes = bytes;
         f
     });
@@ -1103,7 +1200,7 @@ fn fetch_into_mapping(
             }
         }
     }
-    clear(&git)?;
+    clear(git)?;
     result
 }
 

@@ -566,3 +566,70 @@ fn a_push_moves_the_remote_tracking_branches_it_pushed() {
     let text = env.run_in(&a, &["branch", "-r"]).ok().to_string();
     assert!(text.contains("origin/main") && text.contains("origin/team-b"), "{text}");
 }
+
+#[test]
+fn remote_urls_relic_cannot_reach_are_refused_naming_them() {
+    let env = TestEnv::new();
+    let a = env.path().join("a");
+    history(&env, &a);
+    // A transport relic has not is refused when it is added, naming the URL.
+    for bad in ["ftp://host/x", "", "file://relative/x", ":path", "host:"] {
+        env.run_in(&a, &["remote", "add", "bad", bad]).fails(2, bad);
+    }
+    env.run_in(&a, &["remote", "add", "bad", "ftp://host/x"]).fails(2, "ftp://host/x: relic cannot");
+    assert_eq!(env.run_in(&a, &["remote"]).ok().trim(), "", "a refused remote was kept");
+    for good in ["git@example.org:lab/rib.git", "HTTPS://example.org/rib.git", "ssh://example.org/rib"] {
+        env.run_in(&a, &["remote", "add", "good", good]).ok();
+        env.run_in(&a, &["remote", "remove", "good"]).ok();
+    }
+    // A path that is not there is named, exit 2, before anything is written.
+    let missing = env.path().join("no").join("such.git");
+    let m = missing.to_str().expect("p");
+    env.run_in(&a, &["remote", "add", "origin", m]).ok();
+    let before = std::fs::read_dir(a.join(".relic")).expect("dir").count();
+    env.run_in(&a, &["push"]).fails(2, &format!("{m} does not exist"));
+    env.run_in(&a, &["fetch"]).fails(2, &format!("{m} does not exist"));
+    env.run_in(&a, &["pull"]).fails(2, &format!("{m} does not exist"));
+    assert!(!a.join(".relic").join("git").exists(), "a refused push made the mapping repository");
+    assert_eq!(std::fs::read_dir(a.join(".relic")).expect("dir").count(), before);
+    env.run(&["clone", m, "c1"]).fails(2, &format!("{m} does not exist"));
+    assert!(!env.path().join("c1").exists());
+    env.run(&["clone", &format!("file://{m}"), "c2"]).fails(2, "does not exist");
+    // A folder or a file that holds no git repository is named too.
+    let plain = env.path().join("plain");
+    std::fs::create_dir(&plain).expect("dir");
+    env.run_in(&a, &["remote", "add", "plain", plain.to_str().expect("p")]).ok();
+    env.run_in(&a, &["push", "plain"]).fails(2, "plain is not a git repository");
+    env.run(&["clone", "ftp://host/x", "c3"]).fails(2, "ftp://host/x");
+    assert!(!env.path().join("c3").exists());
+
+    // A remote whose pack is damaged: git's message once, not once per link of the chain.
+    let bare = env.path().join("specimen.git");
+    git(&["init", "-q", "--bare", bare.to_str().expect("p")]);
+    env.run_in(&a, &["remote", "add", "bare", bare.to_str().expect("p")]).ok();
+    env.run_in(&a, &["push", "bare"]).ok();
+    let pack = std::fs::read_dir(bare.join("objects").join("pack"))
+        .expect("packs")
+        .map(|e| e.expect("entry").path())
+        .find(|p| p.extension().is_some_and(|e| e == "pack"))
+        .expect("a pack");
+    let mut bytes = std::fs::read(&pack).expect("pack");
+    let mid = bytes.len() / 2;
+    for b in &mut bytes[mid..mid + 64] {
+        *b ^= 0xff;
+    }
+    let mut perms = std::fs::metadata(&pack).expect("meta").permissions();
+    #[allow(clippy::permissions_set_readonly_false)]
+    perms.set_readonly(false);
+    std::fs::set_permissions(&pack, perms).expect("writable");
+    std::fs::write(&pack, &bytes).expect("damage the pack");
+    let out = env.run(&["clone", bare.to_str().expect("p"), "damaged"]);
+    out.fails(1, "git: ");
+    let message = out.stderr.lines().find(|l| l.starts_with("error:")).expect("an error line");
+    let parts: Vec<&str> = message.trim_start_matches("error: ").split(": ").collect();
+    for (i, p) in parts.iter().enumerate() {
+        assert!(!parts[i + 1..].contains(p), "{p:?} is printed twice: {message}");
+    }
+    assert_eq!(message.matches("class=").count(), 1, "{message}");
+    assert!(!env.path().join("damaged").exists());
+}

@@ -25,7 +25,8 @@ pub struct RemoteArgs {
 /// `relic remote add|remove`.
 #[derive(Debug, Subcommand)]
 pub enum RemoteCommand {
-    /// Name a remote: a path, file://, git://, ssh:// or https:// URL of a git repository
+    /// Name a remote: a path, or a file://, git://, ssh://, http(s):// or user@host:path URL of a
+    /// git repository
     Add {
         /// The name (e.g. origin)
         name: String,
@@ -149,6 +150,7 @@ pub fn remote(env: &Env, args: RemoteArgs) -> CliResult<ExitCode> {
             if r.contains_key(&name) {
                 return Err(CliError::usage(format!("a remote named {name:?} exists")));
             }
+            git::transport(&url).map_err(remote_err)?;
             r.insert(name, url);
             repo.set_remotes(&r, &env.context()?)?;
         }
@@ -325,6 +327,7 @@ pub fn clone(env: &Env, args: CloneArgs) -> CliResult<ExitCode> {
     if dir.join(relic::repo::DOT_DIR).exists() {
         return Err(CliError::from(relic::repo::RepoError::AlreadyExists(dir)));
     }
+    git::check_remote(&args.url).map_err(remote_err)?;
     let created = !dir.exists();
     std::fs::create_dir_all(&dir)?;
     let url = if std::path::Path::new(&args.url).exists() {
