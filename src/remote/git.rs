@@ -434,7 +434,10 @@ pub struct Fetched {
     pub objects: usize,
     /// The operation logs the remote holds, per author, checked.
     pub oplogs: Vec<(String, Vec<OplogJson>)>,
-    /// Bytes the transfer received.
+    /// Bytes the transfers of this fetch received (libgit2's `received_bytes`). 0 with objects
+    /// imported when every git object was in the mapping repository already: a fetch from a
+    /// path copies a ref's whole history, of which a first-parent fetch keeps only the path,
+    /// and a later `--deepen` finds the rest there without a transfer.
     pub bytes: u64,
     /// The commits left out (parents of the oldest commits fetched), when the fetch was partial.
     pub shallow: Vec<CommitId>,

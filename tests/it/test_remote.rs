@@ -354,6 +354,7 @@ fn a_reviewers_partial_clone_of_a_tag_verifies_and_deepens() {
     assert_eq!(fetched_counts(&deeper.stderr).0, 2, "{}", deeper.stderr);
     // What the clone brought (the delineated mesh above all) is not sent again.
     let again = fetched_counts(&deeper.stderr).2;
+    assert!(again > 0, "deepen brought commits through the daemon: {}", deeper.stderr);
     assert!(again * 4 < bytes, "deepen received {again} bytes, the clone {bytes}");
     // The tag's history (the ref fetched) is now 3 deep.
     let messages: Vec<String> =
@@ -632,4 +633,32 @@ fn remote_urls_relic_cannot_reach_are_refused_naming_them() {
     }
     assert_eq!(message.matches("class=").count(), 1, "{message}");
     assert!(!env.path().join("damaged").exists());
+}
+
+#[test]
+fn a_deepen_from_a_path_does_not_claim_0_bytes_for_what_it_brought() {
+    let env = TestEnv::new();
+    let a = env.path().join("a");
+    history(&env, &a);
+    let bare = env.path().join("specimen.git");
+    git(&["init", "-q", "--bare", bare.to_str().expect("p")]);
+    env.run_in(&a, &["remote", "add", "origin", bare.to_str().expect("p")]).ok();
+    env.run_in(&a, &["push"]).ok();
+    let clone = env.run(&["clone", bare.to_str().expect("p"), "r", "--depth", "1"]);
+    clone.ok();
+    assert!(fetched_counts(&clone.stderr).2 > 0, "{}", clone.stderr);
+    // git's local transport copied the whole history; the deepen reads two commits from that
+    // copy without a transfer, and says so instead of "0 bytes received".
+    let r = env.path().join("r");
+    let deeper = env.run_in(&r, &["fetch", "--deepen", "2"]);
+    deeper.ok();
+    assert!(deeper.stderr.contains("fetched origin: 2 commit(s)"), "{}", deeper.stderr);
+    assert!(!deeper.stderr.contains(" 0 bytes received"), "{}", deeper.stderr);
+    assert!(deeper.stderr.contains("already transferred by an earlier fetch"), "{}", deeper.stderr);
+    // A fetch that brings nothing new says 0 bytes, which is true.
+    env.run_in(&r, &["fetch", "--deepen", "1000"]).ok();
+    let again = env.run_in(&r, &["fetch"]);
+    again.ok();
+    assert!(again.stderr.contains("0 commit(s), 0 object(s), 0 bytes received"), "{}", again.stderr);
+    env.run_in(&r, &["verify", "--all"]).ok();
 }

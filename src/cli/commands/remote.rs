@@ -257,12 +257,17 @@ fn fetch_into(
         let text = serde_json::to_vec_pretty(entries).map_err(|e| CliError::internal(e.into()))?;
         relic::io::atomic_write(&dir.join(format!("{who}.json")), |w| w.write_all(&text))?;
     }
+    let received = if f.bytes == 0 && f.objects > 0 {
+        // Nothing travelled this time: an earlier transfer had brought these objects.
+        "already transferred by an earlier fetch".to_string()
+    } else {
+        format!("{} bytes received", f.bytes)
+    };
     env.note(format!(
-        "fetched {}: {} commit(s), {} object(s), {} bytes received{}",
+        "fetched {}: {} commit(s), {} object(s), {received}{}",
         name,
         f.commits,
         f.objects,
-        f.bytes,
         if no_verify { " (not re-evaluated)" } else { ", every commit re-evaluated" }
     ));
     if !f.shallow.is_empty() {
