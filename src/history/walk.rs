@@ -1,6 +1,7 @@
 //! Walking commits: ancestors in log order (newest first, every commit before its parents).
 
-use crate::store::{Commit, CommitId, ObjectStore, StoreResult, read_commit};
+use crate::ops::Operation;
+use crate::store::{Commit, CommitId, ObjectStore, StoreResult, read_commit, read_rig, read_state};
 use std::collections::{BTreeMap, BTreeSet};
 
 /// The parents of `c` that are here: a partial clone's oldest commits have parents it left out
@@ -95,4 +96,56 @@ pub fn left_behind(
     }
     out.sort_by_key(|(id, c)| (std::cmp::Reverse(c.time.seconds), *id));
     Ok(out)
+}
+
+/// Every segment name the rigs of `commits` (a walk's commits) have had: those their steps
+/// define (a rig import, `rig add`, `rig subdivide`), and where the walk ends at parents left
+/// out (a partial clone), those of that commit's rig, which steps not fetched defined.
+pub fn segment_names(
+    store: &dyn ObjectStore,
+    commits: &[(CommitId, Commit)],
+) -> StoreResult<BTreeSet<String>> {
+    let mut names = BTreeSet::new();
+    for (_, c) in commits {
+        match &c.op {
+            Operation::RigImport(r) => names.extend(r.segments.iter().cloned()),
+            Operation::RigAdd(a) => {
+                names.insert(a.segment.name.clone());
+            }
+            Operation::RigSubdivide(s) => {
+                names.insert(s.segment.clone());
+                names.extend(s.new_segments.iter().cloned());
+            }
+            _ => {}
+        }
+        if c.parents.iter().any(|p| store.is_shallow_boundary(&p.0)) {
+            if let Some(rig) = read_state(store, &c.state)?.rig {
+                names.extend(read_rig(store, &rig)?.rig.segments.into_iter().map(|s| s.name));
+            }
+        }
+    }
+    Ok(names)
+}
+
+/// The commits of `commits` (a walk, kept in its order) whose step touched `segment`
+/// ([`Operation::touches_segment`]): what `relic log --segment` lists. A segment no rig of
+/// these commits has had is refused, naming the segments they have.
+pub fn touching_segment(
+    store: &dyn ObjectStore,
+    mut commits: Vec<(CommitId, Commit)>,
+    segment: &str,
+) -> Result<Vec<(CommitId, Commit)>, super::HistoryError> {
+    let names = segment_names(store, &commits)?;
+    if !names.contains(segment) {
+        let known = if names.is_empty() {
+            "this history has no rig (`relic rig import` or `relic rig add` makes one)".to_string()
+        } else {
+            format!("its segments are {}", names.into_iter().collect::<Vec<_>>().join(", "))
+        };
+        return Err(super::HistoryError::Refused(format!(
+            "--segment {segment:?}: no rig in this history has a segment of that name; {known}"
+        )));
+    }
+    commits.retain(|(_, c)| c.op.touches_segment(segment));
+    Ok(commits)
 }

@@ -423,3 +423,23 @@ fn a_corrupt_store_under_bisect_blame_and_diff_is_exit_1() {
     }
     env.run(&["bisect", "reset"]).ok();
 }
+
+#[test]
+fn log_of_a_segment_no_rig_has_is_refused_naming_the_known_ones() {
+    let env = TestEnv::new();
+    rigged(&env);
+    env.run(&["pose", "seg2", "--translate", "0,1,0", "-m", "move 2"]).ok();
+    let out = env.run(&["log", "--segment", "nosuch"]);
+    out.fails(2, "--segment \"nosuch\": no rig in this history has a segment of that name");
+    assert!(out.stderr.contains("seg1, seg2, seg3"), "{}", out.stderr);
+    assert!(out.stdout.is_empty(), "{}", out.stdout);
+    env.run(&["--json", "log", "--segment", "nosuch"]).fails(2, "nosuch");
+    // Before the rig was imported, the history has none.
+    let root = env.run(&["log", "--oneline"]).ok().lines().last().expect("root").to_string();
+    let root = root.split(' ').next().expect("id").to_string();
+    env.run(&["log", &root, "--segment", "seg2"]).fails(2, "this history has no rig");
+    // A segment a rig has, untouched since the rig import, lists that import.
+    let log = env.run(&["log", "--segment", "seg6", "--oneline"]).ok().to_string();
+    assert_eq!(log.lines().count(), 1, "{log}");
+    assert!(log.contains("rig import"), "{log}");
+}

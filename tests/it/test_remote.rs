@@ -337,6 +337,9 @@ fn a_reviewers_partial_clone_of_a_tag_verifies_and_deepens() {
     env.run_in(&r, &["verify", "--all"]).ok();
     env.run_in(&r, &["fsck"]).ok();
     assert_eq!(log(&env, &r).len(), 1);
+    // The rig the fetched commit holds names its segments, though the import was not fetched.
+    env.run_in(&r, &["log", "--segment", "seg1"]).ok();
+    env.run_in(&r, &["log", "--segment", "nosuch"]).fails(2, "its segments are seg1, seg2");
     let tip = log(&env, &a)[0]["result"].clone();
     assert_eq!(log(&env, &r)[0]["id"], log(&env, &a)[0]["id"], "{:#?}", log(&env, &r));
     assert_eq!(log(&env, &r)[0]["result"], tip);

@@ -132,7 +132,7 @@ pub fn log(env: &Env, args: LogArgs) -> CliResult<ExitCode> {
     let start = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
     let mut commits = relic::history::walk::ancestors(repo.store(), &[start])?;
     if let Some(seg) = &args.segment {
-        commits.retain(|(_, c)| c.op.touches_segment(seg));
+        commits = relic::history::walk::touching_segment(repo.store(), commits, seg)?;
     }
     if env.json {
         let entries: Vec<LogEntry> = commits.iter().map(|(id, c)| LogEntry::new(*id, c)).collect();
