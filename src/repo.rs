@@ -462,7 +462,7 @@ impl Repo {
         let mesh = if factor == 1.0 {
             mesh
         } else {
-            scaled = ops::to_millimetres(mesh, factor)?;
+            scaled = ops::to_millimetres(mesh, factor).map_err(|e| out_of_range(mesh, &op, factor, e))?;
             &scaled
         };
         let tmp = dir.join(format!(".relic.init-{}-{}", std::process::id(), crate::io::unique_suffix()));
@@ -1297,4 +1297,24 @@ impl Repo {
         self.store.disk().set_shallow(shallow.iter().map(|c| c.0).collect());
         Ok(op)
     }
+}
+
+/// The error of a delineation whose coordinate leaves the float32 range once in millimetres
+/// (`relic init --units m` of a coordinate above 3.4e35): bad input naming the file, the
+/// coordinate and its value in both units.
+fn out_of_range(mesh: &Mesh, op: &ops::Delineation, factor: f64, e: MeshError) -> RepoError {
+    let MeshError::NonFinite { vertex, .. } = e else { return RepoError::Mesh(e) };
+    let p = mesh.positions()[vertex];
+    let (axis, value) = ["x", "y", "z"]
+        .into_iter()
+        .zip(p)
+        .find(|(_, v)| !((f64::from(*v) * factor) as f32).is_finite())
+        .unwrap_or(("x", p[0]));
+    RepoError::BadInput(format!(
+        "{}: the {axis} coordinate of vertex {vertex} (counting from 0), {value:e} {}, is beyond \
+         {:e} mm (the largest coordinate relic keeps) once in millimetres; nothing was written",
+        op.source,
+        op.units,
+        f32::MAX
+    ))
 }

@@ -282,6 +282,16 @@ fn init_units_are_checked_recorded_and_turned_into_millimetres() {
         assert!(!env.path().join(".relic").exists(), "--units {bad:?} wrote a repository");
     }
 
+    // A coordinate that leaves the float32 range once in millimetres is bad input (exit 2),
+    // named with its file and value, and nothing is written.
+    let env = TestEnv::new();
+    std::fs::write(env.path().join("huge.obj"), "v 0 0 0\nv 1 0 0\nv 0 -5e35 0\nf 1 2 3\n").expect("obj");
+    let out = env.run(&["init", "huge.obj", "--units", "m"]);
+    out.fails(2, "huge.obj: the y coordinate of vertex 2 (counting from 0), -5e35 m, is beyond");
+    assert!(!env.path().join(".relic").exists(), "an out-of-range mesh wrote a repository");
+    assert_eq!(std::fs::read_dir(env.path()).expect("dir").count(), 1, "only huge.obj is there");
+    env.run(&["init", "huge.obj", "--units", "cm"]).ok();
+
     for (given, stored, factor) in
         [("cm", "cm", 10.0), ("M", "m", 1000.0), ("µm", "um", 0.001), ("um", "um", 0.001)]
     {
