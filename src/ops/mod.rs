@@ -155,12 +155,14 @@ impl Operation {
     pub fn summary(&self) -> String {
         match self {
             Operation::Delineation(d) => format!(
-                "delineation: {} ({}, {}{}{})",
+                // Every delineation says its units, millimetres too: a reader never has to
+                // know that no mention means mm.
+                "delineation: {} ({}, {}{}, read in {} and kept in mm)",
                 d.source,
                 plural(d.vertices, "vertex"),
                 plural(d.triangles, "triangle"),
                 d.specimen.as_ref().map(|s| format!(", specimen {s}")).unwrap_or_default(),
-                if d.units == "mm" { String::new() } else { format!(", read in {} and kept in mm", d.units) }
+                d.units
             ),
             Operation::RigImport(r) => {
                 format!(

@@ -268,6 +268,9 @@ fn init_units_are_checked_recorded_and_turned_into_millimetres() {
     mm.run(&["init", "tet_le.ply"]).ok();
     let show = json(mm.run(&["show", "--json"]).ok());
     assert_eq!(show["op"]["units"], "mm");
+    // The text says millimetres as it says other units.
+    let text = mm.run(&["show"]).ok().to_string();
+    assert!(text.contains("read in mm and kept in mm"), "{text}");
     // In millimetres the result is the file itself.
     let hash = mm.run(&["hash", "tet_le.ply"]).ok().to_string();
     assert!(hash.contains(show["result"].as_str().expect("result")), "{hash}");
