@@ -332,6 +332,10 @@ fn callbacks<'a>(progress: &'a dyn crate::progress::Progress) -> git2::RemoteCal
 pub struct Pushed {
     /// `refs/heads/NAME` (or tags) and the git commit it points at.
     pub refs: Vec<(String, String)>,
+    /// A remote on this machine whose `HEAD` named a branch it lacks (a new bare repository's
+    /// `master`): the branch `HEAD` names now, the one pushed (`refs/heads/main`), and the
+    /// name it had. A plain `git clone` then checks that branch out.
+    pub head: Option<(String, String)>,
 }
 
 /// Pushes refs (full relic names, `refs/heads/main`) to the remote `remote` at `url`; `force`
@@ -347,7 +351,7 @@ pub fn push(
     progress: &dyn crate::progress::Progress,
     ctx: &crate::repo::CommandContext,
 ) -> RemoteResult<Pushed> {
-    check_remote(url)?;
+    let transport = check_remote(url)?;
     let mut tracking = Vec::new();
     for name in refs {
         let Some(branch) = name.strip_prefix(crate::history::refname::HEADS) else { continue };
@@ -420,7 +424,39 @@ pub fn push(
     if !tracking.is_empty() {
         repo.transact(&tracking, ctx)?;
     }
-    Ok(Pushed { refs: pushed })
+    // git's protocol has no way to set a server's HEAD; a folder's can be set directly. The
+    // push is done by now: a HEAD that cannot be set is left as it was.
+    let head = match &transport {
+        Transport::Local(path) => point_head_at_pushed(path, refs).unwrap_or_default(),
+        Transport::Network => None,
+    };
+    Ok(Pushed { refs: pushed, head })
+}
+
+/// Points the `HEAD` of the bare repository at `path` at a branch just pushed (`main` when it
+/// is among them), when `HEAD` names a branch the repository lacks: `git init --bare` names
+/// `master`, relic pushes `main`, and a plain `git clone` of it would check nothing out.
+/// A `HEAD` that names a branch there, or a repository with a work tree, is left alone.
+/// Returns the branch named now and the one named before.
+fn point_head_at_pushed(path: &Path, refs: &[String]) -> RemoteResult<Option<(String, String)>> {
+    let target = git2::Repository::open_bare(path)?;
+    if !target.is_bare() {
+        return Ok(None);
+    }
+    let head = target.find_reference("HEAD")?;
+    let Some(named) = head.symbolic_target().map(str::to_string) else { return Ok(None) };
+    if target.find_reference(&named).is_ok() {
+        return Ok(None);
+    }
+    let heads = || refs.iter().filter(|r| r.starts_with(crate::history::refname::HEADS));
+    let Some(branch) = heads().find(|r| r.as_str() == "refs/heads/main").or_else(|| heads().next()) else {
+        return Ok(None);
+    };
+    if target.find_reference(branch).is_err() {
+        return Ok(None);
+    }
+    target.set_head(branch)?;
+    Ok(Some((branch.clone(), named)))
 }
 
 /// What a fetch brought.

@@ -665,3 +665,39 @@ fn a_deepen_from_a_path_does_not_claim_0_bytes_for_what_it_brought() {
     assert!(again.stderr.contains("0 commit(s), 0 object(s), 0 bytes received"), "{}", again.stderr);
     env.run_in(&r, &["verify", "--all"]).ok();
 }
+
+#[test]
+fn a_push_to_a_bare_repository_whose_head_names_a_missing_branch_points_head_at_it() {
+    let env = TestEnv::new();
+    let a = env.path().join("a");
+    history(&env, &a);
+    let bare = env.path().join("specimen.git");
+    let b = bare.to_str().expect("p");
+    git(&["init", "-q", "--bare", "--initial-branch=master", b]);
+    env.run_in(&a, &["remote", "add", "origin", b]).ok();
+    let out = env.run_in(&a, &["push"]);
+    out.ok();
+    assert!(
+        out.stderr.contains("origin: HEAD named master, a branch it lacks; it names main now"),
+        "{}",
+        out.stderr
+    );
+    assert_eq!(git(&["--git-dir", b, "symbolic-ref", "HEAD"]).trim(), "refs/heads/main");
+    // A plain clone, no -b, checks out the tip's relic.json.
+    let plain = env.path().join("plain");
+    git(&["clone", "-q", b, plain.to_str().expect("p")]);
+    let rj = json(&std::fs::read_to_string(plain.join("relic.json")).expect("relic.json checked out"));
+    assert_eq!(rj["id"], log(&env, &a)[0]["id"]);
+    // Once HEAD names a branch that is there, pushes leave it alone.
+    let again = env.run_in(&a, &["push"]);
+    again.ok();
+    assert!(!again.stderr.contains("HEAD named"), "{}", again.stderr);
+    let other = env.path().join("other.git");
+    let o = other.to_str().expect("p");
+    git(&["init", "-q", "--bare", "--initial-branch=team-b", o]);
+    env.run_in(&a, &["branch", "team-b", "HEAD~1"]).ok();
+    env.run_in(&a, &["remote", "add", "other", o]).ok();
+    env.run_in(&a, &["push", "other", "team-b"]).ok();
+    env.run_in(&a, &["push", "other", "main"]).ok();
+    assert_eq!(git(&["--git-dir", o, "symbolic-ref", "HEAD"]).trim(), "refs/heads/team-b");
+}

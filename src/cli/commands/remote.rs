@@ -208,6 +208,13 @@ pub fn push(env: &Env, args: PushArgs) -> CliResult<ExitCode> {
     for (r, oid) in pushed.refs {
         out!("{r} -> {name} ({})", &oid[..12]);
     }
+    if let Some((now, before)) = pushed.head {
+        let short = |r: &str| r.strip_prefix("refs/heads/").unwrap_or(r).to_string();
+        let (now, before) = (short(&now), short(&before));
+        env.note(format!(
+            "{name}: HEAD named {before}, a branch it lacks; it names {now} now, so a plain `git clone` checks {now} out"
+        ));
+    }
     Ok(ExitCode::SUCCESS)
 }
 
