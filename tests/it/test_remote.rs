@@ -74,6 +74,15 @@ fn push_to_a_bare_repository_and_clone_it_back() {
     let tip = git(&["--git-dir", bare.to_str().expect("p"), "rev-parse", "main"]);
     env.run_in(&a, &["push"]).ok();
     assert_eq!(git(&["--git-dir", bare.to_str().expect("p"), "rev-parse", "main"]), tip);
+    // The operation log is replaced on every push: it now holds the first push, which moved
+    // origin/main.
+    let entries = json(&git(&[
+        "--git-dir",
+        bare.to_str().expect("p"),
+        "show",
+        "refs/relic/oplog/test-preparator:oplog.json",
+    ]));
+    assert_eq!(entries[0]["command"], "relic push", "{entries:#}");
     // A clone has the same commits and results, and proves them.
     env.run(&["clone", bare.to_str().expect("p"), "b"]).ok();
     let b = env.path().join("b");
