@@ -201,7 +201,7 @@ fn git(args: &[&str]) {
 
 /// `ROOT/base/repo`: the rib rigged and weighted, a branch `team-b` one pose step ahead, a pose
 /// step that was undone and a tag after it (garbage for `gc --keep-ops 1`), and `ROOT/base/remote.git`
-/// holding main.
+/// holding main and a branch `elsewhere` another clone pushed.
 fn sweep_base(env: &TestEnv) -> PathBuf {
     let base = env.path().join("base");
     let repo = base.join("repo");
@@ -222,6 +222,14 @@ fn sweep_base(env: &TestEnv) -> PathBuf {
     git(&["init", "-q", "--bare", bare.to_str().expect("p")]);
     env.run_in(&repo, &["remote", "add", "origin", bare.to_str().expect("p")]).ok();
     env.run_in(&repo, &["push"]).ok();
+    // A branch another clone pushed, for fetch to bring: the push above moved origin/main
+    // itself, so fetching main alone would change nothing.
+    let other = env.path().join("other");
+    env.run(&["clone", bare.to_str().expect("p"), other.to_str().expect("p")]).ok();
+    env.run_in(&other, &["branch", "elsewhere"]).ok();
+    env.run_in(&other, &["switch", "elsewhere"]).ok();
+    env.run_in(&other, &["pose", "seg5", "--rotate", "Z:2", "-m", "from another clone"]).ok();
+    env.run_in(&other, &["push", "origin", "elsewhere"]).ok();
     env.run_in(&repo, &["pose", "seg2", "--translate", "0,0.5,0", "-m", "to push"]).ok();
     env.run_in(&repo, &["fsck"]).ok();
     base
