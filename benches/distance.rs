@@ -3,7 +3,8 @@
 //! at a fracture, as two teams' restorations), a remeshed copy (the same bone tessellated at
 //! another resolution, nudged by 0.3 mm), and two unrelated surfaces (two ribs of different
 //! fracture seeds, one shifted by 2 mm). Each row: building both indexes and querying both ways,
-//! with the thread count rayon picks (`RAYON_NUM_THREADS` sets it).
+//! with the thread count rayon picks (`RAYON_NUM_THREADS` sets it), and the same two parts timed
+//! apart.
 //!
 //! Run: `cargo bench --bench distance` (add `-- --vertices N` for another size, or
 //! `-- --a A.ply --b B.ply` to time two mesh files instead).
@@ -15,6 +16,7 @@ use common::*;
 use relic::demo::{RibParams, rib};
 use relic::history::diff::surface_distances;
 use relic::mesh::Mesh;
+use relic::mesh::distance::Surface;
 
 fn arg(name: &str) -> Option<String> {
     let args: Vec<String> = std::env::args().collect();
@@ -23,20 +25,26 @@ fn arg(name: &str) -> Option<String> {
 
 fn row(what: &str, a: &Mesh, b: &Mesh) {
     let (t, (h, mean, _)) = time(3, || surface_distances(a, b));
+    // The same work in its two parts: indexing both surfaces, then the queries both ways.
+    let (build, (sa, sb)) = time(3, || (Surface::new(a), Surface::new(b)));
+    let (query, n) = time(3, || sb.distances(a.positions()).len() + sa.distances(b.positions()).len());
     println!(
-        "| {what} | {} + {} | {:.3} s | {:.9} mm | {:.9} mm |",
+        "| {what} | {} + {} | {:.3} s | {:.3} s + {:.3} s | {:.9} mm | {:.9} mm |",
         a.vertex_count(),
         b.vertex_count(),
         t,
+        build,
+        query,
         h,
         mean
     );
+    assert_eq!(n, a.vertex_count() + b.vertex_count());
 }
 
 fn main() {
     println!("threads: {}", rayon::current_num_threads());
-    println!("| pair | vertices | time (median of 3) | Hausdorff | mean |");
-    println!("| --- | --- | --- | --- | --- |");
+    println!("| pair | vertices | time (median of 3) | index both + query both | Hausdorff | mean |");
+    println!("| --- | --- | --- | --- | --- | --- |");
     if let (Some(a), Some(b)) = (arg("--a"), arg("--b")) {
         let read = |p: &str| relic::io::read_mesh(std::path::Path::new(p)).expect("mesh").0;
         row("files", &read(&a), &read(&b));

@@ -1,18 +1,22 @@
 //! Exact distances from points to a triangle surface (point-to-triangle, not vertex-to-vertex)
 //! over a bounding-volume hierarchy of the triangles.
 //!
-//! The hierarchy is built top-down: each node's triangles are split at a multiple of
-//! [`LEAF`] near the median of their centroids along the longest axis, so a node of `m`
-//! triangles always has `2·⌈m / LEAF⌉ − 1` nodes below it and the two halves can be built in
-//! parallel into their own slices of one depth-first array. Every node has an oriented box: in
-//! the frame of its patch's normal (or the coordinate axes, whichever box is smaller) it holds
-//! the node's vertices, or for large nodes its children's boxes, widened by more than any
-//! rounding. A query descends nearest child first and skips every node whose box is not nearer
-//! than the best triangle so far, so the answer is the minimum over all triangles — the
-//! brute-force value, bit for bit — however the tree is shaped. Points are queried in Morton
-//! order, each search seeded with the triangle the previous point found (or, for a point at the
-//! surface's vertex of the same index, a triangle at that vertex): the seed changes only how
-//! soon the search ends, never its answer, so the numbers do not depend on the thread count.
+//! The hierarchy is built top-down: each range of triangles is split at a multiple of
+//! [`LEAF`] near the median of their centroids along the longest axis, and a node takes two
+//! levels of these splits, so it has up to four children and the tree's shape depends only on
+//! the number of triangles: the children can be built in parallel into their own slices of one
+//! depth-first array. Every child has an oriented box: in the frame of its patch's normal (or
+//! the coordinate axes, whichever box is smaller) it holds the child's vertices, or for large
+//! children its own children's boxes, widened by more than any rounding. The four boxes of a
+//! node sit side by side, lane by lane, and are tested at once. Within a leaf, each triangle has
+//! its own box in the leaf's frame, 8 bits a side, so the exact point-to-triangle distance is
+//! computed only for triangles whose box is nearer than the best so far. A query visits the
+//! nearest child first and skips every child whose box is not nearer than the best triangle so
+//! far, so the answer is the minimum over all triangles — the brute-force value, bit for bit —
+//! however the tree is shaped. Points are queried in Morton order, each search seeded with the
+//! triangle the previous point found (or, for a point at the surface's vertex of the same
+//! index, a triangle at that vertex): the seed changes only how soon the search ends, never its
+//! answer, so the numbers do not depend on the thread count.
 
 use super::{Mesh, Position, Triangle};
 use rayon::prelude::*;
@@ -117,55 +121,16 @@ fn frame(n: P3, along: P3) -> [[f32; 3]; 3] {
     f.map_or(IDENTITY, |f| f.map(|a| a.map(|x| x as f32)))
 }
 
-/// A node of the hierarchy: an oriented box — in the orthonormal frame `axes` every point of
-/// the node's triangles has coordinates within `lo..=hi`, widened so that rounding never makes
-/// them too tight — and either a leaf's triangles (`count > 0`: `order[first..first + count]`)
-/// or, for an inner node, its children: the next node and node `first`.
-#[derive(Debug, Clone, Copy, Default)]
-struct Node {
+/// An oriented box: in the orthonormal frame `axes` every point of what it bounds has
+/// coordinates within `lo..=hi`, widened so that rounding never makes them too tight.
+#[derive(Debug, Clone, Copy)]
+struct Bounds {
     axes: [[f32; 3]; 3],
     lo: [f32; 3],
     hi: [f32; 3],
-    first: u32,
-    count: u32,
 }
 
-impl Node {
-    /// A lower bound on the squared distance from `q` to the node's triangles.
-    #[inline]
-    fn distance2(&self, q: P3) -> f64 {
-        let mut d2 = 0.0;
-        for k in 0..3 {
-            let a = self.axes[k];
-            let s = f64::from(a[0]) * q[0] + f64::from(a[1]) * q[1] + f64::from(a[2]) * q[2];
-            let g = (f64::from(self.lo[k]) - s).max(s - f64::from(self.hi[k])).max(0.0);
-            d2 += g * g;
-        }
-        // The f32 axes are orthonormal to within 2e-7, so the three projections of a vector
-        // sum to at most (1 + 1e-6) times its squared length; shrink by far more than that.
-        d2 * (1.0 - 1e-5)
-    }
-
-    /// [`Node::distance2`] in `f32`, for a query point `p` and a surface whose coordinates are
-    /// below [`F32_LIMIT`] in magnitude (so nothing overflows). The projection's rounding is at
-    /// most 2e-7 of `|p|₁ ≤ |x|₁ + √3·|p − x|` for any point `x` of the node: the widening of the
-    /// bounds (1e-6 of the nodes' `|x|₁`) covers the first term, the final shrink the second and
-    /// the rounding of the squares and sums.
-    #[inline]
-    fn distance2_f32(&self, p: Position) -> f64 {
-        let mut d2 = 0f32;
-        for k in 0..3 {
-            let a = self.axes[k];
-            let s = a[0] * p[0] + a[1] * p[1] + a[2] * p[2];
-            // Comparisons, not `max`: nothing here is NaN, and they compile to fewer steps.
-            let (below, above) = (self.lo[k] - s, s - self.hi[k]);
-            let g = if below > above { below } else { above };
-            let g = if g > 0.0 { g } else { 0.0 };
-            d2 += g * g;
-        }
-        f64::from(d2) * (1.0 - 1e-5)
-    }
-
+impl Bounds {
     /// The corners of the box (world coordinates).
     fn corners(&self) -> [P3; 8] {
         let ax = self.axes.map(|a| a.map(f64::from));
@@ -173,6 +138,98 @@ impl Node {
             let c = [0, 1, 2].map(|k| f64::from(if i >> k & 1 == 0 { self.lo[k] } else { self.hi[k] }));
             [0, 1, 2].map(|j| ax[0][j] * c[0] + ax[1][j] * c[1] + ax[2][j] * c[2])
         })
+    }
+
+    fn centre(&self) -> P3 {
+        let c = self.corners();
+        [0, 1, 2].map(|k| (c[0][k] + c[7][k]) / 2.0)
+    }
+}
+
+/// Children of a node.
+const W: usize = 4;
+
+/// A node of the hierarchy: the oriented boxes of up to four children side by side (lane `k`
+/// of every array is child `k`, so the four are tested at once), and per child either a leaf's
+/// triangles (`count[k] > 0`: slots `first[k]..first[k] + count[k]`) or an inner node
+/// (`count[k] == 0`: node `first[k]`). An empty lane has the empty box (`lo` = +∞, `hi` = −∞),
+/// whose distance is infinite.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    /// `axes[a][j][k]`: component `j` of axis `a` of child `k`'s frame.
+    axes: [[[f32; W]; 3]; 3],
+    lo: [[f32; W]; 3],
+    hi: [[f32; W]; 3],
+    first: [u32; W],
+    count: [u32; W],
+}
+
+impl Default for Node {
+    fn default() -> Node {
+        Node {
+            axes: [[[0.0; W]; 3]; 3],
+            lo: [[f32::INFINITY; W]; 3],
+            hi: [[f32::NEG_INFINITY; W]; 3],
+            first: [0; W],
+            count: [0; W],
+        }
+    }
+}
+
+impl Node {
+    fn set(&mut self, k: usize, b: &Bounds, first: usize, count: usize) {
+        for a in 0..3 {
+            for j in 0..3 {
+                self.axes[a][j][k] = b.axes[a][j];
+            }
+            self.lo[a][k] = b.lo[a];
+            self.hi[a][k] = b.hi[a];
+        }
+        self.first[k] = first as u32;
+        self.count[k] = count as u32;
+    }
+
+    /// Lower bounds on the squared distance from `q` to each child's triangles (infinite for
+    /// an empty lane).
+    #[inline]
+    fn distance2(&self, q: P3) -> [f64; W] {
+        let mut d2 = [0f64; W];
+        for a in 0..3 {
+            for (k, d) in d2.iter_mut().enumerate() {
+                let ax = [0, 1, 2].map(|j| f64::from(self.axes[a][j][k]));
+                let s = ax[0] * q[0] + ax[1] * q[1] + ax[2] * q[2];
+                let g = (f64::from(self.lo[a][k]) - s).max(s - f64::from(self.hi[a][k])).max(0.0);
+                *d += g * g;
+            }
+        }
+        // The f32 axes are orthonormal to within 2e-7, so the three projections of a vector
+        // sum to at most (1 + 1e-6) times its squared length; shrink by far more than that.
+        d2.map(|d| d * (1.0 - 1e-5))
+    }
+
+    /// [`Node::distance2`] in `f32`, for a query point `p` and a surface whose coordinates are
+    /// below [`F32_LIMIT`] in magnitude (so nothing overflows). The projection's rounding is at
+    /// most 2e-7 of `|p|₁ ≤ |x|₁ + √3·|p − x|` for any point `x` of the child: the widening of
+    /// the bounds (1e-6 of the boxed points' `|x|₁`) covers the first term, the final shrink the
+    /// second and the rounding of the squares and sums.
+    #[inline]
+    fn distance2_f32(&self, p: Position) -> [f64; W] {
+        let mut d2 = [0f32; W];
+        for a in 0..3 {
+            let ax = &self.axes[a];
+            let mut s = [0f32; W];
+            for k in 0..W {
+                s[k] = ax[0][k] * p[0] + ax[1][k] * p[1] + ax[2][k] * p[2];
+            }
+            for k in 0..W {
+                // Comparisons, not `max`: nothing here is NaN, and they compile to fewer steps.
+                let (below, above) = (self.lo[a][k] - s[k], s[k] - self.hi[a][k]);
+                let g = if below > above { below } else { above };
+                let g = if g > 0.0 { g } else { 0.0 };
+                d2[k] += g * g;
+            }
+        }
+        d2.map(|d| f64::from(d) * (1.0 - 1e-5))
     }
 }
 
@@ -200,22 +257,95 @@ fn fit(axes: [[f32; 3]; 3], points: &[P3]) -> ([f32; 3], [f32; 3], f64) {
 }
 
 /// The tighter of the oriented box in `axes` and the axis-aligned box of `points`.
-fn best_box(axes: [[f32; 3]; 3], points: &[P3]) -> Node {
+fn best_box(axes: [[f32; 3]; 3], points: &[P3]) -> Bounds {
     let (lo, hi, v) = fit(axes, points);
     let (alo, ahi, av) = fit(IDENTITY, points);
-    if v <= av {
-        Node { axes, lo, hi, first: 0, count: 0 }
-    } else {
-        Node { axes: IDENTITY, lo: alo, hi: ahi, first: 0, count: 0 }
+    if v <= av { Bounds { axes, lo, hi } } else { Bounds { axes: IDENTITY, lo: alo, hi: ahi } }
+}
+
+/// The step of a leaf box side's 8-bit grid.
+#[inline]
+fn step(lo: f32, hi: f32) -> f32 {
+    (hi - lo) / 255.0
+}
+
+/// A triangle's box inside its leaf's box, 8 bits a side: per axis `k` of the leaf's frame,
+/// `lo[k] + q[k]·step` and `hi[k] − q[3 + k]·step` (computed in `f32`, as a query computes
+/// them) bound the triangle's projections widened by half a node's widening (5e-7 of its
+/// corners' largest `|x|₁`), which still covers the rounding [`Node::distance2_f32`] allows
+/// for. Rounding down to the grid only loosens the box; `q = 0` is the leaf's own side.
+fn quantize(b: &Bounds, pts: [P3; 3]) -> [u8; 6] {
+    let ad = b.axes.map(|a| a.map(f64::from));
+    let aligned = b.axes == IDENTITY;
+    let size = pts.iter().map(|p| p[0].abs() + p[1].abs() + p[2].abs()).fold(0.0, f64::max);
+    let m = 5e-7 * size + 1e-30;
+    let mut out = [0u8; 6];
+    for k in 0..3 {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for p in &pts {
+            let s = if aligned { p[k] } else { dot(ad[k], *p) };
+            lo = lo.min(s);
+            hi = hi.max(s);
+        }
+        let st = step(b.lo[k], b.hi[k]);
+        if !(st > 0.0 && st.is_finite()) {
+            continue;
+        }
+        let (want_lo, want_hi) = (lo - m, hi + m);
+        let inv = 1.0 / f64::from(st);
+        // The estimate can be one step too far either way; step back until the side holds.
+        let mut q = ((want_lo - f64::from(b.lo[k])) * inv).clamp(0.0, 255.0) as u8;
+        while q > 0 && f64::from(b.lo[k] + f32::from(q) * st) > want_lo {
+            q -= 1;
+        }
+        out[k] = q;
+        let mut q = ((f64::from(b.hi[k]) - want_hi) * inv).clamp(0.0, 255.0) as u8;
+        while q > 0 && f64::from(b.hi[k] - f32::from(q) * st) < want_hi {
+            q -= 1;
+        }
+        out[3 + k] = q;
     }
+    out
 }
 
 /// Coordinates below this in magnitude can be tested against boxes in `f32`.
 const F32_LIMIT: f32 = 1e17;
 
-/// Nodes of a subtree over `m` triangles.
+/// Where a node of `m` triangles (`m > LEAF`) is split in two: at a multiple of [`LEAF`] near
+/// the middle.
+fn split(m: usize) -> usize {
+    LEAF * m.div_ceil(LEAF).div_ceil(2)
+}
+
+/// The children of a node over `m > LEAF` triangles, as (offset, size): the two halves of
+/// [`split`], each split once more if it is larger than a leaf — two levels of the binary
+/// partition in one node.
+fn children(m: usize) -> ([(usize, usize); W], usize) {
+    let mut out = [(0, 0); W];
+    let mut n = 0;
+    let l = split(m);
+    for (off, size) in [(0, l), (l, m - l)] {
+        if size > LEAF {
+            let h = split(size);
+            out[n] = (off, h);
+            out[n + 1] = (off + h, size - h);
+            n += 2;
+        } else {
+            out[n] = (off, size);
+            n += 1;
+        }
+    }
+    (out, n)
+}
+
+/// A child's build: its first slot and size, for an inner child its nodes and the index of the
+/// first, and its triangles' boxes.
+type Job<'a> = (usize, usize, Option<(&'a mut [Node], usize)>, &'a mut [[u8; 6]]);
+
+/// Nodes of a subtree over `m > LEAF` triangles (its own and its inner children's).
 fn node_count(m: usize) -> usize {
-    2 * m.div_ceil(LEAF) - 1
+    let (ch, n) = children(m);
+    1 + ch[..n].iter().filter(|c| c.1 > LEAF).map(|c| node_count(c.1)).sum::<usize>()
 }
 
 /// Spreads the low 21 bits of `x` to every third bit.
@@ -260,9 +390,9 @@ struct Item {
     t: u32,
 }
 
-/// Orders `items` for the tree: each node's triangles are split at a multiple of [`LEAF`] near
-/// the median of their centroids along the longest axis of the centroids' bounds (ties by
-/// index), so a node of `m` triangles always has `node_count(m)` nodes below it.
+/// Orders `items` for the tree: each range of triangles is split at [`split`], near the median
+/// of their centroids along the longest axis of the centroids' bounds (ties by index), so the
+/// tree's shape depends only on the number of triangles.
 fn partition(items: &mut [Item]) {
     let m = items.len();
     if m <= LEAF {
@@ -283,7 +413,7 @@ fn partition(items: &mut [Item]) {
     } else {
         2
     };
-    let left = LEAF * m.div_ceil(LEAF).div_ceil(2);
+    let left = split(m);
     items.select_nth_unstable_by(left, |a, b| a.c[axis].total_cmp(&b.c[axis]).then(a.t.cmp(&b.t)));
     let (il, ir) = items.split_at_mut(left);
     if m > PAR_BUILD {
@@ -297,11 +427,13 @@ fn partition(items: &mut [Item]) {
 /// A triangle surface prepared for exact distance queries.
 pub struct Surface<'m> {
     positions: &'m [Position],
-    triangles: &'m [Triangle],
+    /// The nodes, depth first; node 0 is the root.
     nodes: Vec<Node>,
-    /// Triangle indices in leaf order.
-    order: Vec<u32>,
-    /// Per vertex, a triangle it is a corner of (`u32::MAX` for none).
+    /// The triangles in leaf order: a leaf's triangles are consecutive slots.
+    slots: Vec<Triangle>,
+    /// Per slot, the triangle's box inside its leaf's ([`quantize`]).
+    boxes: Vec<[u8; 6]>,
+    /// Per vertex, the slot of a triangle it is a corner of (`u32::MAX` for none).
     incident: Vec<u32>,
     /// Whether every coordinate is below [`F32_LIMIT`] in magnitude.
     f32_boxes: bool,
@@ -309,13 +441,13 @@ pub struct Surface<'m> {
 
 struct Build<'a> {
     positions: &'a [Position],
-    triangles: &'a [Triangle],
-    order: &'a [u32],
+    slots: &'a [Triangle],
 }
 
-/// What a parent needs of a built subtree: its area-weighted normal (the sum of its triangles'
-/// cross products) and the centre of its box.
+/// What a parent needs of a built subtree: its box, its area-weighted normal (the sum of its
+/// triangles' cross products) and the centre of its box.
 struct Built {
+    bounds: Bounds,
     normal: P3,
     centre: P3,
 }
@@ -325,61 +457,80 @@ impl Build<'_> {
         self.positions[v as usize].map(f64::from)
     }
 
-    /// Builds the subtree over `order[first..first + m]` into `nodes` (its `node_count` slots,
-    /// the first of which is node `base`).
-    fn node(&self, first: usize, m: usize, nodes: &mut [Node], base: usize) -> Built {
-        if m <= LEAF {
-            let mut n = [0f64; 3];
-            let mut longest = ([0f64; 3], 0f64);
-            let mut pts = [[0f64; 3]; 3 * LEAF];
-            for (i, &t) in self.order[first..first + m].iter().enumerate() {
-                let [a, b, c] = self.triangles[t as usize].map(|v| self.vertex(v));
-                n = add(n, cross(sub(b, a), sub(c, a)));
-                for e in [sub(b, a), sub(c, b), sub(a, c)] {
-                    if dot(e, e) > longest.1 {
-                        longest = (e, dot(e, e));
-                    }
-                }
-                pts[3 * i..3 * i + 3].copy_from_slice(&[a, b, c]);
-            }
-            let mut node = best_box(frame(n, longest.0), &pts[..3 * m]);
-            node.first = first as u32;
-            node.count = m as u32;
-            nodes[0] = node;
-            return Built { normal: n, centre: centre(&node) };
-        }
-        let left = LEAF * m.div_ceil(LEAF).div_ceil(2);
-        let nl = node_count(left);
-        let (head, rest) = nodes.split_at_mut(1);
-        let (sl, sr) = rest.split_at_mut(nl);
-        let right_base = base + 1 + nl;
-        let (bl, br) = if m > PAR_BUILD {
-            rayon::join(
-                || self.node(first, left, sl, base + 1),
-                || self.node(first + left, m - left, sr, right_base),
-            )
-        } else {
-            (self.node(first, left, sl, base + 1), self.node(first + left, m - left, sr, right_base))
-        };
-        let pts: Vec<P3> = if m <= EXACT_FIT {
-            self.order[first..first + m]
-                .iter()
-                .flat_map(|&t| self.triangles[t as usize].map(|v| self.vertex(v)))
-                .collect()
-        } else {
-            [sl[0].corners(), sr[0].corners()].concat()
-        };
-        let normal = add(bl.normal, br.normal);
-        let mut node = best_box(frame(normal, sub(br.centre, bl.centre)), &pts);
-        node.first = right_base as u32;
-        head[0] = node;
-        Built { normal, centre: centre(&node) }
+    fn points(&self, first: usize, m: usize) -> impl Iterator<Item = P3> + '_ {
+        self.slots[first..first + m].iter().flat_map(|t| t.map(|v| self.vertex(v)))
     }
-}
 
-fn centre(n: &Node) -> P3 {
-    let c = n.corners();
-    [0, 1, 2].map(|k| (c[0][k] + c[7][k]) / 2.0)
+    /// The box of a leaf: slots `first..first + m`, `m <= LEAF`, and its triangles' boxes.
+    fn leaf(&self, first: usize, m: usize, boxes: &mut [[u8; 6]]) -> Built {
+        let mut n = [0f64; 3];
+        let mut longest = ([0f64; 3], 0f64);
+        let mut pts = [[0f64; 3]; 3 * LEAF];
+        for (i, t) in self.slots[first..first + m].iter().enumerate() {
+            let [a, b, c] = t.map(|v| self.vertex(v));
+            n = add(n, cross(sub(b, a), sub(c, a)));
+            for e in [sub(b, a), sub(c, b), sub(a, c)] {
+                if dot(e, e) > longest.1 {
+                    longest = (e, dot(e, e));
+                }
+            }
+            pts[3 * i..3 * i + 3].copy_from_slice(&[a, b, c]);
+        }
+        let bounds = best_box(frame(n, longest.0), &pts[..3 * m]);
+        for (i, q) in boxes.iter_mut().enumerate() {
+            *q = quantize(&bounds, [pts[3 * i], pts[3 * i + 1], pts[3 * i + 2]]);
+        }
+        Built { bounds, normal: n, centre: bounds.centre() }
+    }
+
+    /// Builds the subtree over slots `first..first + m` (`m > LEAF`) into `nodes` (its
+    /// `node_count(m)` slots, the first of which is node `base`) and `boxes` (its slots'
+    /// triangle boxes), and returns its box.
+    fn node(&self, first: usize, m: usize, nodes: &mut [Node], base: usize, boxes: &mut [[u8; 6]]) -> Built {
+        let (ch, n) = children(m);
+        let (head, mut rest) = nodes.split_at_mut(1);
+        let mut boxes = boxes;
+        let mut next = base + 1;
+        let mut jobs: [Option<Job>; W] = [None, None, None, None];
+        for (i, &(off, size)) in ch[..n].iter().enumerate() {
+            let (q, tail) = std::mem::take(&mut boxes).split_at_mut(size);
+            boxes = tail;
+            if size > LEAF {
+                let count = node_count(size);
+                let (mine, tail) = std::mem::take(&mut rest).split_at_mut(count);
+                rest = tail;
+                jobs[i] = Some((first + off, size, Some((mine, next)), q));
+                next += count;
+            } else {
+                jobs[i] = Some((first + off, size, None, q));
+            }
+        }
+        let build = |(f, size, sub, q): Job| match sub {
+            Some((slice, b)) => (self.node(f, size, slice, b, q), b),
+            None => (self.leaf(f, size, q), f),
+        };
+        let jobs = jobs.into_iter().flatten();
+        let built: Vec<(Built, usize)> = if m > PAR_BUILD {
+            jobs.collect::<Vec<_>>().into_par_iter().map(build).collect()
+        } else {
+            jobs.map(build).collect()
+        };
+        let node = &mut head[0];
+        let mut normal = [0f64; 3];
+        for (k, ((b, at), &(_, size))) in built.iter().zip(&ch[..n]).enumerate() {
+            let leaf = size <= LEAF;
+            node.set(k, &b.bounds, *at, if leaf { size } else { 0 });
+            normal = add(normal, b.normal);
+        }
+        let pts: Vec<P3> = if m <= EXACT_FIT {
+            self.points(first, m).collect()
+        } else {
+            built.iter().flat_map(|(b, _)| b.bounds.corners()).collect()
+        };
+        let along = sub(built[n - 1].0.centre, built[0].0.centre);
+        let bounds = best_box(frame(normal, along), &pts);
+        Built { bounds, normal, centre: bounds.centre() }
+    }
 }
 
 impl<'m> Surface<'m> {
@@ -395,79 +546,146 @@ impl<'m> Surface<'m> {
             })
             .collect();
         partition(&mut items);
-        let order: Vec<u32> = items.iter().map(|it| it.t).collect();
+        let slots: Vec<Triangle> = items.par_iter().map(|it| triangles[it.t as usize]).collect();
         drop(items);
-        let mut nodes = Vec::new();
-        if !order.is_empty() {
-            nodes = vec![Node::default(); node_count(order.len())];
-            Build { positions, triangles, order: &order }.node(0, order.len(), &mut nodes, 0);
-        }
+        let m = slots.len();
+        let build = Build { positions, slots: &slots };
+        let mut boxes = vec![[0u8; 6]; m];
+        let nodes = if m == 0 {
+            Vec::new()
+        } else if m <= LEAF {
+            let mut root = Node::default();
+            root.set(0, &build.leaf(0, m, &mut boxes).bounds, 0, m);
+            vec![root]
+        } else {
+            let mut nodes = vec![Node::default(); node_count(m)];
+            build.node(0, m, &mut nodes, 0, &mut boxes);
+            nodes
+        };
         let mut incident = vec![u32::MAX; positions.len()];
-        for (t, tri) in triangles.iter().enumerate() {
+        for (s, tri) in slots.iter().enumerate() {
             for &v in tri {
-                incident[v as usize] = t as u32;
+                incident[v as usize] = s as u32;
             }
         }
         let f32_boxes = positions.par_iter().all(|p| p.iter().all(|x| x.abs() < F32_LIMIT));
-        Surface { positions, triangles, nodes, order, incident, f32_boxes }
+        Surface { positions, nodes, slots, boxes, incident, f32_boxes }
     }
 
     #[inline]
-    fn triangle_distance2(&self, q: P3, t: u32) -> f64 {
-        let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize].map(f64::from));
+    fn slot_distance2(&self, q: P3, s: u32) -> f64 {
+        let [a, b, c] = self.slots[s as usize].map(|v| self.positions[v as usize].map(f64::from));
         point_triangle_distance2(q, a, b, c)
     }
 
-    /// The squared distance from `q` to the nearest triangle and that triangle, starting from
-    /// the triangle `seed`. Descends nearest child first and skips every node whose box is not
-    /// nearer than the best triangle so far: the answer is the minimum over all triangles.
+    /// The squared distance from `p` to the nearest triangle and that triangle's slot, starting
+    /// from the slot `seed`. Visits children nearest first and skips every child whose box is
+    /// not nearer than the best triangle so far: the answer is the minimum over all triangles.
     fn nearest(&self, p: Position, seed: Option<u32>) -> (f64, u32) {
-        let Some(root) = self.nodes.first() else { return (f64::INFINITY, u32::MAX) };
+        if self.nodes.is_empty() {
+            return (f64::INFINITY, u32::MAX);
+        }
         let q = p.map(f64::from);
         let fast = self.f32_boxes && p.iter().all(|x| x.abs() < F32_LIMIT);
-        let bound = |n: &Node| if fast { n.distance2_f32(p) } else { n.distance2(q) };
-        let (mut best, mut best_t) = match seed {
-            Some(t) => (self.triangle_distance2(q, t), t),
+        let bounds = |n: &Node| if fast { n.distance2_f32(p) } else { n.distance2(q) };
+        let (mut best, mut best_s) = match seed {
+            Some(s) => (self.slot_distance2(q, s), s),
             None => (f64::INFINITY, u32::MAX),
         };
-        if bound(root) >= best {
-            return (best, best_t);
-        }
-        let mut stack = [(0u32, 0f64); 64];
+        // Each node pushes at most W − 1 entries and the tree is at most 32 nodes deep (a
+        // node halves its triangles at least once).
+        let mut stack_d = [0f64; 4 * 32];
+        let mut stack_n = [0u32; 4 * 32];
+        let mut stack_k = [0u8; 4 * 32];
         let mut sp = 0;
-        let mut node = 0usize;
+        let mut at = 0u32;
         loop {
-            let n = &self.nodes[node];
-            if n.count > 0 {
-                for &t in &self.order[n.first as usize..(n.first + n.count) as usize] {
-                    let d = self.triangle_distance2(q, t);
-                    if d < best {
-                        best = d;
-                        best_t = t;
-                    }
-                }
-            } else {
-                let (l, r) = (node + 1, n.first as usize);
-                let (dl, dr) = (bound(&self.nodes[l]), bound(&self.nodes[r]));
-                let ((near, dn), (far, df)) = if dl <= dr { ((l, dl), (r, dr)) } else { ((r, dr), (l, dl)) };
-                if dn < best {
-                    if df < best {
-                        stack[sp] = (far as u32, df);
-                        sp += 1;
-                    }
-                    node = near;
-                    continue;
+            let node = &self.nodes[at as usize];
+            let d = bounds(node);
+            // The nearest child nearer than the best so far is visited next, the others wait.
+            let mut near = W;
+            let mut nd = best;
+            for (k, &dk) in d.iter().enumerate() {
+                if dk < nd {
+                    nd = dk;
+                    near = k;
                 }
             }
-            loop {
-                if sp == 0 {
-                    return (best, best_t);
+            for (k, &dk) in d.iter().enumerate() {
+                if k != near && dk < best {
+                    stack_d[sp] = dk;
+                    stack_n[sp] = at;
+                    stack_k[sp] = k as u8;
+                    sp += 1;
                 }
-                sp -= 1;
-                let (n, d) = stack[sp];
-                if d < best {
-                    node = n as usize;
+            }
+            let mut next = (near < W).then_some((at, near));
+            loop {
+                let (n, k) = match next.take() {
+                    Some((n, k)) => (&self.nodes[n as usize], k),
+                    None => loop {
+                        if sp == 0 {
+                            return (best, best_s);
+                        }
+                        sp -= 1;
+                        if stack_d[sp] < best {
+                            break (&self.nodes[stack_n[sp] as usize], usize::from(stack_k[sp]));
+                        }
+                    },
+                };
+                let (first, count) = (n.first[k], n.count[k]);
+                if count == 0 {
+                    at = first;
                     break;
+                }
+                if fast {
+                    self.leaf_f32(n, k, p, q, &mut best, &mut best_s);
+                } else {
+                    for s in first..first + count {
+                        let d = self.slot_distance2(q, s);
+                        if d < best {
+                            best = d;
+                            best_s = s;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Tests the triangles of leaf `k` of `n` against the best so far: each triangle's box
+    /// first (in `f32`, conservatively as [`Node::distance2_f32`]), the exact distance only for
+    /// a triangle whose box is nearer than the best.
+    #[inline]
+    fn leaf_f32(&self, n: &Node, k: usize, p: Position, q: P3, best: &mut f64, best_s: &mut u32) {
+        let mut s = [0f32; 3];
+        let mut lo = [0f32; 3];
+        let mut hi = [0f32; 3];
+        let mut st = [0f32; 3];
+        for a in 0..3 {
+            let ax = &n.axes[a];
+            s[a] = ax[0][k] * p[0] + ax[1][k] * p[1] + ax[2][k] * p[2];
+            lo[a] = n.lo[a][k];
+            hi[a] = n.hi[a][k];
+            st[a] = step(lo[a], hi[a]);
+        }
+        let (first, count) = (n.first[k], n.count[k]);
+        for slot in first..first + count {
+            let b = self.boxes[slot as usize];
+            let mut d2 = 0f32;
+            for a in 0..3 {
+                let l = lo[a] + f32::from(b[a]) * st[a];
+                let h = hi[a] - f32::from(b[3 + a]) * st[a];
+                let (below, above) = (l - s[a], s[a] - h);
+                let g = if below > above { below } else { above };
+                let g = if g > 0.0 { g } else { 0.0 };
+                d2 += g * g;
+            }
+            if f64::from(d2) * (1.0 - 1e-5) < *best {
+                let d = self.slot_distance2(q, slot);
+                if d < *best {
+                    *best = d;
+                    *best_s = slot;
                 }
             }
         }
@@ -602,6 +820,37 @@ mod tests {
                 assert_eq!(*d, brute_force_distance(*p, &a), "at {p:?}");
             }
         }
+    }
+
+    /// A flat sheet (boxes as thin as the widening), queried on its own vertices, edge midpoints
+    /// and just off them: the triangle boxes never skip the nearest triangle.
+    #[test]
+    fn flat_and_touching_points_equal_brute_force() {
+        let n = 30u32;
+        let pos: Vec<Position> =
+            (0..n * n).map(|v| [(v / n) as f32 * 0.1 + 1000.0, (v % n) as f32 * 0.1, 0.0]).collect();
+        let mut tris = Vec::new();
+        for i in 0..n - 1 {
+            for j in 0..n - 1 {
+                let v = i * n + j;
+                tris.push([v, v + n, v + 1]);
+                tris.push([v + 1, v + n, v + n + 1]);
+            }
+        }
+        let m = Mesh::new(pos.clone(), tris).expect("sheet");
+        let mut pts = pos.clone();
+        for w in pos.windows(2) {
+            pts.push([(w[0][0] + w[1][0]) / 2.0, (w[0][1] + w[1][1]) / 2.0, 0.0]);
+            pts.push([w[0][0] + 0.013, w[0][1] - 0.007, 1e-4]);
+            pts.push([w[0][0] - 0.05, w[1][1] + 0.031, -3e-7]);
+        }
+        let s = Surface::new(&m);
+        // The sheet's own vertices first (each search starts at a triangle there), then the rest.
+        let d = s.distances(&pts);
+        for (p, d) in pts.iter().zip(&d) {
+            assert_eq!(*d, brute_force_distance(*p, &m), "at {p:?}");
+        }
+        assert!(d[..pos.len()].iter().all(|&d| d == 0.0));
     }
 
     #[test]
