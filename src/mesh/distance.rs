@@ -776,6 +776,19 @@ mod tests {
         assert_eq!(s.distance([-1.0, 0.0, 0.0]), 1.0);
     }
 
+    /// The triangles of an `n × n` grid of vertices, row by row.
+    fn grid(n: u32) -> Vec<Triangle> {
+        let mut tris = Vec::new();
+        for i in 0..n - 1 {
+            for j in 0..n - 1 {
+                let v = i * n + j;
+                tris.push([v, v + n, v + 1]);
+                tris.push([v + 1, v + n, v + n + 1]);
+            }
+        }
+        tris
+    }
+
     /// A wavy sheet of `n × n` vertices; `shift` moves and tilts it.
     fn sheet(n: u32, shift: f32, jitter: u32) -> Mesh {
         let mut pos = Vec::new();
@@ -794,15 +807,7 @@ mod tests {
                 ]);
             }
         }
-        let mut tris = Vec::new();
-        for i in 0..n - 1 {
-            for j in 0..n - 1 {
-                let v = i * n + j;
-                tris.push([v, v + n, v + 1]);
-                tris.push([v + 1, v + n, v + n + 1]);
-            }
-        }
-        Mesh::new(pos, tris).expect("sheet")
+        Mesh::new(pos, grid(n)).expect("sheet")
     }
 
     #[test]
@@ -829,15 +834,7 @@ mod tests {
         let n = 30u32;
         let pos: Vec<Position> =
             (0..n * n).map(|v| [(v / n) as f32 * 0.1 + 1000.0, (v % n) as f32 * 0.1, 0.0]).collect();
-        let mut tris = Vec::new();
-        for i in 0..n - 1 {
-            for j in 0..n - 1 {
-                let v = i * n + j;
-                tris.push([v, v + n, v + 1]);
-                tris.push([v + 1, v + n, v + n + 1]);
-            }
-        }
-        let m = Mesh::new(pos.clone(), tris).expect("sheet");
+        let m = Mesh::new(pos.clone(), grid(n)).expect("sheet");
         let mut pts = pos.clone();
         for w in pos.windows(2) {
             pts.push([(w[0][0] + w[1][0]) / 2.0, (w[0][1] + w[1][1]) / 2.0, 0.0]);
