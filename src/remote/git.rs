@@ -500,6 +500,24 @@ pub struct FetchScope {
 }
 
 impl FetchScope {
+    /// Refuses a scope that fetches nothing (`--depth 0`, `--deepen 0`), naming the value:
+    /// checked before anything is written.
+    pub fn check(&self) -> RemoteResult<()> {
+        if self.depth == Some(0) {
+            return Err(RemoteError::BadValue(
+                "--depth 0: a depth of 0 commits fetches nothing; give 1 or more".into(),
+            ));
+        }
+        if self.deepen == Some(0) {
+            return Err(RemoteError::BadValue(
+                "--deepen 0: deepening by 0 commits fetches nothing; give 1 or more".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl FetchScope {
     /// Deepens the history here by `n` commits: the same refs again (the branches tracked from
     /// `remote` and the tags), `n` commits deeper than the deepest of them goes now.
     pub fn deepen_here(repo: &Repo, remote: &str, n: u32) -> RemoteResult<FetchScope> {
@@ -1031,6 +1049,7 @@ pub fn fetch_scoped(
     no_verify: bool,
     progress: &dyn crate::progress::Progress,
 ) -> RemoteResult<Fetched> {
+    scope.check()?;
     check_remote(url)?;
     let git = mapping_repo(repo)?;
     let before = MappingFiles::read(&git);
@@ -1119,16 +1138,6 @@ fn fetch_into_mapping(
         (None, Some(n)) => Some(local_depth(repo)?.saturating_add(n)),
         (None, None) => None,
     };
-    if scope.depth == Some(0) || depth == Some(0) {
-        return Err(RemoteError::BadValue(
-            "--depth 0: a depth of 0 commits fetches nothing; give 1 or more".into(),
-        ));
-    }
-    if scope.deepen == Some(0) {
-        return Err(RemoteError::BadValue(
-            "--deepen 0: deepening by 0 commits fetches nothing; give 1 or more".into(),
-        ));
-    }
     let first_parent = scope.first_parent || depth.is_some();
     let bare = |n: &String| !(n.starts_with("heads/") || n.starts_with("tags/"));
     let offered = if scope.only.iter().any(bare) || (first_parent && scope.only.is_empty()) {

@@ -339,6 +339,13 @@ pub fn clone(env: &Env, args: CloneArgs) -> CliResult<ExitCode> {
     if dir.join(relic::repo::DOT_DIR).exists() {
         return Err(CliError::from(relic::repo::RepoError::AlreadyExists(dir)));
     }
+    let scope = git::FetchScope {
+        only: args.revision.iter().cloned().collect(),
+        depth: args.depth,
+        deepen: None,
+        first_parent: args.revision.is_some(),
+    };
+    scope.check().map_err(remote_err)?;
     git::check_remote(&args.url).map_err(remote_err)?;
     let created = !dir.exists();
     std::fs::create_dir_all(&dir)?;
@@ -355,12 +362,6 @@ pub fn clone(env: &Env, args: CloneArgs) -> CliResult<ExitCode> {
         let mut r = BTreeMap::new();
         r.insert("origin".to_string(), url.clone());
         repo.set_remotes(&r, &env.context()?)?;
-        let scope = git::FetchScope {
-            only: args.revision.iter().cloned().collect(),
-            depth: args.depth,
-            deepen: None,
-            first_parent: args.revision.is_some(),
-        };
         let fetched = fetch_into(env, &repo, "origin", &url, &scope, args.no_verify)?;
         let (tags, heads): (Vec<_>, Vec<_>) = fetched.into_iter().partition(|(r, _)| r.starts_with("tags/"));
         if heads.is_empty() {
