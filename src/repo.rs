@@ -271,6 +271,7 @@ impl Repo {
         if s.is_none() {
             let g = crate::txn::acquire(&self.dot, &self.hooks, command)?;
             crate::txn::replay(self, &self.hooks)?;
+            crate::txn::remove_dead_lock_drafts(&self.dot);
             *s = Some((g, self.store.hold()));
         }
         Ok(())
@@ -288,6 +289,12 @@ impl Repo {
                 self.hooks.note(&line);
             }
             drop(g);
+        }
+        for path in crate::txn::remove_dead_lock_drafts(&self.dot) {
+            self.hooks.note(&format!(
+                "removed {}, left by a command killed while it took the lock",
+                path.display()
+            ));
         }
         self.replay_journal()
     }

@@ -504,6 +504,33 @@ fn fsck_reports_every_damage_and_repair_removes_the_garbage() {
     env.run_in(&repo, &["fsck"]).ok();
 }
 
+/// A command killed while it took the lock (its owner record written, not yet linked into
+/// place) or while it broke a stale one (the old lock set aside) holds no lock, so no stale lock
+/// leads to what it left: the next command, reader or writer, removes it all the same, and
+/// keeps the files of a process that is alive.
+#[test]
+fn what_a_command_killed_while_taking_the_lock_left_is_removed_by_the_next() {
+    let env = TestEnv::new();
+    let repo = setup(&env);
+    let dot = repo.join(".relic");
+    let live = dot.join(format!(".lock.tmp-{}-5", std::process::id()));
+    for (i, cmd) in [&["status"][..], &["branch", "after-kill"][..]].iter().enumerate() {
+        let left =
+            [dot.join(format!(".lock.tmp-4000000000-{i}")), dot.join(format!("lock.stale-4000000000-{i}"))];
+        for f in left.iter().chain([&live]) {
+            std::fs::write(f, br#"{"pid":4000000000}"#).expect("w");
+        }
+        let out = env.run_in(&repo, &["fsck"]);
+        assert_eq!(out.code, 1, "fsck should report what a killed command left:\n{}", out.stdout);
+        env.run_in(&repo, cmd).ok();
+        for f in &left {
+            assert!(!f.exists(), "{cmd:?} left {}", f.display());
+        }
+        assert!(live.exists(), "{cmd:?} removed the record of a live process");
+        env.run_in(&repo, &["fsck"]).ok();
+    }
+}
+
 #[test]
 fn gc_removes_what_nothing_reaches_and_keeps_undo_working() {
     let env = TestEnv::new();
