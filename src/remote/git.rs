@@ -1025,10 +1025,6 @@ pub fn check_remote(url: &str) -> RemoteResult<Transport> {
 }
 
 /// Whether git reaches `url` through its local transport: a `file://` URL or a folder.
-fn is_local_url(url: &str) -> bool {
-    matches!(transport(url), Ok(Transport::Local(_)))
-}
-
 /// [`fetch`] of what `scope` asks for. A partial fetch checks the commits it brings the same
 /// way; the parents it leaves out are recorded (`Repo::shallow`), and history ends there.
 ///
@@ -1168,15 +1164,24 @@ fn fetch_into_mapping(
     }
     // git's local transport (a path or file://) cannot fetch shallow: it copies the ref's
     // history whole, which costs no network, and only the first-parent path is checked and kept.
-    let local = is_local_url(url);
+    let local = match transport(url)? {
+        Transport::Local(path) => Some(path),
+        Transport::Network => None,
+    };
     let transfer = |remote: &mut git2::Remote<'_>, specs: &[String], depth: Option<u32>| {
+        if let Some(path) = &local {
+            return local_transfer(git, path, specs);
+        }
         let mut opts = git2::FetchOptions::new();
         opts.remote_callbacks(callbacks(progress));
-        if let Some(d) = depth.filter(|_| !local) {
+        if let Some(d) = depth {
             opts.depth(i32::try_from(d).unwrap_or(i32::MAX));
         }
         let specs: Vec<&str> = specs.iter().map(String::as_str).collect();
-        remote.fetch(&specs, Some(&mut opts), None).map(|()| remote.stats().received_bytes() as u64)
+        remote
+            .fetch(&specs, Some(&mut opts), None)
+            .map(|()| remote.stats().received_bytes() as u64)
+            .map_err(RemoteError::from)
     };
     let spec = |n: &String| format!("+refs/{n}:refs/relic-fetch/{n}");
     let mut specs: Vec<String> = resolved.iter().map(spec).collect();
@@ -1250,6 +1255,131 @@ fn fetch_into_mapping(
     }
     clear(git)?;
     result
+}
+
+/// A fetch from a git repository on this machine (`path`), in place of libgit2's local
+/// transport. That one builds its pack with the delta search on every blob, as it reads the
+/// size above which to skip it from the remote's config, which relic does not write: a third
+/// of a 1M-vertex clone's CPU, and a growing share as the mesh grows, for deltas that relic's
+/// compressed chunks never have. Here the pack is built from the remote with the mapping
+/// repository's config laid over the remote's ([`DELTA_SEARCH_LIMIT`]), and indexed into the
+/// mapping repository (checking every object's id) as a fetched pack is; then the refs `specs`
+/// map (`+SRC:DST`, a trailing `*` a glob, a SRC of 40 hex digits an object id) are set.
+/// A ref a spec names that the remote lacks is left unset, for the caller to refuse. Returns
+/// the bytes of the pack.
+fn local_transfer(git: &git2::Repository, path: &Path, specs: &[String]) -> RemoteResult<u64> {
+    let src =
+        git2::Repository::open_ext(path, git2::RepositoryOpenFlags::NO_SEARCH, std::iter::empty::<&str>())?;
+    src.config()?.add_file(&git.path().join("config"), git2::ConfigLevel::App, false)?;
+    let mut updates: Vec<(String, git2::Oid)> = Vec::new();
+    for spec in specs {
+        let Some((from, to)) = spec.trim_start_matches('+').split_once(':') else { continue };
+        if let Some(prefix) = from.strip_suffix('*') {
+            let to_prefix = to.strip_suffix('*').unwrap_or(to);
+            for r in src.references_glob(&format!("{prefix}*"))? {
+                let r = r?;
+                let (Some(name), Ok(resolved)) = (r.name(), r.resolve()) else { continue };
+                if let (Some(rest), Some(oid)) = (name.strip_prefix(prefix), resolved.target()) {
+                    updates.push((format!("{to_prefix}{rest}"), oid));
+                }
+            }
+        } else if from.len() == 40 && from.bytes().all(|b| b.is_ascii_hexdigit()) {
+            let oid = git2::Oid::from_str(from)?;
+            if src.odb()?.exists(oid) {
+                updates.push((to.to_string(), oid));
+            }
+        } else if let Ok(r) = src.find_reference(from)
+            && let Some(oid) = r.resolve()?.target()
+        {
+            updates.push((to.to_string(), oid));
+        }
+    }
+    // Every object the wanted refs reach that the mapping repository lacks: the new commits,
+    // and of each every tree and blob the mapping repository lacks, looked up one by one.
+    let have = git.odb()?;
+    let mut pack = src.packbuilder()?;
+    let mut seen = std::collections::HashSet::new();
+    let mut commits: Vec<git2::Oid> = Vec::new();
+    let mut trees: Vec<git2::Oid> = Vec::new();
+    let mut add =
+        |pack: &mut git2::PackBuilder<'_>, oid: git2::Oid, name: Option<&str>| -> RemoteResult<bool> {
+            if !seen.insert(oid) {
+                return Ok(false);
+            }
+            if !have.exists(oid) {
+                pack.insert_object(oid, name)?;
+            }
+            Ok(true)
+        };
+    for (_, oid) in &updates {
+        let mut object = src.find_object(*oid, None)?;
+        // An annotated tag, and any tag it names in turn.
+        while let Some(tag) = object.as_tag() {
+            add(&mut pack, tag.id(), None)?;
+            object = tag.target()?;
+        }
+        match object.peel(git2::ObjectType::Commit) {
+            Ok(c) => commits.push(c.id()),
+            Err(_) => trees.push(object.peel(git2::ObjectType::Tree)?.id()),
+        }
+    }
+    // The commits the wanted refs reach and the mapping repository's refs do not: those
+    // were fetched (or pushed) with all they reach. Whether a commit object is present says
+    // less (checking a fetch writes some, and a refused fetch's objects need not all go).
+    let mut walk = src.revwalk()?;
+    for c in &commits {
+        walk.push(*c)?;
+    }
+    for r in git.references()? {
+        if let Ok(commit) = r?.peel_to_commit()
+            && src.find_commit(commit.id()).is_ok()
+        {
+            walk.hide(commit.id())?;
+        }
+    }
+    for c in walk {
+        let c = c?;
+        if !have.exists(c) {
+            pack.insert_object(c, None)?;
+        }
+        trees.push(src.find_commit(c)?.tree_id());
+    }
+    while let Some(t) = trees.pop() {
+        if !add(&mut pack, t, None)? {
+            continue;
+        }
+        for entry in src.find_tree(t)?.iter() {
+            match entry.kind() {
+                Some(git2::ObjectType::Tree) => trees.push(entry.id()),
+                Some(git2::ObjectType::Blob) => {
+                    add(&mut pack, entry.id(), entry.name())?;
+                }
+                _ => {}
+            }
+        }
+    }
+    let mut bytes = 0u64;
+    if pack.object_count() > 0 {
+        use std::io::Write;
+        let odb = git.odb()?;
+        let mut writer = odb.packwriter()?;
+        let mut failed = None;
+        pack.foreach(|chunk| {
+            bytes += chunk.len() as u64;
+            writer.write_all(chunk).map_err(|e| failed = Some(e)).is_ok()
+        })?;
+        if let Some(e) = failed {
+            return Err(RemoteError::Refused(format!(
+                "the pack from {} could not be indexed: {e}",
+                path.display()
+            )));
+        }
+        writer.commit()?;
+    }
+    for (name, oid) in updates {
+        git.reference(&name, oid, true, "relic fetch")?;
+    }
+    Ok(bytes)
 }
 
 /// Verifies what the fetch brought: every commit the refs reach, or (`chains`, a first-parent
