@@ -1090,16 +1090,7 @@ impl Repo {
                 ));
             }
         }
-        let pid_gone = |name: &str, prefix: &str| -> bool {
-            let pid = name
-                .strip_prefix(prefix)
-                .and_then(|r| r.split('-').next())
-                .and_then(|p| p.parse::<u32>().ok());
-            match pid {
-                Some(p) if Path::new("/proc/self").exists() => !Path::new(&format!("/proc/{p}")).exists(),
-                _ => false,
-            }
-        };
+        let pid_gone = crate::txn::named_process_gone;
         let mut dirs = vec![self.dot.clone(), self.store.dir().join("tmp")];
         let mut stack = vec![self.dot.join("refs")];
         while let Some(d) = stack.pop() {

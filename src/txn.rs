@@ -326,6 +326,16 @@ pub(crate) fn acquire(dot: &Path, hooks: &Hooks, command: &str) -> RepoResult<Ar
     }
 }
 
+/// Whether the process whose pid follows `prefix` in the file name `name` (`PREFIXPID-…`) is
+/// gone; `false` when the name holds no pid or this system cannot tell (no `/proc`).
+pub(crate) fn named_process_gone(name: &str, prefix: &str) -> bool {
+    let pid = name.strip_prefix(prefix).and_then(|r| r.split('-').next()).and_then(|p| p.parse::<u32>().ok());
+    match pid {
+        Some(p) if Path::new("/proc/self").exists() => !Path::new(&format!("/proc/{p}")).exists(),
+        _ => false,
+    }
+}
+
 /// Removes what a command killed while taking or breaking the lock left in `.relic/`: its owner
 /// record not yet linked into place (`.lock.tmp-PID-…`) and a stale lock it had set aside
 /// (`lock.stale-PID-…`), when process PID is gone. Such a command held no lock, so no stale lock
@@ -333,21 +343,12 @@ pub(crate) fn acquire(dot: &Path, hooks: &Hooks, command: &str) -> RepoResult<Ar
 /// gone is used by no one (a new process with that pid names its files with another suffix).
 /// Returns the files removed.
 pub(crate) fn remove_dead_lock_drafts(dot: &Path) -> Vec<PathBuf> {
+    let Ok(rd) = std::fs::read_dir(dot) else { return Vec::new() };
     let mut out = Vec::new();
-    if !Path::new("/proc/self").exists() {
-        return out; // no way to tell a gone process here
-    }
-    let Ok(rd) = std::fs::read_dir(dot) else { return out };
     for e in rd.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
-        let Some(rest) = name.strip_prefix(".lock.tmp-").or_else(|| name.strip_prefix("lock.stale-")) else {
-            continue;
-        };
-        let Some(pid) = rest.split('-').next().and_then(|p| p.parse::<u32>().ok()) else { continue };
-        if pid != std::process::id()
-            && !Path::new(&format!("/proc/{pid}")).exists()
-            && std::fs::remove_file(e.path()).is_ok()
-        {
+        let gone = [".lock.tmp-", "lock.stale-"].iter().any(|p| named_process_gone(&name, p));
+        if gone && std::fs::remove_file(e.path()).is_ok() {
             out.push(e.path());
         }
     }
