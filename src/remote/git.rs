@@ -515,9 +515,7 @@ impl FetchScope {
         }
         Ok(())
     }
-}
 
-impl FetchScope {
     /// Deepens the history here by `n` commits: the same refs again (the branches tracked from
     /// `remote` and the tags), `n` commits deeper than the deepest of them goes now.
     pub fn deepen_here(repo: &Repo, remote: &str, n: u32) -> RemoteResult<FetchScope> {
@@ -1024,7 +1022,6 @@ pub fn check_remote(url: &str) -> RemoteResult<Transport> {
     Ok(t)
 }
 
-/// Whether git reaches `url` through its local transport: a `file://` URL or a folder.
 /// [`fetch`] of what `scope` asks for. A partial fetch checks the commits it brings the same
 /// way; the parents it leaves out are recorded (`Repo::shallow`), and history ends there.
 ///
@@ -1162,7 +1159,7 @@ fn fetch_into_mapping(
             }
         }
     }
-    // git's local transport (a path or file://) cannot fetch shallow: it copies the ref's
+    // A fetch from a path or file:// (`local_transfer`) is never shallow: it copies the ref's
     // history whole, which costs no network, and only the first-parent path is checked and kept.
     let local = match transport(url)? {
         Transport::Local(path) => Some(path),
@@ -1361,8 +1358,7 @@ fn local_transfer(git: &git2::Repository, path: &Path, specs: &[String]) -> Remo
     let mut bytes = 0u64;
     if pack.object_count() > 0 {
         use std::io::Write;
-        let odb = git.odb()?;
-        let mut writer = odb.packwriter()?;
+        let mut writer = have.packwriter()?;
         let mut failed = None;
         pack.foreach(|chunk| {
             bytes += chunk.len() as u64;
