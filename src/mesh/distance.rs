@@ -239,21 +239,44 @@ impl Node {
 fn fit(axes: [[f32; 3]; 3], points: &[P3]) -> ([f32; 3], [f32; 3], f64) {
     let ad = axes.map(|a| a.map(f64::from));
     let aligned = axes == IDENTITY;
+    let size = points.iter().map(|p| p[0].abs() + p[1].abs() + p[2].abs()).fold(0.0, f64::max);
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-    let mut size = 0f64;
     for p in points {
-        size = size.max(p[0].abs() + p[1].abs() + p[2].abs());
+        let s = if aligned { *p } else { project(&ad, *p) };
         for k in 0..3 {
-            let s = if aligned { p[k] } else { dot(ad[k], *p) };
-            lo[k] = lo[k].min(s);
-            hi[k] = hi[k].max(s);
+            lo[k] = lo[k].min(s[k]);
+            hi[k] = hi[k].max(s[k]);
         }
     }
+    widen(lo, hi, size)
+}
+
+/// The coordinates of `p` in the frame `ad`.
+#[inline]
+fn project(ad: &[P3; 3], p: P3) -> P3 {
+    [dot(ad[0], p), dot(ad[1], p), dot(ad[2], p)]
+}
+
+/// The bounds `lo..=hi` of projections, widened by 1e-6 of `size` (the projected points'
+/// largest `|x|₁`, see [`fit`]), in `f32`, and the volume of the result.
+fn widen(lo: P3, hi: P3, size: f64) -> ([f32; 3], [f32; 3], f64) {
     let m = 1e-6 * size + 1e-30;
     let lo = lo.map(|x| (x - m) as f32);
     let hi = hi.map(|x| (x + m) as f32);
     let volume = (0..3).map(|k| f64::from(hi[k]) - f64::from(lo[k])).product();
     (lo, hi, volume)
+}
+
+/// The bounds of already projected points (see [`fit`]).
+fn fit_projected(proj: &[P3], size: f64) -> ([f32; 3], [f32; 3], f64) {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for s in proj {
+        for k in 0..3 {
+            lo[k] = lo[k].min(s[k]);
+            hi[k] = hi[k].max(s[k]);
+        }
+    }
+    widen(lo, hi, size)
 }
 
 /// The tighter of the oriented box in `axes` and the axis-aligned box of `points`.
@@ -271,28 +294,24 @@ fn step(lo: f32, hi: f32) -> f32 {
 
 /// A triangle's box inside its leaf's box, 8 bits a side: per axis `k` of the leaf's frame,
 /// `lo[k] + q[k]·step` and `hi[k] − q[3 + k]·step` (computed in `f32`, as a query computes
-/// them) bound the triangle's projections widened by half a node's widening (5e-7 of its
-/// corners' largest `|x|₁`), which still covers the rounding [`Node::distance2_f32`] allows
-/// for. Rounding down to the grid only loosens the box; `q = 0` is the leaf's own side.
-fn quantize(b: &Bounds, pts: [P3; 3]) -> [u8; 6] {
-    let ad = b.axes.map(|a| a.map(f64::from));
-    let aligned = b.axes == IDENTITY;
-    let size = pts.iter().map(|p| p[0].abs() + p[1].abs() + p[2].abs()).fold(0.0, f64::max);
+/// them) bound the triangle's projections `proj` widened by half a node's widening (5e-7 of
+/// its corners' largest `|x|₁`, `size`), which still covers the rounding
+/// [`Node::distance2_f32`] allows for. Rounding down to the grid only loosens the box; `q = 0`
+/// is the leaf's own side. `grid` holds per axis the leaf's step and its inverse.
+fn quantize(b: &Bounds, grid: &[(f32, f64); 3], proj: &[P3], size: f64) -> [u8; 6] {
     let m = 5e-7 * size + 1e-30;
     let mut out = [0u8; 6];
     for k in 0..3 {
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for p in &pts {
-            let s = if aligned { p[k] } else { dot(ad[k], *p) };
-            lo = lo.min(s);
-            hi = hi.max(s);
-        }
-        let st = step(b.lo[k], b.hi[k]);
+        let (st, inv) = grid[k];
         if !(st > 0.0 && st.is_finite()) {
             continue;
         }
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for s in proj {
+            lo = lo.min(s[k]);
+            hi = hi.max(s[k]);
+        }
         let (want_lo, want_hi) = (lo - m, hi + m);
-        let inv = 1.0 / f64::from(st);
         // The estimate can be one step too far either way; step back until the side holds.
         let mut q = ((want_lo - f64::from(b.lo[k])) * inv).clamp(0.0, 255.0) as u8;
         while q > 0 && f64::from(b.lo[k] + f32::from(q) * st) > want_lo {
@@ -476,9 +495,33 @@ impl Build<'_> {
             }
             pts[3 * i..3 * i + 3].copy_from_slice(&[a, b, c]);
         }
-        let bounds = best_box(frame(n, longest.0), &pts[..3 * m]);
+        // Every corner is projected once into the patch's frame; the leaf takes the tighter of
+        // that box and the axis-aligned one, and its triangles' boxes reuse the projections.
+        let pts = &pts[..3 * m];
+        let axes = frame(n, longest.0);
+        let ad = axes.map(|a| a.map(f64::from));
+        let aligned = axes == IDENTITY;
+        let mut proj = [[0f64; 3]; 3 * LEAF];
+        let mut norm1 = [0f64; 3 * LEAF];
+        for (i, p) in pts.iter().enumerate() {
+            norm1[i] = p[0].abs() + p[1].abs() + p[2].abs();
+            proj[i] = if aligned { *p } else { project(&ad, *p) };
+        }
+        let size = norm1[..3 * m].iter().copied().fold(0.0, f64::max);
+        let (lo, hi, v) = fit_projected(&proj[..3 * m], size);
+        let (alo, ahi, av) = fit_projected(pts, size);
+        let (bounds, proj) = if v <= av {
+            (Bounds { axes, lo, hi }, &proj[..3 * m])
+        } else {
+            (Bounds { axes: IDENTITY, lo: alo, hi: ahi }, pts)
+        };
+        let grid = [0, 1, 2].map(|k| {
+            let st = step(bounds.lo[k], bounds.hi[k]);
+            (st, 1.0 / f64::from(st))
+        });
         for (i, q) in boxes.iter_mut().enumerate() {
-            *q = quantize(&bounds, [pts[3 * i], pts[3 * i + 1], pts[3 * i + 2]]);
+            let size = norm1[3 * i].max(norm1[3 * i + 1]).max(norm1[3 * i + 2]);
+            *q = quantize(&bounds, &grid, &proj[3 * i..3 * i + 3], size);
         }
         Built { bounds, normal: n, centre: bounds.centre() }
     }
