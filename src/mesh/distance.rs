@@ -327,6 +327,15 @@ fn quantize(b: &Bounds, grid: &[(f32, f64); 3], proj: &[P3], size: f64) -> [u8; 
     out
 }
 
+/// A bound in `f32` that a squared distance `d2` of the `f32` box tests must be below for a
+/// triangle in the box to be nearer than `best`: the tests' results times `1 − 1e-5` are lower
+/// bounds, so a box whose `d2` is at least `best / (1 − 1e-5)` holds nothing nearer; this is
+/// above that, after the rounding to `f32` (6e-8), and infinite for a `best` beyond `f32`.
+#[inline]
+fn f32_limit(best: f64) -> f32 {
+    (best * (1.0 + 2e-5)) as f32
+}
+
 /// Coordinates below this in magnitude can be tested against boxes in `f32`.
 const F32_LIMIT: f32 = 1e17;
 
@@ -359,7 +368,7 @@ fn children(m: usize) -> ([(usize, usize); W], usize) {
 
 /// A child's build: its first slot and size, for an inner child its nodes and the index of the
 /// first, and its triangles' boxes.
-type Job<'a> = (usize, usize, Option<(&'a mut [Node], usize)>, &'a mut [[u8; 6]]);
+type Job<'a> = (usize, usize, Option<(&'a mut [Node], usize)>, &'a mut [LeafBoxes]);
 
 /// Nodes of a subtree over `m > LEAF` triangles (its own and its inner children's).
 fn node_count(m: usize) -> usize {
@@ -443,6 +452,11 @@ fn partition(items: &mut [Item]) {
     }
 }
 
+/// The boxes of a leaf's triangles inside the leaf's ([`quantize`]): `q[i][j]` is number `i`
+/// of [`quantize`]'s six for the leaf's triangle `j`, side by side so that a query tests all
+/// eight at once. Every leaf starts at a multiple of [`LEAF`] (see [`split`]).
+type LeafBoxes = [[u8; LEAF]; 6];
+
 /// A triangle surface prepared for exact distance queries.
 pub struct Surface<'m> {
     positions: &'m [Position],
@@ -450,8 +464,8 @@ pub struct Surface<'m> {
     nodes: Vec<Node>,
     /// The triangles in leaf order: a leaf's triangles are consecutive slots.
     slots: Vec<Triangle>,
-    /// Per slot, the triangle's box inside its leaf's ([`quantize`]).
-    boxes: Vec<[u8; 6]>,
+    /// Per leaf (slot / [`LEAF`]), its triangles' boxes inside its own ([`quantize`]).
+    boxes: Vec<LeafBoxes>,
     /// Per vertex, the slot of a triangle it is a corner of (`u32::MAX` for none).
     incident: Vec<u32>,
     /// Whether every coordinate is below [`F32_LIMIT`] in magnitude.
@@ -481,7 +495,7 @@ impl Build<'_> {
     }
 
     /// The box of a leaf: slots `first..first + m`, `m <= LEAF`, and its triangles' boxes.
-    fn leaf(&self, first: usize, m: usize, boxes: &mut [[u8; 6]]) -> Built {
+    fn leaf(&self, first: usize, m: usize, boxes: &mut LeafBoxes) -> Built {
         let mut n = [0f64; 3];
         let mut longest = ([0f64; 3], 0f64);
         let mut pts = [[0f64; 3]; 3 * LEAF];
@@ -519,24 +533,27 @@ impl Build<'_> {
             let st = step(bounds.lo[k], bounds.hi[k]);
             (st, 1.0 / f64::from(st))
         });
-        for (i, q) in boxes.iter_mut().enumerate() {
+        for i in 0..m {
             let size = norm1[3 * i].max(norm1[3 * i + 1]).max(norm1[3 * i + 2]);
-            *q = quantize(&bounds, &grid, &proj[3 * i..3 * i + 3], size);
+            let q = quantize(&bounds, &grid, &proj[3 * i..3 * i + 3], size);
+            for (side, q) in boxes.iter_mut().zip(q) {
+                side[i] = q;
+            }
         }
         Built { bounds, normal: n, centre: bounds.centre() }
     }
 
     /// Builds the subtree over slots `first..first + m` (`m > LEAF`) into `nodes` (its
-    /// `node_count(m)` slots, the first of which is node `base`) and `boxes` (its slots'
+    /// `node_count(m)` slots, the first of which is node `base`) and `boxes` (its leaves'
     /// triangle boxes), and returns its box.
-    fn node(&self, first: usize, m: usize, nodes: &mut [Node], base: usize, boxes: &mut [[u8; 6]]) -> Built {
+    fn node(&self, first: usize, m: usize, nodes: &mut [Node], base: usize, boxes: &mut [LeafBoxes]) -> Built {
         let (ch, n) = children(m);
         let (head, mut rest) = nodes.split_at_mut(1);
         let mut boxes = boxes;
         let mut next = base + 1;
         let mut jobs: [Option<Job>; W] = [None, None, None, None];
         for (i, &(off, size)) in ch[..n].iter().enumerate() {
-            let (q, tail) = std::mem::take(&mut boxes).split_at_mut(size);
+            let (q, tail) = std::mem::take(&mut boxes).split_at_mut(size.div_ceil(LEAF));
             boxes = tail;
             if size > LEAF {
                 let count = node_count(size);
@@ -550,7 +567,7 @@ impl Build<'_> {
         }
         let build = |(f, size, sub, q): Job| match sub {
             Some((slice, b)) => (self.node(f, size, slice, b, q), b),
-            None => (self.leaf(f, size, q), f),
+            None => (self.leaf(f, size, &mut q[0]), f),
         };
         let jobs = jobs.into_iter().flatten();
         let built: Vec<(Built, usize)> = if m > PAR_BUILD {
@@ -593,12 +610,12 @@ impl<'m> Surface<'m> {
         drop(items);
         let m = slots.len();
         let build = Build { positions, slots: &slots };
-        let mut boxes = vec![[0u8; 6]; m];
+        let mut boxes = vec![[[0u8; LEAF]; 6]; m.div_ceil(LEAF)];
         let nodes = if m == 0 {
             Vec::new()
         } else if m <= LEAF {
             let mut root = Node::default();
-            root.set(0, &build.leaf(0, m, &mut boxes).bounds, 0, m);
+            root.set(0, &build.leaf(0, m, &mut boxes[0]).bounds, 0, m);
             vec![root]
         } else {
             let mut nodes = vec![Node::default(); node_count(m)];
@@ -696,39 +713,41 @@ impl<'m> Surface<'m> {
         }
     }
 
-    /// Tests the triangles of leaf `k` of `n` against the best so far: each triangle's box
-    /// first (in `f32`, conservatively as [`Node::distance2_f32`]), the exact distance only for
-    /// a triangle whose box is nearer than the best.
+    /// Tests the triangles of leaf `k` of `n` against the best so far: all their boxes at once
+    /// (in `f32`, conservatively as [`Node::distance2_f32`]), the exact distance only for a
+    /// triangle whose box is nearer than the best.
     #[inline]
     fn leaf_f32(&self, n: &Node, k: usize, p: Position, q: P3, best: &mut f64, best_s: &mut u32) {
-        let mut s = [0f32; 3];
-        let mut lo = [0f32; 3];
-        let mut hi = [0f32; 3];
-        let mut st = [0f32; 3];
+        let (first, count) = (n.first[k] as usize, n.count[k] as usize);
+        let b = &self.boxes[first / LEAF];
+        let mut d2 = [0f32; LEAF];
         for a in 0..3 {
             let ax = &n.axes[a];
-            s[a] = ax[0][k] * p[0] + ax[1][k] * p[1] + ax[2][k] * p[2];
-            lo[a] = n.lo[a][k];
-            hi[a] = n.hi[a][k];
-            st[a] = step(lo[a], hi[a]);
-        }
-        let (first, count) = (n.first[k], n.count[k]);
-        for slot in first..first + count {
-            let b = self.boxes[slot as usize];
-            let mut d2 = 0f32;
-            for a in 0..3 {
-                let l = lo[a] + f32::from(b[a]) * st[a];
-                let h = hi[a] - f32::from(b[3 + a]) * st[a];
-                let (below, above) = (l - s[a], s[a] - h);
+            let s = ax[0][k] * p[0] + ax[1][k] * p[1] + ax[2][k] * p[2];
+            let (lo, hi) = (n.lo[a][k], n.hi[a][k]);
+            let st = step(lo, hi);
+            for (j, d2) in d2.iter_mut().enumerate() {
+                let l = lo + f32::from(b[a][j]) * st;
+                let h = hi - f32::from(b[3 + a][j]) * st;
+                let (below, above) = (l - s, s - h);
                 let g = if below > above { below } else { above };
                 let g = if g > 0.0 { g } else { 0.0 };
-                d2 += g * g;
+                *d2 += g * g;
             }
-            if f64::from(d2) * (1.0 - 1e-5) < *best {
+        }
+        let mut limit = f32_limit(*best);
+        let mut near = d2.iter().enumerate().fold(0u32, |m, (j, &d)| m | u32::from(d < limit) << j);
+        near &= (1 << count) - 1;
+        while near != 0 {
+            let j = near.trailing_zeros() as usize;
+            near &= near - 1;
+            if d2[j] < limit {
+                let slot = (first + j) as u32;
                 let d = self.slot_distance2(q, slot);
                 if d < *best {
                     *best = d;
                     *best_s = slot;
+                    limit = f32_limit(d);
                 }
             }
         }
