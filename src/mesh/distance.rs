@@ -87,7 +87,7 @@ pub fn point_triangle_distance2(p: P3, a: P3, b: P3, c: P3) -> f64 {
 }
 
 /// Triangles per leaf.
-const LEAF: usize = 8;
+const LEAF: usize = 16;
 /// Points per query task.
 pub const CHUNK: usize = 1024;
 /// Subtrees of more triangles than this are built in parallel.
@@ -454,7 +454,7 @@ fn partition(items: &mut [Item]) {
 
 /// The boxes of a leaf's triangles inside the leaf's ([`quantize`]): `q[i][j]` is number `i`
 /// of [`quantize`]'s six for the leaf's triangle `j`, side by side so that a query tests all
-/// eight at once. Every leaf starts at a multiple of [`LEAF`] (see [`split`]).
+/// of them at once. Every leaf starts at a multiple of [`LEAF`] (see [`split`]).
 type LeafBoxes = [[u8; LEAF]; 6];
 
 /// A triangle surface prepared for exact distance queries.
