@@ -546,7 +546,14 @@ impl Build<'_> {
     /// Builds the subtree over slots `first..first + m` (`m > LEAF`) into `nodes` (its
     /// `node_count(m)` slots, the first of which is node `base`) and `boxes` (its leaves'
     /// triangle boxes), and returns its box.
-    fn node(&self, first: usize, m: usize, nodes: &mut [Node], base: usize, boxes: &mut [LeafBoxes]) -> Built {
+    fn node(
+        &self,
+        first: usize,
+        m: usize,
+        nodes: &mut [Node],
+        base: usize,
+        boxes: &mut [LeafBoxes],
+    ) -> Built {
         let (ch, n) = children(m);
         let (head, mut rest) = nodes.split_at_mut(1);
         let mut boxes = boxes;
