@@ -211,7 +211,8 @@ impl Node {
     /// below [`F32_LIMIT`] in magnitude (so nothing overflows). The projection's rounding is at
     /// most 2e-7 of `|p|₁ ≤ |x|₁ + √3·|p − x|` for any point `x` of the child: the widening of
     /// the bounds (1e-6 of the boxed points' `|x|₁`) covers the first term, the final shrink the
-    /// second and the rounding of the squares and sums.
+    /// second and the rounding of the squares and sums — and below `f32`'s normal range, where
+    /// that rounding is not relative, [`F32_TINY`] does.
     #[inline]
     fn distance2_f32(&self, p: Position) -> [f64; W] {
         let mut d2 = [0f32; W];
@@ -229,7 +230,7 @@ impl Node {
                 d2[k] += g * g;
             }
         }
-        d2.map(|d| f64::from(d) * (1.0 - 1e-5))
+        d2.map(|d| (f64::from(d) * (1.0 - 1e-5) - F32_TINY).max(0.0))
     }
 }
 
@@ -327,13 +328,22 @@ fn quantize(b: &Bounds, grid: &[(f32, f64); 3], proj: &[P3], size: f64) -> [u8; 
     out
 }
 
+/// More than the rounding of the `f32` box tests' squares and sums where they are below
+/// `f32`'s normal range (half a step of 2⁻¹⁴⁹ each, five of them).
+const F32_TINY: f64 = 1e-44;
+
 /// A bound in `f32` that a squared distance `d2` of the `f32` box tests must be below for a
-/// triangle in the box to be nearer than `best`: the tests' results times `1 − 1e-5` are lower
-/// bounds, so a box whose `d2` is at least `best / (1 − 1e-5)` holds nothing nearer; this is
-/// above that, after the rounding to `f32` (6e-8), and infinite for a `best` beyond `f32`.
+/// triangle in the box to be nearer than `best`: `d2 · (1 − 1e-5) − F32_TINY` is a lower
+/// bound (see [`Node::distance2_f32`]), so a box whose `d2` is at least
+/// `(best + F32_TINY) / (1 − 1e-5)` holds nothing nearer. This is above that after the rounding
+/// to `f32` (6e-8 of it, or below `f32`'s normal range up to a step, which the step up makes
+/// good), and infinite for a `best` beyond `f32`.
 #[inline]
 fn f32_limit(best: f64) -> f32 {
-    (best * (1.0 + 2e-5)) as f32
+    let want = best + F32_TINY;
+    let l = (want * (1.0 + 2e-5)) as f32;
+    // `l` is finite and not negative here, so the next float up is the next bit pattern.
+    if f64::from(l) * (1.0 - 1e-5) < want { f32::from_bits(l.to_bits() + 1) } else { l }
 }
 
 /// Coordinates below this in magnitude can be tested against boxes in `f32`.
@@ -917,6 +927,23 @@ mod tests {
             assert_eq!(*d, brute_force_distance(*p, &m), "at {p:?}");
         }
         assert!(d[..pos.len()].iter().all(|&d| d == 0.0));
+    }
+
+    /// A surface so small that squared distances are below `f32`'s normal range: the box
+    /// tests' bounds still never skip the nearest triangle.
+    #[test]
+    fn tiny_surfaces_equal_brute_force() {
+        let n = 12u32;
+        let pos: Vec<Position> = (0..n * n)
+            .map(|v| [(v / n) as f32 * 1e-21, (v % n) as f32 * 1e-21, ((v * 7) % 5) as f32 * 3e-22])
+            .collect();
+        let m = Mesh::new(pos.clone(), grid(n)).expect("sheet");
+        let pts: Vec<Position> = pos.iter().map(|p| [p[0] + 3e-23, p[1] - 2e-23, p[2] + 1e-23]).collect();
+        let d = Surface::new(&m).distances(&pts);
+        for (p, d) in pts.iter().zip(&d) {
+            assert_eq!(*d, brute_force_distance(*p, &m), "at {p:?}");
+        }
+        assert!(d.iter().any(|&d| d > 0.0));
     }
 
     #[test]
