@@ -428,6 +428,21 @@ struct Item {
     t: u32,
 }
 
+/// The triangles' order in the tree's leaves ([`partition`] of their centroids); only this
+/// order (4 bytes a triangle) outlives the centroids.
+fn leaf_order(positions: &[Position], triangles: &[Triangle]) -> Vec<u32> {
+    let mut items: Vec<Item> = triangles
+        .par_iter()
+        .enumerate()
+        .map(|(t, tri)| {
+            let [a, b, c] = tri.map(|v| positions[v as usize]);
+            Item { c: [0, 1, 2].map(|k| (a[k] + b[k] + c[k]) / 3.0), t: t as u32 }
+        })
+        .collect();
+    partition(&mut items);
+    items.par_iter().map(|it| it.t).collect()
+}
+
 /// Orders `items` for the tree: each range of triangles is split at [`split`], near the median
 /// of their centroids along the longest axis of the centroids' bounds (ties by index), so the
 /// tree's shape depends only on the number of triangles.
@@ -614,17 +629,42 @@ impl<'m> Surface<'m> {
     /// Indexes the triangles of `mesh`.
     pub fn new(mesh: &'m Mesh) -> Surface<'m> {
         let (positions, triangles) = (mesh.positions(), mesh.triangles());
-        let mut items: Vec<Item> = triangles
-            .par_iter()
-            .enumerate()
-            .map(|(t, tri)| {
-                let [a, b, c] = tri.map(|v| positions[v as usize]);
-                Item { c: [0, 1, 2].map(|k| (a[k] + b[k] + c[k]) / 3.0), t: t as u32 }
-            })
-            .collect();
-        partition(&mut items);
-        let slots: Vec<Triangle> = items.par_iter().map(|it| triangles[it.t as usize]).collect();
-        drop(items);
+        let order = leaf_order(positions, triangles);
+        let slots: Vec<Triangle> = order.par_iter().map(|&t| triangles[t as usize]).collect();
+        drop(order);
+        Surface::from_slots(positions, slots)
+    }
+
+    /// Indexes `triangles` over `positions`, taking the list for its slots: it is put in leaf
+    /// order in place, so no copy of it is made. The surface is that of [`Surface::new`] of a
+    /// mesh of these positions and triangles.
+    pub fn from_triangles(positions: &'m [Position], mut triangles: Vec<Triangle>) -> Surface<'m> {
+        let mut order = leaf_order(positions, &triangles);
+        // Slot i takes triangle order[i]: each cycle of the permutation followed once, a done
+        // entry marked u32::MAX.
+        for start in 0..order.len() {
+            if order[start] == u32::MAX {
+                continue;
+            }
+            let first = triangles[start];
+            let mut i = start;
+            loop {
+                let j = order[i] as usize;
+                order[i] = u32::MAX;
+                if j == start {
+                    triangles[i] = first;
+                    break;
+                }
+                triangles[i] = triangles[j];
+                i = j;
+            }
+        }
+        drop(order);
+        Surface::from_slots(positions, triangles)
+    }
+
+    /// The tree over `slots`, triangles already in leaf order ([`leaf_order`]).
+    fn from_slots(positions: &'m [Position], slots: Vec<Triangle>) -> Surface<'m> {
         let m = slots.len();
         let build = Build { positions, slots: &slots };
         let mut boxes = vec![[[0u8; LEAF]; 6]; m.div_ceil(LEAF)];
@@ -818,8 +858,21 @@ pub fn sum_max(d: &[f64]) -> (f64, f64) {
 
 /// Mean and maximum of the distances from `points` to `surface` (a one-sided surface distance).
 pub fn one_sided(points: &[Position], surface: &Mesh) -> (f64, f64) {
-    let d = Surface::new(surface).distances(points);
-    let (sum, max) = sum_max(&d);
+    mean_max(&Surface::new(surface).distances(points))
+}
+
+/// [`one_sided`] to the surface of `triangles` over `positions`, the list taken rather than
+/// copied ([`Surface::from_triangles`]): the same numbers, without a second triangle list.
+pub fn one_sided_to_parts(
+    points: &[Position],
+    positions: &[Position],
+    triangles: Vec<Triangle>,
+) -> (f64, f64) {
+    mean_max(&Surface::from_triangles(positions, triangles).distances(points))
+}
+
+fn mean_max(d: &[f64]) -> (f64, f64) {
+    let (sum, max) = sum_max(d);
     (sum / d.len().max(1) as f64, max)
 }
 

@@ -2,7 +2,7 @@
 //! `f64` in a fixed order; the result is recorded as a displacement.
 
 use super::Mesh;
-use super::topology::{Neighbors, boundary_vertices};
+use super::topology::Neighbors;
 
 /// Which smoothing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -38,12 +38,28 @@ pub fn taubin_mu(lambda: f64) -> f64 {
 
 /// Smooths `mesh`; returns the new positions (`f32`) and how many vertices could move.
 pub fn smooth(mesh: &Mesh, p: &SmoothParams) -> (Vec<[f32; 3]>, usize) {
-    let nb = Neighbors::new(mesh);
-    let boundary = if p.move_boundary { vec![false; mesh.vertex_count()] } else { boundary_vertices(mesh) };
+    // The neighbours and the boundary from one sorted edge list; with a region, only its
+    // vertices' (the others never move, so theirs are never asked for).
+    let (nb, boundary) = match (&p.region, p.move_boundary) {
+        (Some(r), true) => (Neighbors::of_region(mesh, r).0, vec![false; mesh.vertex_count()]),
+        (Some(r), false) => Neighbors::of_region(mesh, r),
+        (None, true) => (Neighbors::new(mesh), vec![false; mesh.vertex_count()]),
+        (None, false) => Neighbors::with_boundary(mesh),
+    };
     let movable: Vec<usize> = (0..mesh.vertex_count())
         .filter(|&v| !boundary[v] && !nb.of(v).is_empty() && p.region.as_ref().is_none_or(|r| r[v]))
         .collect();
-    let mut pos: Vec<[f64; 3]> = mesh.positions().iter().map(|q| q.map(f64::from)).collect();
+    // Positions in f64 for the movable vertices only (slot[v] indexes them); every other
+    // vertex stays where the mesh has it, its f32 position read exactly as f64.
+    let mut slot = vec![u32::MAX; mesh.vertex_count()];
+    for (i, &v) in movable.iter().enumerate() {
+        slot[v] = i as u32;
+    }
+    let mut pos: Vec<[f64; 3]> = movable.iter().map(|&v| mesh.positions()[v].map(f64::from)).collect();
+    let at = |pos: &[[f64; 3]], v: usize| match slot[v] {
+        u32::MAX => mesh.positions()[v].map(f64::from),
+        i => pos[i as usize],
+    };
     let step = |pos: &mut Vec<[f64; 3]>, f: f64| {
         let moved: Vec<[f64; 3]> = movable
             .iter()
@@ -51,16 +67,17 @@ pub fn smooth(mesh: &Mesh, p: &SmoothParams) -> (Vec<[f32; 3]>, usize) {
                 let ns = nb.of(v);
                 let mut m = [0f64; 3];
                 for &u in ns {
+                    let q = at(pos, u as usize);
                     for k in 0..3 {
-                        m[k] += pos[u as usize][k];
+                        m[k] += q[k];
                     }
                 }
-                let c = pos[v];
+                let c = at(pos, v);
                 [0, 1, 2].map(|k| c[k] + f * (m[k] / ns.len() as f64 - c[k]))
             })
             .collect();
-        for (&v, q) in movable.iter().zip(moved) {
-            pos[v] = q;
+        for (q, moved) in pos.iter_mut().zip(moved) {
+            *q = moved;
         }
     };
     for _ in 0..p.iterations {
@@ -69,5 +86,10 @@ pub fn smooth(mesh: &Mesh, p: &SmoothParams) -> (Vec<[f32; 3]>, usize) {
             step(&mut pos, taubin_mu(p.factor));
         }
     }
-    (pos.iter().map(|q| q.map(|x| x as f32)).collect(), movable.len())
+    drop((nb, boundary, slot));
+    let mut out = mesh.positions().to_vec();
+    for (&v, q) in movable.iter().zip(&pos) {
+        out[v] = q.map(|x| x as f32);
+    }
+    (out, movable.len())
 }

@@ -15,15 +15,71 @@ pub struct Neighbors {
 impl Neighbors {
     /// Builds the table from the mesh's edges.
     pub fn new(mesh: &Mesh) -> Neighbors {
-        let n = mesh.vertex_count();
-        // Each distinct edge of the sorted list once (no table of counts beside it).
+        Neighbors::from_sorted_edges(super::metrics::sorted_edges(mesh), mesh.vertex_count())
+    }
+
+    /// The table and [`boundary_vertices`] of `mesh`, from one sorted edge list.
+    pub fn with_boundary(mesh: &Mesh) -> (Neighbors, Vec<bool>) {
         let all = super::metrics::sorted_edges(mesh);
-        let edges = || {
-            all.iter()
-                .enumerate()
-                .filter(|&(i, e)| i == 0 || all[i - 1] != *e)
-                .map(|(_, &e)| ((e >> 32) as u32, e as u32))
+        let on = boundary_of_sorted(&all, mesh.vertex_count());
+        (Neighbors::from_sorted_edges(all, mesh.vertex_count()), on)
+    }
+
+    /// The table and the boundary flags of the vertices of `region` (per vertex) only: any
+    /// other vertex has no neighbours and is not on the boundary here. For a region vertex both
+    /// are those of [`Neighbors::with_boundary`], from the edges that touch the region (every
+    /// triangle using such an edge touches it), not the whole mesh's.
+    pub fn of_region(mesh: &Mesh, region: &[bool]) -> (Neighbors, Vec<bool>) {
+        let n = mesh.vertex_count();
+        let inside = |v: u32| region.get(v as usize).copied().unwrap_or(false);
+        let mut edges: Vec<u64> = Vec::new();
+        for t in mesh.triangles() {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                if inside(a) || inside(b) {
+                    let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+                    edges.push((u64::from(lo) << 32) | u64::from(hi));
+                }
+            }
+        }
+        edges.sort_unstable();
+        let mut on = boundary_of_sorted(&edges, n);
+        for (v, o) in on.iter_mut().enumerate() {
+            *o &= region.get(v).copied().unwrap_or(false);
+        }
+        edges.dedup();
+        let mut count = vec![0u32; n + 1];
+        let halves = || {
+            edges.iter().flat_map(|&e| {
+                let (a, b) = ((e >> 32) as u32, e as u32);
+                [(a, b), (b, a)].into_iter().filter(|&(v, _)| inside(v))
+            })
         };
+        for (v, _) in halves() {
+            count[v as usize + 1] += 1;
+        }
+        for i in 1..=n {
+            count[i] += count[i - 1];
+        }
+        let mut fill = count.clone();
+        let mut list = vec![0u32; count[n] as usize];
+        for (v, u) in halves() {
+            list[fill[v as usize] as usize] = u;
+            fill[v as usize] += 1;
+        }
+        for v in 0..n {
+            list[count[v] as usize..count[v + 1] as usize].sort_unstable();
+        }
+        (Neighbors { start: count, list }, on)
+    }
+
+    /// The table of `n` vertices from the sorted edge list ([`super::metrics::sorted_edges`]).
+    fn from_sorted_edges(mut all: Vec<u64>, n: usize) -> Neighbors {
+        // Each distinct edge once, in place, and the list shrunk to them before the table is
+        // built beside it.
+        all.dedup();
+        all.shrink_to_fit();
+        let edges = || all.iter().map(|&e| ((e >> 32) as u32, e as u32));
         let mut count = vec![0u32; n + 1];
         for (a, b) in edges() {
             count[a as usize + 1] += 1;
@@ -40,6 +96,7 @@ impl Neighbors {
             list[fill[b as usize] as usize] = a;
             fill[b as usize] += 1;
         }
+        drop((all, fill));
         for v in 0..n {
             list[count[v] as usize..count[v + 1] as usize].sort_unstable();
         }
@@ -54,8 +111,12 @@ impl Neighbors {
 
 /// Returns, per vertex, whether it lies on a boundary edge (an edge of one triangle).
 pub fn boundary_vertices(mesh: &Mesh) -> Vec<bool> {
-    let mut on = vec![false; mesh.vertex_count()];
-    let edges = super::metrics::sorted_edges(mesh);
+    boundary_of_sorted(&super::metrics::sorted_edges(mesh), mesh.vertex_count())
+}
+
+/// [`boundary_vertices`] of `n` vertices from the sorted edge list.
+fn boundary_of_sorted(edges: &[u64], n: usize) -> Vec<bool> {
+    let mut on = vec![false; n];
     for (i, &e) in edges.iter().enumerate() {
         if (i == 0 || edges[i - 1] != e) && edges.get(i + 1) != Some(&e) {
             on[(e >> 32) as usize] = true;

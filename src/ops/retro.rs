@@ -440,6 +440,8 @@ pub fn auto_weights(
     let a = require_armature(store, state)?;
     let base = store::read_mesh(store, &state.base)?;
     let (w, summary) = auto::auto_weights(&base, &a.rig, blend_mm)?;
+    // The weights are written without the mesh (only its vertex count is checked).
+    drop(base);
     let next = set_weights(store, state, &w, None)?;
     let op = WeightsAuto {
         blend_mm,

@@ -120,21 +120,23 @@ pub fn auto_weights(mesh: &Mesh, rig: &Rig, blend_mm: f64) -> Result<(Weights, A
     if !(blend_mm.is_finite() && blend_mm >= 0.0) {
         return Err(RigError::Invalid(format!("--blend {blend_mm} must be a distance of 0 mm or more")));
     }
-    let pts: Vec<[f64; 3]> =
-        mesh.positions().par_iter().map(|&p| f64v(math::xform(&rig.premat, p))).collect();
+    // A vertex's position in armature space, computed where it is used (the same + − × ÷ each
+    // time): no per-vertex table of positions or of distances to the segments is held.
+    let point = |v: usize| f64v(math::xform(&rig.premat, mesh.positions()[v]));
     let ends: Vec<([f64; 3], [f64; 3])> =
         segs.iter().map(|&i| (f64v(rig.segments[i].head), f64v(rig.segments[i].tail))).collect();
+    let dist = |p: [f64; 3], k: usize| dist_to_segment(p, ends[k].0, ends[k].1);
     let roots = crate::mesh::vertex_components(mesh);
     let used = mesh.vertices_used();
     // Each segment claims the component of the vertex nearest its midpoint (ties: lowest index).
     let mut claims: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
     for (k, (a, b)) in ends.iter().enumerate() {
         let mid = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0, (a[2] + b[2]) / 2.0];
-        let best = pts
-            .par_iter()
-            .enumerate()
-            .filter(|(v, _)| used[*v])
-            .map(|(v, p)| {
+        let best = (0..mesh.vertex_count())
+            .into_par_iter()
+            .filter(|&v| used[v])
+            .map(|v| {
+                let p = point(v);
                 let d = (p[0] - mid[0]).powi(2) + (p[1] - mid[1]).powi(2) + (p[2] - mid[2]).powi(2);
                 (d, v)
             })
@@ -143,19 +145,17 @@ pub fn auto_weights(mesh: &Mesh, rig: &Rig, blend_mm: f64) -> Result<(Weights, A
             claims.entry(roots[v]).or_default().push(k);
         }
     }
-    // Distances to every segment, per vertex.
-    let dists: Vec<Vec<f64>> =
-        pts.par_iter().map(|&p| ends.iter().map(|&(a, b)| dist_to_segment(p, a, b)).collect()).collect();
     // Unclaimed components: their nearest segment (smallest distance over their vertices).
     let mut nearest_of_component: std::collections::BTreeMap<u32, (f64, usize)> = Default::default();
-    for (v, d) in dists.iter().enumerate() {
+    for v in 0..mesh.vertex_count() {
         if claims.contains_key(&roots[v]) {
             continue;
         }
-        let (k, dk) = d
-            .iter()
+        let p = point(v);
+        let (k, dk) = (0..ends.len())
+            .map(|k| dist(p, k))
             .enumerate()
-            .fold((0, f64::INFINITY), |acc, (k, &x)| if x < acc.1 { (k, x) } else { acc });
+            .fold((0, f64::INFINITY), |acc, (k, x)| if x < acc.1 { (k, x) } else { acc });
         let e = nearest_of_component.entry(roots[v]).or_insert((f64::INFINITY, 0));
         if dk < e.0 {
             *e = (dk, k);
@@ -176,12 +176,13 @@ pub fn auto_weights(mesh: &Mesh, rig: &Rig, blend_mm: f64) -> Result<(Weights, A
             entries[cands[0]].push((v as u32, 1.0));
             continue;
         }
-        let mut order: Vec<(f64, usize)> = cands.iter().map(|&k| (dists[v][k], k)).collect();
+        let p = point(v);
+        let mut order: Vec<(f64, usize)> = cands.iter().map(|&k| (dist(p, k), k)).collect();
         order.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
         let (k1, k2) = (order[0].1, order[1].1);
         // The signed distance (mm) from the plane that parts the two nearest segments,
         // positive on the second one's side: the blend zone is the slab |s| < blend/2.
-        let s = planes[k1][k2].map(|(o, n)| dot3(sub3(pts[v], o), n));
+        let s = planes[k1][k2].map(|(o, n)| dot3(sub3(p, o), n));
         match s {
             Some(s) if blend_mm > 0.0 && s.abs() < blend_mm / 2.0 => {
                 let w2 = (0.5 + s / blend_mm) as f32;

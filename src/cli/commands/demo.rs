@@ -117,7 +117,10 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
             .get(..n0)
             .and_then(|delineated| position_distance(delineated, &truth_positions))
             .ok_or_else(|| CliError::internal(anyhow::anyhow!("the rib lost vertices")))?;
-        let (mean_surface, max_surface) = relic::mesh::distance::one_sided(&samples, &mesh);
+        // The result's triangles become the distance index's slots: no copy beside the mesh.
+        let (positions, triangles) = mesh.into_parts();
+        let (mean_surface, max_surface) =
+            relic::mesh::distance::one_sided_to_parts(&samples, &positions, triangles);
         Ok(Score { rms, max, mean_surface, max_surface })
     };
     let mut rows: Vec<Row> = Vec::new();

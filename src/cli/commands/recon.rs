@@ -242,6 +242,8 @@ pub fn fill_step(
     }
     let cur = current(repo, state)?;
     let (tris, report) = relic::mesh::fill::fill_holes(&cur, args.max_edges);
+    // Recording evaluates the new state: the current mesh goes first.
+    drop(cur);
     if tris.is_empty() {
         env.note(if report.left.is_empty() {
             "nothing to fill: the result has no boundary loop (it is closed); nothing committed".to_string()
@@ -373,6 +375,8 @@ pub fn smooth_step(
     }
     let target = cur.with_positions(pos).map_err(|e| CliError::internal(e.into()))?;
     let (offsets, pins) = recon::displacement(&cur, &target);
+    // Recording evaluates the new state: the current and smoothed meshes go first.
+    drop((cur, target));
     let moved = (offsets.len() + pins.len()) as u64;
     let next = push(state, ReconKind::Smooth, recon::write_displace(repo.store(), &offsets, &pins)?);
     let name = match method {
