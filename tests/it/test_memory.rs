@@ -255,13 +255,15 @@ fn export_verify_and_checkout_of_the_demo_history_stay_within_three_times_the_re
 
 /// `relic demo` at ~250,000 vertices — building the rib and its ground truth, writing them,
 /// importing the STL, and recording every step (pose, infill, sculpt commit, smoothing), each
-/// scored against the truth — stays within 6× the delineated mesh (it peaked at 16× before
-/// the generated meshes shared their triangles and went before the repository read the STL
-/// back, the sculpt commit stopped copying the file's mesh and the previous result, and the
-/// edge tables of filling and smoothing stopped doubling). Not yet the 3× rule: the smoothing
-/// step's neighbour and edge tables beside the result, and the allocator's free lists, remain.
+/// scored against the truth — stays within 3× the delineated mesh, the project's rule (it
+/// peaked at 16× before the generated meshes shared their triangles and went before the
+/// repository read the STL back, the sculpt commit stopped copying the file's mesh and the
+/// previous result, and the edge tables of filling and smoothing stopped doubling; then at 6×
+/// before automatic weights stopped holding per-vertex distance tables, the distance index
+/// took the result's triangles instead of a copy, region smoothing stopped building the whole
+/// mesh's tables, and glibc's mmap threshold was kept from rising).
 #[test]
-fn the_demo_stays_within_six_times_the_mesh() {
+fn the_demo_stays_within_three_times_the_mesh() {
     if !have_time() {
         return;
     }
@@ -273,8 +275,8 @@ fn the_demo_stays_within_six_times_the_mesh() {
     assert!(mesh.vertex_count() > 240_000, "{} vertices", mesh.vertex_count());
     let mib = |b: u64| b as f64 / 1048576.0;
     assert!(
-        peak <= 6 * mesh_bytes + allowance,
-        "relic demo peaked at {:.1} MiB: above 6 × the {:.1} MiB mesh + {:.1} MiB for the binary",
+        peak <= 3 * mesh_bytes + allowance,
+        "relic demo peaked at {:.1} MiB: above 3 × the {:.1} MiB mesh + {:.1} MiB for the binary",
         mib(peak),
         mib(mesh_bytes),
         mib(allowance)
