@@ -286,7 +286,6 @@ fn quote(arg: &str) -> String {
 
 /// Runs relic with the process's arguments; returns the exit code (0 ok, 1 check failed, 2 bad input).
 pub fn main() -> ExitCode {
-    keep_mmap_threshold();
     let args: Vec<String> = std::env::args().collect();
     let cli = match Cli::try_parse_from(&args) {
         Ok(c) => c,
@@ -454,11 +453,14 @@ fn run(env: &Env, command: Command) -> CliResult<ExitCode> {
 /// 128 KiB. By default every large buffer freed raises it (up to 32 MiB), and from then on
 /// mesh-sized tables come from the heap and the threads' arenas, where freed memory stays
 /// resident: a command that builds and drops several such tables in turn then holds their sum,
-/// not their maximum (`relic demo` of a million vertices: 199 MiB instead of 114 MiB).
-fn keep_mmap_threshold() {
+/// not their maximum (`relic demo` of a million vertices: 189 MB instead of 117 MB). Each
+/// mapping costs its pages' faults again, though (`verify --all` of that demo: 0.8 s to 1.3 s
+/// for 6 % less memory), so only `relic demo`, which builds a whole history in one process,
+/// asks for it.
+pub(crate) fn keep_mmap_threshold() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     #[allow(unsafe_code)]
-    // SAFETY: mallopt only sets an allocator parameter; it is called before any thread starts.
+    // SAFETY: mallopt only sets an allocator parameter; glibc serialises it with allocation.
     unsafe {
         libc::mallopt(libc::M_MMAP_THRESHOLD, 128 * 1024);
     }
