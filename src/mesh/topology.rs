@@ -48,13 +48,19 @@ impl Neighbors {
             *o &= region.get(v).copied().unwrap_or(false);
         }
         edges.dedup();
-        let mut count = vec![0u32; n + 1];
         let halves = || {
             edges.iter().flat_map(|&e| {
                 let (a, b) = ((e >> 32) as u32, e as u32);
                 [(a, b), (b, a)].into_iter().filter(|&(v, _)| inside(v))
             })
         };
+        (Neighbors::from_halves(n, halves), on)
+    }
+
+    /// The table of `n` vertices from its half-edges `(vertex, neighbour)`, each pair listed
+    /// once by every call of `halves` (called twice: to count, then to fill).
+    fn from_halves<I: Iterator<Item = (u32, u32)>>(n: usize, halves: impl Fn() -> I) -> Neighbors {
+        let mut count = vec![0u32; n + 1];
         for (v, _) in halves() {
             count[v as usize + 1] += 1;
         }
@@ -67,10 +73,11 @@ impl Neighbors {
             list[fill[v as usize] as usize] = u;
             fill[v as usize] += 1;
         }
+        drop(fill);
         for v in 0..n {
             list[count[v] as usize..count[v + 1] as usize].sort_unstable();
         }
-        (Neighbors { start: count, list }, on)
+        Neighbors { start: count, list }
     }
 
     /// The table of `n` vertices from the sorted edge list ([`super::metrics::sorted_edges`]).
@@ -79,28 +86,13 @@ impl Neighbors {
         // built beside it.
         all.dedup();
         all.shrink_to_fit();
-        let edges = || all.iter().map(|&e| ((e >> 32) as u32, e as u32));
-        let mut count = vec![0u32; n + 1];
-        for (a, b) in edges() {
-            count[a as usize + 1] += 1;
-            count[b as usize + 1] += 1;
-        }
-        for i in 1..=n {
-            count[i] += count[i - 1];
-        }
-        let mut fill = count.clone();
-        let mut list = vec![0u32; count[n] as usize];
-        for (a, b) in edges() {
-            list[fill[a as usize] as usize] = b;
-            fill[a as usize] += 1;
-            list[fill[b as usize] as usize] = a;
-            fill[b as usize] += 1;
-        }
-        drop((all, fill));
-        for v in 0..n {
-            list[count[v] as usize..count[v + 1] as usize].sort_unstable();
-        }
-        Neighbors { start: count, list }
+        let halves = || {
+            all.iter().flat_map(|&e| {
+                let (a, b) = ((e >> 32) as u32, e as u32);
+                [(a, b), (b, a)]
+            })
+        };
+        Neighbors::from_halves(n, halves)
     }
 
     /// The neighbours of `v`.
