@@ -282,8 +282,17 @@ fn fit_projected(proj: &[P3], size: f64) -> ([f32; 3], [f32; 3], f64) {
 
 /// The tighter of the oriented box in `axes` and the axis-aligned box of `points`.
 fn best_box(axes: [[f32; 3]; 3], points: &[P3]) -> Bounds {
-    let (lo, hi, v) = fit(axes, points);
-    let (alo, ahi, av) = fit(IDENTITY, points);
+    tighter(axes, fit(axes, points), fit(IDENTITY, points))
+}
+
+/// The tighter of the box `oriented` in `axes` and the axis-aligned box `aligned` (each as
+/// [`fit`] gives it).
+fn tighter(
+    axes: [[f32; 3]; 3],
+    oriented: ([f32; 3], [f32; 3], f64),
+    aligned: ([f32; 3], [f32; 3], f64),
+) -> Bounds {
+    let ((lo, hi, v), (alo, ahi, av)) = (oriented, aligned);
     if v <= av { Bounds { axes, lo, hi } } else { Bounds { axes: IDENTITY, lo: alo, hi: ahi } }
 }
 
@@ -547,13 +556,8 @@ impl Build<'_> {
             proj[i] = if aligned { *p } else { project(&ad, *p) };
         }
         let size = norm1[..3 * m].iter().copied().fold(0.0, f64::max);
-        let (lo, hi, v) = fit_projected(&proj[..3 * m], size);
-        let (alo, ahi, av) = fit_projected(pts, size);
-        let (bounds, proj) = if v <= av {
-            (Bounds { axes, lo, hi }, &proj[..3 * m])
-        } else {
-            (Bounds { axes: IDENTITY, lo: alo, hi: ahi }, pts)
-        };
+        let bounds = tighter(axes, fit_projected(&proj[..3 * m], size), fit_projected(pts, size));
+        let proj = if bounds.axes == axes { &proj[..3 * m] } else { pts };
         let grid = [0, 1, 2].map(|k| {
             let st = step(bounds.lo[k], bounds.hi[k]);
             (st, 1.0 / f64::from(st))
