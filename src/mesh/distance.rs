@@ -799,9 +799,16 @@ impl<'m> Surface<'m> {
         let mut limit = f32_limit(*best);
         let mut near = d2.iter().enumerate().fold(0u32, |m, (j, &d)| m | u32::from(d < limit) << j);
         near &= (1 << count) - 1;
+        // With several candidates the one whose box is nearest goes first, so that the best so
+        // far tightens before the others are looked at.
+        let mut nearest_first = if near.count_ones() > 1 {
+            (0..count).filter(|&j| near >> j & 1 == 1).min_by(|&i, &j| d2[i].total_cmp(&d2[j]))
+        } else {
+            None
+        };
         while near != 0 {
-            let j = near.trailing_zeros() as usize;
-            near &= near - 1;
+            let j = nearest_first.take().unwrap_or(near.trailing_zeros() as usize);
+            near &= !(1 << j);
             if d2[j] < limit {
                 let slot = (first + j) as u32;
                 let d = self.slot_distance2(q, slot);

@@ -221,7 +221,9 @@ fn result_size(env: &TestEnv, dir: &Path, rev: &str) -> (u64, u64) {
 
 /// The demo's history at ~250,000 vertices — pose steps, then fill-holes, a sculpt recorded as
 /// a remesh and a smoothing — exported (the result, the last pose step, the delineation),
-/// verified and checked out within 3× the largest result mesh.
+/// verified and checked out within 3× the largest result mesh, its STL hashed within 3× the
+/// delineated mesh, and the result compared with the delineation (`relic diff`: exact surface
+/// distances both ways) within 3× the two meshes.
 #[test]
 fn export_verify_and_checkout_of_the_demo_history_stay_within_three_times_the_result() {
     if !have_time() {
@@ -234,12 +236,12 @@ fn export_verify_and_checkout_of_the_demo_history_stay_within_three_times_the_re
     let commits: Vec<&str> = log.lines().filter_map(|l| l.split_whitespace().next()).collect();
     let (delineation, last_pose) = (commits[commits.len() - 1], commits[3]);
     assert!(log.lines().nth(3).is_some_and(|l| l.contains("scale")), "the last pose step: {log}");
-    let largest = [result_size(&env, &dir, "HEAD"), result_size(&env, &dir, delineation)]
-        .into_iter()
-        .map(|(v, t)| 12 * (v + t))
-        .max()
-        .expect("sizes");
+    let [result, delineated] =
+        [result_size(&env, &dir, "HEAD"), result_size(&env, &dir, delineation)].map(|(v, t)| 12 * (v + t));
+    let largest = result.max(delineated);
     let allowance = allowance(&env);
+    within_three_times(&env, &dir, &["hash", "rib.stl"], delineated, allowance);
+    within_three_times(&env, &dir, &["diff", delineation, "HEAD", "-q"], result + delineated, allowance);
     for args in [
         &["export", "HEAD", "-o", "restored.stl", "-q"][..],
         &["export", "HEAD", "-o", "restored.ply", "-q"],
