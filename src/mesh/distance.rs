@@ -406,8 +406,10 @@ fn spread(x: u64) -> u64 {
     x
 }
 
-/// The indices of `points` in Morton (Z-curve) order of their positions in their bounding
-/// box, ties by index: points next to each other in it are near each other in space.
+/// The indices of `points` in Morton (Z-curve) order of their positions in the cube on their
+/// bounding box's corner and longest side, ties by index: points next to each other in it are
+/// near each other in space. The grid's cells are cubes whatever the specimen's shape, so along
+/// a long bone consecutive points are as near as across it, and each search's seed is tighter.
 fn morton_order(points: &[Position]) -> Vec<u32> {
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     for p in points {
@@ -416,13 +418,14 @@ fn morton_order(points: &[Position]) -> Vec<u32> {
             hi[k] = hi[k].max(f64::from(p[k]));
         }
     }
-    let scale = [0, 1, 2].map(|k| if hi[k] > lo[k] { 2_097_151.0 / (hi[k] - lo[k]) } else { 0.0 });
+    let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
+    let scale = if extent > 0.0 { 2_097_151.0 / extent } else { 0.0 };
     let mut keys: Vec<(u64, u32)> = points
         .par_iter()
         .enumerate()
         .map(|(i, p)| {
-            let c = [0, 1, 2]
-                .map(|k| spread(((f64::from(p[k]) - lo[k]) * scale[k]).clamp(0.0, 2_097_151.0) as u64));
+            let c =
+                [0, 1, 2].map(|k| spread(((f64::from(p[k]) - lo[k]) * scale).clamp(0.0, 2_097_151.0) as u64));
             (c[0] | c[1] << 1 | c[2] << 2, i as u32)
         })
         .collect();
