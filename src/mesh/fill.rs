@@ -34,12 +34,7 @@ pub fn fill_holes(mesh: &Mesh, max_edges: usize) -> (Vec<[u32; 3]>, FillReport) 
     // per triangle using it): no table of counts is built beside it.
     let edges = super::metrics::sorted_edges(mesh);
     let key = |a: u32, b: u32| if a < b { (a, b) } else { (b, a) };
-    let base = |a: u32, b: u32| {
-        let (lo, hi) = key(a, b);
-        let k = (u64::from(lo) << 32) | u64::from(hi);
-        let first = edges.partition_point(|&e| e < k);
-        edges[first..].partition_point(|&e| e == k) as u32
-    };
+    let base = |a: u32, b: u32| super::metrics::edge_uses(&edges, a, b) as u32;
     let boundary = |a: u32, b: u32| base(a, b) == 1;
     // Uses of each edge by the patches accepted so far (loops may share vertices and edges).
     let mut added: BTreeMap<(u32, u32), u32> = BTreeMap::new();

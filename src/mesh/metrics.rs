@@ -50,6 +50,19 @@ pub fn edge_use_counts(mesh: &Mesh) -> Vec<((u32, u32), u32)> {
     out
 }
 
+/// The edge `a`–`b` as `low << 32 | high`, the key of [`sorted_edges`].
+pub(crate) fn edge_key(a: u32, b: u32) -> u64 {
+    let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+    (u64::from(lo) << 32) | u64::from(hi)
+}
+
+/// How many triangles use the edge `a`–`b`: its entries in the list [`sorted_edges`] gives.
+pub(crate) fn edge_uses(sorted: &[u64], a: u32, b: u32) -> usize {
+    let k = edge_key(a, b);
+    let first = sorted.partition_point(|&e| e < k);
+    sorted[first..].partition_point(|&e| e == k)
+}
+
 /// Every triangle's three edges as `low << 32 | high`, sorted: an edge appears once per
 /// triangle using it (8 bytes a corner).
 pub(crate) fn sorted_edges(mesh: &Mesh) -> Vec<u64> {
@@ -57,9 +70,7 @@ pub(crate) fn sorted_edges(mesh: &Mesh) -> Vec<u64> {
     let mut edges: Vec<u64> = Vec::with_capacity(mesh.triangle_count() * 3);
     for t in mesh.triangles() {
         for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-            edges.push((u64::from(lo) << 32) | u64::from(hi));
+            edges.push(edge_key(t[k], t[(k + 1) % 3]));
         }
     }
     edges.par_sort_unstable();

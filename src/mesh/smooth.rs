@@ -40,14 +40,16 @@ pub fn taubin_mu(lambda: f64) -> f64 {
 pub fn smooth(mesh: &Mesh, p: &SmoothParams) -> (Vec<[f32; 3]>, usize) {
     // The neighbours and the boundary from one sorted edge list; with a region, only its
     // vertices' (the others never move, so theirs are never asked for).
-    let (nb, boundary) = match (&p.region, p.move_boundary) {
-        (Some(r), true) => (Neighbors::of_region(mesh, r).0, vec![false; mesh.vertex_count()]),
-        (Some(r), false) => Neighbors::of_region(mesh, r),
-        (None, true) => (Neighbors::new(mesh), vec![false; mesh.vertex_count()]),
-        (None, false) => Neighbors::with_boundary(mesh),
+    let (nb, boundary) = match &p.region {
+        Some(r) => Neighbors::of_region(mesh, r),
+        None => Neighbors::with_boundary(mesh),
     };
     let movable: Vec<usize> = (0..mesh.vertex_count())
-        .filter(|&v| !boundary[v] && !nb.of(v).is_empty() && p.region.as_ref().is_none_or(|r| r[v]))
+        .filter(|&v| {
+            (p.move_boundary || !boundary[v])
+                && !nb.of(v).is_empty()
+                && p.region.as_ref().is_none_or(|r| r[v])
+        })
         .collect();
     // Positions in f64 for the movable vertices only (slot[v] indexes them); every other
     // vertex stays where the mesh has it, its f32 position read exactly as f64.

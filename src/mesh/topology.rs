@@ -37,8 +37,7 @@ impl Neighbors {
             for k in 0..3 {
                 let (a, b) = (t[k], t[(k + 1) % 3]);
                 if inside(a) || inside(b) {
-                    let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-                    edges.push((u64::from(lo) << 32) | u64::from(hi));
+                    edges.push(super::metrics::edge_key(a, b));
                 }
             }
         }
@@ -147,10 +146,7 @@ pub fn boundary_loops(mesh: &Mesh) -> Vec<BoundaryLoop> {
         return Vec::new();
     }
     let count = |a: u32, b: u32| -> Option<u32> {
-        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-        let k = (u64::from(lo) << 32) | u64::from(hi);
-        let first = all_edges.partition_point(|&e| e < k);
-        let n = all_edges[first..].partition_point(|&e| e == k);
+        let n = super::metrics::edge_uses(&all_edges, a, b);
         (n > 0).then_some(n as u32)
     };
     let nb = std::cell::OnceCell::new();
