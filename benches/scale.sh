@@ -6,21 +6,33 @@
 # restoration, `export`, push to a bare git repository and clone back (as benches/remote.sh).
 # Prints one table: per command, nanoseconds per vertex at each size and its ratio to the
 # 1,000,000-vertex row (linear growth keeps it near 1), and peak memory as a multiple of the
-# mesh (12 B per vertex + 12 B per triangle, the delineation's).
+# mesh (12 B per vertex + 12 B per triangle, the delineation's). With --runs R every size's
+# workflow runs R times, each in a fresh directory, and the table gives the median time and the
+# range (min–max) of the R runs, and the highest peak: on a shared machine one run's time
+# can be 20% off, and a ratio of two single runs twice that. Sizes of 10,000,000 vertices or
+# more run once whatever R (a run takes about six minutes).
 # Installs nothing: it says what is missing and stops.
-# Run from the repository root: bash benches/scale.sh [--big] [N ...]
+# Run from the repository root: bash benches/scale.sh [--big] [--runs R] [N ...]
 # (RELIC=path/to/relic measures that binary instead of a fresh release build).
 set -euo pipefail
 sizes=(125000 250000 500000 1000000)
 big=0
+runs=1
 custom=()
-for a in "$@"; do
-  case "$a" in
+while [ $# -gt 0 ]; do
+  case "$1" in
     --big) big=1 ;;
-    -h | --help) sed -n '2,12p' "$0"; exit 0 ;;
-    *[!0-9]* | '') echo "scale.sh: '$a' is neither --big nor a number of vertices" >&2; exit 2 ;;
-    *) custom+=("$a") ;;
+    --runs)
+      case "${2:-}" in
+        '' | *[!0-9]* | 0) echo "scale.sh: --runs needs a number of runs (1 or more), not '${2:-}'" >&2; exit 2 ;;
+      esac
+      runs=$2
+      shift ;;
+    -h | --help) sed -n '2,16p' "$0"; exit 0 ;;
+    *[!0-9]* | '') echo "scale.sh: '$1' is neither --big, --runs R nor a number of vertices" >&2; exit 2 ;;
+    *) custom+=("$1") ;;
   esac
+  shift
 done
 [ ${#custom[@]} -gt 0 ] && sizes=("${custom[@]}")
 [ "$big" = 1 ] && sizes+=(10000000)
@@ -62,10 +74,13 @@ measure() {
 }
 
 for n in "${sizes[@]}"; do
+ r=$runs
+ [ "$n" -ge 10000000 ] && r=1
+ for run in $(seq "$r"); do
   d=$work/n$n
   mkdir -p "$d"
   cd "$d"
-  echo "$n vertices:"
+  echo "$n vertices (run $run of $r):"
   measure "$n" "demo (whole history)" "$relic" demo rib --vertices "$n"
   line=$(grep -m1 '^Built a synthetic rib' "$work/time")
   v=$(echo "$line" | awk '{print $6}')
@@ -84,34 +99,48 @@ for n in "${sizes[@]}"; do
   measure "$n" "clone (verified)" "$relic" -q clone "$d/rib.git" copy
   cd "$work"
   rm -rf "$d"
+ done
 done
 
 echo
-echo "ns/vertex = wall (or user + system cpu) time / delineated vertices; vs 1M = ns/vertex over the"
+echo "wall s = the median of the runs, range = their fastest and slowest; ns/vertex = wall (or user"
+echo "+ system cpu) time / delineated vertices; vs 1M = ns/vertex over the"
 echo "1,000,000-vertex row's (1.00: linear; the issue's rule for 10M is at most 1.30); cpu time is the"
 echo "steadier on a loaded machine; peak = maximum resident set size, × mesh = over 12 B per vertex"
 echo "+ 12 B per triangle of the delineation."
 awk -F'\t' '
+  # the median of the values a[1..n] (sorted in place)
+  function median(a, n,    i, j, x) {
+    for (i = 2; i <= n; i++) { x = a[i]; for (j = i - 1; j >= 1 && a[j] > x; j--) a[j + 1] = a[j]; a[j + 1] = x }
+    return n % 2 ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2
+  }
   $2 == "mesh" { v[$1] = $3; t[$1] = $4; next }
-  { key = $1 SUBSEP $2; wall[key] = $3; rss[key] = $4; cpu[key] = $5
+  { key = $1 SUBSEP $2; r = ++runs[key]; wall[key, r] = $3; cpu[key, r] = $5
+    if ($4 > rss[key]) rss[key] = $4
     if (!($2 in seen)) { seen[$2] = 1; order[++nl] = $2 }
     if (!($1 in seenn)) { seenn[$1] = 1; sizes[++ns] = $1 } }
   END {
-    printf "%-28s %9s %8s %9s %6s %8s %9s %6s %8s %7s\n", "command", "vertices", "wall s", "ns/vertex", "vs 1M", "cpu s", "ns/vertex", "vs 1M", "peak MiB", "× mesh"
+    for (k in runs) {
+      delete w; delete c
+      for (r = 1; r <= runs[k]; r++) { w[r] = wall[k, r]; c[r] = cpu[k, r] }
+      mw[k] = median(w, runs[k]); mc[k] = median(c, runs[k])
+      range[k] = runs[k] == 1 ? "-" : sprintf("%.2f-%.2f", w[1], w[runs[k]])
+    }
+    printf "%-28s %9s %4s %8s %11s %9s %6s %8s %9s %6s %8s %7s\n", "command", "vertices", "runs", "wall s", "range", "ns/vertex", "vs 1M", "cpu s", "ns/vertex", "vs 1M", "peak MiB", "× mesh"
     for (i = 1; i <= nl; i++) {
       l = order[i]
       ref = ""; cref = ""
-      if (("1000000" SUBSEP l) in wall) {
-        ref = wall["1000000" SUBSEP l] * 1e9 / v["1000000"]; cref = cpu["1000000" SUBSEP l] * 1e9 / v["1000000"]
+      if (("1000000" SUBSEP l) in runs) {
+        ref = mw["1000000" SUBSEP l] * 1e9 / v["1000000"]; cref = mc["1000000" SUBSEP l] * 1e9 / v["1000000"]
       }
       for (j = 1; j <= ns; j++) {
         n = sizes[j]; k = n SUBSEP l
-        if (!(k in wall)) continue
-        npv = wall[k] * 1e9 / v[n]; cpv = cpu[k] * 1e9 / v[n]
+        if (!(k in runs)) continue
+        npv = mw[k] * 1e9 / v[n]; cpv = mc[k] * 1e9 / v[n]
         rel = (ref == "" || ref == 0) ? "-" : sprintf("%.2f", npv / ref)
         crel = (cref == "" || cref == 0) ? "-" : sprintf("%.2f", cpv / cref)
         mesh = 12 * v[n] + 12 * t[n]
-        printf "%-28s %9d %8.2f %9.0f %6s %8.2f %9.0f %6s %8.0f %7.1f\n", l, v[n], wall[k], npv, rel, cpu[k], cpv, crel, rss[k] / 1024, rss[k] * 1024 / mesh
+        printf "%-28s %9d %4d %8.2f %11s %9.0f %6s %8.2f %9.0f %6s %8.0f %7.1f\n", l, v[n], runs[k], mw[k], range[k], npv, rel, mc[k], cpv, crel, rss[k] / 1024, rss[k] * 1024 / mesh
       }
     }
   }' "$results"
