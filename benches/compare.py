@@ -7,13 +7,13 @@
 The data is `relic demo --vertices N` (a fragmented rib and its restoration history); the STL and
 PLY files the peers read are `relic export`s of its steps. Every round runs relic, then each peer,
 task by task, so that a slow phase of the machine hits both sides. The peers (trimesh, NumPy,
-pymeshlab, point-cloud-utils, Blender, zstd, git) run in long-lived worker processes and are timed
+pymeshlab, point-cloud-utils, fcpw, Blender, zstd, git) run in long-lived worker processes and are timed
 inside them, so their interpreter start and imports are not counted; relic is timed as a whole
 process (its start, reading the store and writing the output included), which favours the peers.
 
 Nothing is installed unless asked: a missing peer skips its rows with a note on how to install it.
 `--venv DIR` uses DIR's Python for the Python peers and, only when DIR does not exist yet, creates
-it there and installs trimesh numpy pymeshlab point-cloud-utils into it.
+it there and installs trimesh numpy pymeshlab point-cloud-utils fcpw into it.
 
 This file is also the worker: `python3 compare.py --worker` (or inside Blender, after `--`) reads
 one JSON request per line on stdin and answers one `RELIC-BENCH {json}` line per request.
@@ -30,7 +30,7 @@ import sys
 import tempfile
 import time
 
-PY_PEERS = "trimesh numpy pymeshlab point-cloud-utils"
+PY_PEERS = "trimesh numpy pymeshlab point-cloud-utils fcpw"
 INSTALL = f"python3 -m venv V && V/bin/pip install {PY_PEERS}   (then --venv V)"
 TAG = "RELIC-BENCH "
 REL_TOL = 1e-6
@@ -59,7 +59,7 @@ class Worker:
     def probe(self, _req):
         have = {"python": platform.python_version()}
         for mod, name in (("trimesh", "trimesh"), ("numpy", "numpy"), ("pymeshlab", "pymeshlab"),
-                          ("point_cloud_utils", "point-cloud-utils"), ("bpy", "bpy")):
+                          ("point_cloud_utils", "point-cloud-utils"), ("fcpw", "fcpw"), ("bpy", "bpy")):
             try:
                 m = __import__(mod)
             except Exception:  # noqa: BLE001 - any failure means "not usable"
@@ -251,6 +251,34 @@ class Worker:
             d, fi, bc = pcu.closest_points_on_mesh(p, v, f)
             one.append(np.asarray(d, dtype=np.float64))
         dt = time.perf_counter() - t
+        return {"seconds": dt, "hausdorff": float(max(one[0].max(), one[1].max())),
+                "mean": float((one[0].mean() + one[1].mean()) / 2.0)}
+
+    def fcpw_distance(self, req):
+        # fcpw: a vectorized BVH of closest-point queries, in f32. Each direction builds its
+        # target's tree (surface-area heuristic, vectorized, as fcpw recommends) and queries all
+        # the other mesh's vertices with an unbounded radius, as relic diff does.
+        import numpy as np
+        import fcpw
+        key = ("fcpw", req["a"], req["b"])
+        if key not in self.state:
+            self.state[key] = tuple(
+                (np.asfortranarray(v, dtype=np.float32), np.asfortranarray(f, dtype=np.int32))
+                for v, f in (self._np_mesh(req["a"]), self._np_mesh(req["b"])))
+        (va, fa), (vb, fb) = self.state[key]
+        t = time.perf_counter()
+        one = []
+        for p, (v, f) in ((va, (vb, fb)), (vb, (va, fa))):
+            scene = fcpw.scene_3D()
+            scene.set_object_count(1)
+            scene.set_object_vertices(v, 0)
+            scene.set_object_triangles(f, 0)
+            scene.build(fcpw.aggregate_type.bvh_surface_area, True)
+            hits = fcpw.interaction_3D_list()
+            scene.find_closest_points(p, np.full(len(p), np.inf, dtype=np.float32), hits)
+            one.append(hits)
+        dt = time.perf_counter() - t
+        one = [np.fromiter((h.d for h in hits), dtype=np.float64, count=len(hits)) for hits in one]
         return {"seconds": dt, "hausdorff": float(max(one[0].max(), one[1].max())),
                 "mean": float((one[0].mean() + one[1].mean()) / 2.0)}
 
@@ -474,7 +502,7 @@ def main():
     # ---- header
     print(f"machine: {machine()}")
     vers = [first_line([relic, "--version"]) or "relic ?", f"Python {have.get('python')} ({py})"]
-    for k in ("numpy", "trimesh", "pymeshlab", "point-cloud-utils"):
+    for k in ("numpy", "trimesh", "pymeshlab", "point-cloud-utils", "fcpw"):
         vers.append(f"{k} {have[k]}" if k in have else f"{k} missing")
     if "blender" in have:
         vers.append(f"Blender {have['blender']} ({blender})")
@@ -518,7 +546,7 @@ def main():
     # ---- interleaved rounds
     T = {k: [] for k in ("relic_hash", "trimesh", "blender_stl", "bpy_stl", "relic_export_base",
                          "relic_export_posed", "relic_lbs", "numpy_lbs", "blender_arm",
-                         "relic_diff", "pymeshlab", "pcu")}
+                         "relic_diff", "pymeshlab", "pcu", "fcpw")}
     values = {}
     extra = {}
     tmp_out = os.path.join(work, "out.stl")
@@ -587,6 +615,13 @@ def main():
                 values["point-cloud-utils"] = (x["hausdorff"], x["mean"])
             else:
                 notes.append(f"point-cloud-utils: {x['error']}")
+        if "fcpw" in have and "trimesh" in have:
+            x = pyw.ask(task="fcpw_distance", a=a_ply, b=b_ply)
+            if x["ok"]:
+                T["fcpw"].append(x["seconds"])
+                values["fcpw (f32)"] = (x["hausdorff"], x["mean"])
+            else:
+                notes.append(f"fcpw: {x['error']}")
     for w in (pyw, blw, bpyw):
         if w:
             w.close()
@@ -622,6 +657,9 @@ def main():
     row("surface distance", T["relic_diff"],
         f"point-cloud-utils {have.get('point-cloud-utils', '')} closest points".strip(), T["pcu"],
         None if "point-cloud-utils" in have and "trimesh" in have else missing("point-cloud-utils"))
+    row("surface distance", T["relic_diff"],
+        f"fcpw {have.get('fcpw', '')} closest points (f32)".strip(), T["fcpw"],
+        None if "fcpw" in have and "trimesh" in have else missing("fcpw"))
 
     print()
     print(f"{'task':<30} {'relic':<28} {'peer':<56} {'peer time':<28} ratio")

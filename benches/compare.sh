@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
-# relic side by side with trimesh, NumPy, pymeshlab, point-cloud-utils, Blender, zstd and git, on
-# the same generated data, in interleaved rounds; prints one table. Installs nothing unless asked.
+# relic side by side with trimesh, NumPy, pymeshlab, point-cloud-utils, fcpw, Blender, zstd and
+# git, on the same generated data, in interleaved rounds; prints one table. Installs nothing unless
+# asked.
 #
 #   bash benches/compare.sh [--vertices N] [--rounds R] [--venv DIR] [--python PY]
 #                           [--blender PATH] [--bpy-python PY] [--keep DIR]
 #
 # The Python peers: python3 -m venv V && V/bin/pip install trimesh numpy pymeshlab point-cloud-utils
-# then --venv V (or --python V/bin/python). `--venv DIR` creates and fills DIR only when it does
-# not exist. RELIC=path/to/relic uses that binary; otherwise `cargo build --release` builds one.
+# fcpw, then --venv V (or --python V/bin/python). `--venv DIR` creates and fills DIR only when it
+# does not exist. RELIC=path/to/relic uses that binary; otherwise `cargo build --release` builds
+# one.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(dirname "$here")
