@@ -601,27 +601,20 @@ def main():
         d = json.loads(run([relic, "-C", demo, "--json", "diff", base_id, head_id]))
         T["relic_diff"].append(time.perf_counter() - t)
         values["relic"] = (d["hausdorff_mm"], d["mean_distance_mm"])
-        if "pymeshlab" in have:
-            x = pyw.ask(task="pymeshlab_distance", a=a_ply, b=b_ply)
+        # (peer, the worker's task, its timings, its row in the agreement table)
+        for peer, task, key, label in (
+                ("pymeshlab", "pymeshlab_distance", "pymeshlab", "pymeshlab"),
+                ("point-cloud-utils", "pcu_distance", "pcu", "point-cloud-utils"),
+                ("fcpw", "fcpw_distance", "fcpw", "fcpw (f32)")):
+            # The two that read the PLY files through trimesh need it too.
+            if peer not in have or (peer != "pymeshlab" and "trimesh" not in have):
+                continue
+            x = pyw.ask(task=task, a=a_ply, b=b_ply)
             if x["ok"]:
-                T["pymeshlab"].append(x["seconds"])
-                values["pymeshlab"] = (x["hausdorff"], x["mean"])
+                T[key].append(x["seconds"])
+                values[label] = (x["hausdorff"], x["mean"])
             else:
-                notes.append(f"pymeshlab: {x['error']}")
-        if "point-cloud-utils" in have and "trimesh" in have:
-            x = pyw.ask(task="pcu_distance", a=a_ply, b=b_ply)
-            if x["ok"]:
-                T["pcu"].append(x["seconds"])
-                values["point-cloud-utils"] = (x["hausdorff"], x["mean"])
-            else:
-                notes.append(f"point-cloud-utils: {x['error']}")
-        if "fcpw" in have and "trimesh" in have:
-            x = pyw.ask(task="fcpw_distance", a=a_ply, b=b_ply)
-            if x["ok"]:
-                T["fcpw"].append(x["seconds"])
-                values["fcpw (f32)"] = (x["hausdorff"], x["mean"])
-            else:
-                notes.append(f"fcpw: {x['error']}")
+                notes.append(f"{peer}: {x['error']}")
     for w in (pyw, blw, bpyw):
         if w:
             w.close()
