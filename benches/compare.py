@@ -7,9 +7,10 @@
 The data is `relic demo --vertices N` (a fragmented rib and its restoration history); the STL and
 PLY files the peers read are `relic export`s of its steps. Every round runs relic, then each peer,
 task by task, so that a slow phase of the machine hits both sides. The peers (trimesh, NumPy,
-pymeshlab, point-cloud-utils, fcpw, Blender, zstd, git) run in long-lived worker processes and are timed
-inside them, so their interpreter start and imports are not counted; relic is timed as a whole
-process (its start, reading the store and writing the output included), which favours the peers.
+pymeshlab, point-cloud-utils, fcpw, Blender, zstd, git) run in long-lived worker processes and are
+timed inside them, so their interpreter start and imports are not counted; relic is timed as a
+whole process (its start, reading the store and writing the output included), which favours the
+peers.
 
 Nothing is installed unless asked: a missing peer skips its rows with a note on how to install it.
 `--venv DIR` uses DIR's Python for the Python peers and, only when DIR does not exist yet, creates
@@ -59,7 +60,8 @@ class Worker:
     def probe(self, _req):
         have = {"python": platform.python_version()}
         for mod, name in (("trimesh", "trimesh"), ("numpy", "numpy"), ("pymeshlab", "pymeshlab"),
-                          ("point_cloud_utils", "point-cloud-utils"), ("fcpw", "fcpw"), ("bpy", "bpy")):
+                          ("point_cloud_utils", "point-cloud-utils"), ("fcpw", "fcpw"),
+                          ("bpy", "bpy")):
             try:
                 m = __import__(mod)
             except Exception:  # noqa: BLE001 - any failure means "not usable"
