@@ -32,15 +32,16 @@ pub fn fill_holes(mesh: &Mesh, max_edges: usize) -> (Vec<[u32; 3]>, FillReport) 
     }
     // Uses of each edge of the surface, looked up in the sorted edge list itself (an edge once
     // per triangle using it): no table of counts is built beside it.
+    // Edges are keyed by `metrics::edge_key` throughout.
+    use super::metrics::edge_key as key;
     let edges = super::metrics::sorted_edges(mesh);
-    let key = |a: u32, b: u32| if a < b { (a, b) } else { (b, a) };
-    let base = |a: u32, b: u32| super::metrics::edge_uses(&edges, a, b) as u32;
-    let boundary = |a: u32, b: u32| base(a, b) == 1;
+    let base = |k: u64| super::metrics::edge_uses(&edges, k) as u32;
+    let boundary = |a: u32, b: u32| base(key(a, b)) == 1;
     // Uses of each edge by the patches accepted so far (loops may share vertices and edges).
-    let mut added: BTreeMap<(u32, u32), u32> = BTreeMap::new();
+    let mut added: BTreeMap<u64, u32> = BTreeMap::new();
     // Accepts `patch` when no edge goes from at most two triangles to more than two.
-    let accept = |patch: &[[u32; 3]], added: &mut BTreeMap<(u32, u32), u32>| -> bool {
-        let mut inc: BTreeMap<(u32, u32), u32> = BTreeMap::new();
+    let accept = |patch: &[[u32; 3]], added: &mut BTreeMap<u64, u32>| -> bool {
+        let mut inc: BTreeMap<u64, u32> = BTreeMap::new();
         for t in patch {
             if t[0] == t[1] || t[1] == t[2] || t[2] == t[0] {
                 return false;
@@ -49,8 +50,8 @@ pub fn fill_holes(mesh: &Mesh, max_edges: usize) -> (Vec<[u32; 3]>, FillReport) 
                 *inc.entry(key(t[k], t[(k + 1) % 3])).or_default() += 1;
             }
         }
-        let fits = inc.iter().all(|(&(a, b), &n)| {
-            let before = base(a, b) + added.get(&(a, b)).copied().unwrap_or(0);
+        let fits = inc.iter().all(|(&k, &n)| {
+            let before = base(k) + added.get(&k).copied().unwrap_or(0);
             before > 2 || before + n <= 2
         });
         if fits {
@@ -95,7 +96,10 @@ pub fn fill_holes(mesh: &Mesh, max_edges: usize) -> (Vec<[u32; 3]>, FillReport) 
             continue;
         }
         // A diagonal must be a new edge: one the surface already has would gain two triangles.
-        let known = |a: u32, b: u32| base(a, b) + added.get(&key(a, b)).copied().unwrap_or(0) > 0;
+        let known = |a: u32, b: u32| {
+            let k = key(a, b);
+            base(k) + added.get(&k).copied().unwrap_or(0) > 0
+        };
         let patch = ear_clip(mesh, &l.vertices, &known);
         if !accept(&patch, &mut added) {
             report.left.push(n as u32);

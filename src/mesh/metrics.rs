@@ -56,9 +56,9 @@ pub(crate) fn edge_key(a: u32, b: u32) -> u64 {
     (u64::from(lo) << 32) | u64::from(hi)
 }
 
-/// How many triangles use the edge `a`–`b`: its entries in the list [`sorted_edges`] gives.
-pub(crate) fn edge_uses(sorted: &[u64], a: u32, b: u32) -> usize {
-    let k = edge_key(a, b);
+/// How many triangles use the edge of key `k` ([`edge_key`]): its entries in the list
+/// [`sorted_edges`] gives.
+pub(crate) fn edge_uses(sorted: &[u64], k: u64) -> usize {
     let first = sorted.partition_point(|&e| e < k);
     sorted[first..].partition_point(|&e| e == k)
 }

@@ -146,7 +146,7 @@ pub fn boundary_loops(mesh: &Mesh) -> Vec<BoundaryLoop> {
         return Vec::new();
     }
     let count = |a: u32, b: u32| -> Option<u32> {
-        let n = super::metrics::edge_uses(&all_edges, a, b);
+        let n = super::metrics::edge_uses(&all_edges, super::metrics::edge_key(a, b));
         (n > 0).then_some(n as u32)
     };
     let nb = std::cell::OnceCell::new();
