@@ -130,6 +130,10 @@ pub struct ShowOutput {
     pub relic_version: String,
     /// Per moved segment, what the step did.
     pub measurements: Vec<Measurement>,
+    /// When the first parent is a commit this partial clone did not fetch: its id. The step's
+    /// motion is measured from that parent, so `measurements` is then empty.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parent_not_fetched: Option<CommitId>,
     /// The result mesh's measurements.
     pub mesh: MeshStats,
     /// Vertex counts by provenance.

@@ -63,6 +63,12 @@ pub enum RepoError {
     /// A merge or bisection in progress forbids the command.
     #[error("{0}")]
     InProgress(String),
+    /// A commit a partial clone did not fetch (the first parent of its oldest commit).
+    #[error(
+        "commit {} is beyond this partial clone's history; `relic fetch --deepen N` brings older commits",
+        .0.0.short(12)
+    )]
+    NotFetched(CommitId),
     /// The repository's own files are damaged (a truncated ref, an unreadable state file).
     #[error("the repository is damaged: {0} (`relic fsck` lists every problem)")]
     Corrupt(String),
@@ -644,9 +650,14 @@ impl Repo {
         self.state_file("BISECT", "bisection state")
     }
 
-    /// Reads a commit.
+    /// Reads a commit; one a partial clone did not fetch is [`RepoError::NotFetched`].
     pub fn commit(&self, id: &CommitId) -> RepoResult<Commit> {
-        Ok(store::read_commit(&self.store, id)?)
+        store::read_commit(&self.store, id).map_err(|e| match e {
+            StoreError::NotFound { .. } if self.store.is_shallow_boundary(&id.0) => {
+                RepoError::NotFetched(*id)
+            }
+            other => other.into(),
+        })
     }
 
     /// Resolves a revision (`HEAD`, `main~2`, `v1^2`, an id prefix) to a commit.

@@ -73,7 +73,8 @@ impl From<RepoError> for CliError {
             | RepoError::UnknownRevision { .. }
             | RepoError::BadRef(_)
             | RepoError::BadInput(_)
-            | RepoError::InProgress(_) => 2,
+            | RepoError::InProgress(_)
+            | RepoError::NotFetched(_) => 2,
             _ => 1,
         };
         CliError { code, error: e.into() }

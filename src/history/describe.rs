@@ -7,7 +7,7 @@ use crate::mesh::tension::TensionStats;
 use crate::ops::Traced;
 use crate::ops::recon::Provenance as VertexProvenance;
 use crate::ops::retro::{Armature, StepError};
-use crate::store::{self, Commit, ObjectStore, State};
+use crate::store::{self, Commit, CommitId, ObjectStore, State};
 
 /// The facts of one step.
 #[derive(Debug, Clone)]
@@ -20,6 +20,9 @@ pub struct StepFacts {
     pub armature: Option<Armature>,
     /// Per segment the step posed, its motion from the parent's pose.
     pub measurements: Vec<Measurement>,
+    /// The first parent, when it is a commit this partial clone did not fetch: the step posed
+    /// segments (see the op) but its motion could not be measured, so `measurements` is empty.
+    pub unmeasured: Option<CommitId>,
     /// The result's vertices by provenance.
     pub provenance: Provenance,
     /// Edge-length ratios against the delineated mesh, when the state deforms (weights) or
@@ -27,31 +30,42 @@ pub struct StepFacts {
     pub tension: Option<TensionStats>,
 }
 
-/// The armature of the first parent of `c`, if any.
-pub fn parent_armature(store: &dyn ObjectStore, c: &Commit) -> Result<Option<Armature>, StepError> {
+/// What a step's motion is measured from: its first parent.
+#[derive(Debug, Clone)]
+pub enum Parent {
+    /// The first parent's armature; `None` when the commit has no parent or the parent has no
+    /// armature (the motion is then measured from the rest pose).
+    Armature(Option<Box<Armature>>),
+    /// The first parent is a commit this partial clone did not fetch: the step's motion cannot
+    /// be measured until `relic fetch --deepen` brings it.
+    NotFetched(CommitId),
+}
+
+/// The first parent of `c`, for [`describe`].
+pub fn parent(store: &dyn ObjectStore, c: &Commit) -> Result<Parent, StepError> {
     match c.parents.first() {
+        Some(p) if store.is_shallow_boundary(&p.0) => Ok(Parent::NotFetched(*p)),
         Some(p) => {
             let ps = store::read_state(store, &store::read_commit(store, p)?.state)?;
-            crate::ops::retro::armature(store, &ps)
+            Ok(Parent::Armature(crate::ops::retro::armature(store, &ps)?.map(Box::new)))
         }
-        None => Ok(None),
+        None => Ok(Parent::Armature(None)),
     }
 }
 
-/// Describes commit `c`; `parent` is its first parent's armature (see [`parent_armature`]),
-/// which the measurements are taken from.
-pub fn describe(
-    store: &dyn ObjectStore,
-    c: &Commit,
-    parent: Option<&Armature>,
-) -> Result<StepFacts, StepError> {
+/// Describes commit `c`, its motion measured from `parent` (see [`parent`]).
+pub fn describe(store: &dyn ObjectStore, c: &Commit, parent: &Parent) -> Result<StepFacts, StepError> {
     let state = store::read_state(store, &c.state)?;
     let traced = crate::ops::evaluate_traced(store, &state)?;
     let armature = crate::ops::retro::armature(store, &state)?;
     let mut measurements = Vec::new();
-    if let Some(a) = &armature {
+    let unmeasured = match parent {
+        Parent::NotFetched(p) => Some(*p),
+        Parent::Armature(_) => None,
+    };
+    if let (Some(a), Parent::Armature(before)) = (&armature, parent) {
         for seg in c.op.posed_segments() {
-            let before = parent.map(|p| (&p.rig, &p.pose));
+            let before = before.as_deref().map(|p| (&p.rig, &p.pose));
             if let Some(m) = crate::rig::measure::segment_motion(before, (&a.rig, &a.pose), &seg) {
                 measurements.push(Measurement::new(&m, state.axes.as_ref()));
             }
@@ -65,5 +79,5 @@ pub fn describe(
         reconstructed: count(VertexProvenance::Reconstructed),
     };
     let tension = (state.weights.is_some() || !state.recon.is_empty()).then(|| traced.tension().1);
-    Ok(StepFacts { state, traced, armature, measurements, provenance, tension })
+    Ok(StepFacts { state, traced, armature, measurements, unmeasured, provenance, tension })
 }

@@ -96,6 +96,9 @@ pub struct Step {
     pub summary: String,
     /// Per moved segment, the motion (with anatomical words when `relic axes` is set).
     pub measurements: Vec<Measurement>,
+    /// The first parent, when a partial clone did not fetch it: the motion is measured from it,
+    /// so `measurements` is empty.
+    pub unmeasured: Option<CommitId>,
     /// Edge-length ratios against the delineated mesh, when the state deforms (weights) or
     /// reconstructs (as `relic show` states them).
     pub tension: Option<TensionStats>,
@@ -248,16 +251,20 @@ fn gather(
     let mut chain = crate::history::walk::first_parents(store, head)?;
     chain.reverse();
     let mut steps: Vec<Step> = Vec::with_capacity(chain.len());
-    let mut parent_arm: Option<crate::ops::retro::Armature> = None;
+    let mut parent = match chain.first() {
+        Some((_, c)) => crate::history::describe::parent(store, c)?,
+        None => crate::history::describe::Parent::Armature(None),
+    };
     let mut pics: Vec<Picture> = Vec::new();
     let mut previous: Option<crate::mesh::Mesh> = None;
     for (index, (id, c)) in chain.iter().enumerate() {
-        let facts = crate::history::describe::describe(store, c, parent_arm.as_ref())?;
+        let facts = crate::history::describe::describe(store, c, &parent)?;
         let crate::history::describe::StepFacts {
             state,
             traced,
             armature,
             measurements,
+            unmeasured,
             provenance,
             tension,
         } = facts;
@@ -277,6 +284,7 @@ fn gather(
             kind: c.op.kind().to_string(),
             summary: c.op.summary(),
             measurements,
+            unmeasured,
             tension,
             provenance,
             reconstructed_share: if area > 0.0 { recon_area / area } else { 0.0 },
@@ -287,7 +295,7 @@ fn gather(
             area,
             activities,
         });
-        parent_arm = armature;
+        parent = crate::history::describe::Parent::Armature(armature.map(Box::new));
         if pictures && changes_result {
             let first = c.message.lines().next().unwrap_or("");
             let opts = picture_options(state.axes, String::new());
@@ -476,38 +484,42 @@ fn percent(x: f64) -> String {
 
 /// The measurements of a step, one line per moved segment.
 fn measurement_lines(s: &Step) -> Vec<String> {
-    s.measurements
-        .iter()
-        .map(|m| {
-            let mut parts = Vec::new();
-            if m.angle_deg > 0.0 {
-                parts.push(format!(
-                    "rotated {}° about ({:.4}, {:.4}, {:.4})",
-                    mm(m.angle_deg),
-                    m.axis[0],
-                    m.axis[1],
-                    m.axis[2]
-                ));
-            }
-            if m.distance_mm > 0.0 {
-                parts.push(format!(
-                    "head moved ({}, {}, {}) mm, {} mm",
-                    mm(m.translation[0]),
-                    mm(m.translation[1]),
-                    mm(m.translation[2]),
-                    mm(m.distance_mm)
-                ));
-            }
-            if m.scale.iter().any(|x| (x - 1.0).abs() > 1e-9) {
-                parts.push(format!("scaled {:.5}, {:.5}, {:.5}", m.scale[0], m.scale[1], m.scale[2]));
-            }
-            if parts.is_empty() {
-                parts.push("back to rest".into());
-            }
-            let words = m.anatomical.as_ref().map(|w| format!(" — {w}")).unwrap_or_default();
-            format!("{}: {} (armature axes){words}", m.segment, parts.join(", "))
-        })
-        .collect()
+    let unmeasured = s.unmeasured.map(|p| {
+        format!(
+            "not taken: they are measured from the parent commit {}, which this partial clone did not fetch",
+            p.0.short(12)
+        )
+    });
+    let lines = s.measurements.iter().map(|m| {
+        let mut parts = Vec::new();
+        if m.angle_deg > 0.0 {
+            parts.push(format!(
+                "rotated {}° about ({:.4}, {:.4}, {:.4})",
+                mm(m.angle_deg),
+                m.axis[0],
+                m.axis[1],
+                m.axis[2]
+            ));
+        }
+        if m.distance_mm > 0.0 {
+            parts.push(format!(
+                "head moved ({}, {}, {}) mm, {} mm",
+                mm(m.translation[0]),
+                mm(m.translation[1]),
+                mm(m.translation[2]),
+                mm(m.distance_mm)
+            ));
+        }
+        if m.scale.iter().any(|x| (x - 1.0).abs() > 1e-9) {
+            parts.push(format!("scaled {:.5}, {:.5}, {:.5}", m.scale[0], m.scale[1], m.scale[2]));
+        }
+        if parts.is_empty() {
+            parts.push("back to rest".into());
+        }
+        let words = m.anatomical.as_ref().map(|w| format!(" — {w}")).unwrap_or_default();
+        format!("{}: {} (armature axes){words}", m.segment, parts.join(", "))
+    });
+    unmeasured.into_iter().chain(lines).collect()
 }
 
 /// The tension statistics in words.

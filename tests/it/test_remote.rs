@@ -356,8 +356,21 @@ fn a_reviewers_partial_clone_of_a_tag_verifies_and_deepens() {
     env.run_in(&r, &["export", "v1", "-o", out.to_str().expect("p")]).ok();
     let hashed = env.run_in(&r, &["hash", out.to_str().expect("p"), "--json"]);
     assert_eq!(json(hashed.ok())["hash"], tip);
+    // The tagged step is shown and reported; its motion is measured from a parent the clone
+    // did not fetch, which is said rather than measured from the rest pose.
+    let shown = env.run_in(&r, &["show", "v1"]);
+    assert!(shown.ok().contains("measurements  not taken") && !shown.stdout.contains("segment seg3"));
+    let parent = log(&env, &a)[1]["id"].clone();
+    let shown = json(env.run_in(&r, &["show", "--json", "v1"]).ok());
+    assert_eq!(shown["parent_not_fetched"], parent);
+    assert_eq!(shown["measurements"], serde_json::json!([]));
+    let report = r.join("report");
+    env.run_in(&r, &["report", "-o", report.to_str().expect("p")]).ok();
+    let html = std::fs::read_to_string(report.join("index.html")).expect("report");
+    assert!(html.contains("not taken: they are measured from the parent commit"));
     // A revision beyond what was fetched is named as such, not as a corrupt store.
     env.run_in(&r, &["show", "v1~1"]).fails(2, "this partial clone did not fetch");
+    env.run_in(&r, &["revert", "v1"]).fails(2, "beyond this partial clone's history");
     env.run_in(&r, &["diff", "v1~2", "v1"]).fails(2, "relic fetch --deepen");
 
     // More history later, two commits at a time, then all of it.
@@ -374,6 +387,9 @@ fn a_reviewers_partial_clone_of_a_tag_verifies_and_deepens() {
     assert!(messages.len() >= 3, "{messages:?}");
     env.run_in(&r, &["verify", "--all"]).ok();
     env.run_in(&r, &["fsck"]).ok();
+    let shown = json(env.run_in(&r, &["show", "--json", "v1"]).ok());
+    assert!(shown.get("parent_not_fetched").is_none(), "{shown:#}");
+    assert_eq!(shown["measurements"][0]["segment"], "seg3", "{shown:#}");
     env.run_in(&r, &["fetch", "--deepen", "1000"]).ok();
     assert!(!r.join(".relic/shallow").exists(), "the whole history is here");
     let all: Vec<Value> = log(&env, &r);

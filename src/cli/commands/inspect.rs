@@ -193,9 +193,8 @@ pub fn show(env: &Env, args: ShowArgs) -> CliResult<ExitCode> {
     let id = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
     let c = repo.commit(&id)?;
     let internal = |e: relic::ops::retro::StepError| crate::cli::error::CliError::internal(e.into());
-    let parent_arm = relic::history::describe::parent_armature(repo.store(), &c).map_err(internal)?;
-    let facts =
-        relic::history::describe::describe(repo.store(), &c, parent_arm.as_ref()).map_err(internal)?;
+    let parent = relic::history::describe::parent(repo.store(), &c).map_err(internal)?;
+    let facts = relic::history::describe::describe(repo.store(), &c, &parent).map_err(internal)?;
     let stats = relic::mesh::stats(&facts.traced.result);
     let arm = facts.armature;
     let segments = arm
@@ -218,6 +217,7 @@ pub fn show(env: &Env, args: ShowArgs) -> CliResult<ExitCode> {
         state: c.state,
         relic_version: c.relic_version.clone(),
         measurements: facts.measurements,
+        parent_not_fetched: facts.unmeasured,
         provenance: facts.provenance,
         mesh: stats,
         tension: facts.tension,
@@ -275,6 +275,13 @@ pub fn show(env: &Env, args: ShowArgs) -> CliResult<ExitCode> {
         out.provenance.moved,
         out.provenance.reconstructed
     );
+    if let Some(p) = out.parent_not_fetched {
+        out!();
+        out!(
+            "measurements  not taken: they are measured from the parent commit {}, which this partial clone did not fetch (`relic fetch --deepen 1` brings it)",
+            p.0.short(12)
+        );
+    }
     for m in &out.measurements {
         out!();
         out!("segment {}", m.segment);
