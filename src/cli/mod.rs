@@ -93,6 +93,15 @@ enum Command {
     /// Mirror about a plane (retrodeformation by symmetry)
     Reflect(commands::recon::ReflectArgs),
     /// Compare two restorations: steps, poses per segment, surfaces
+    ///
+    /// A and B are revisions (HEAD, a branch, a tag, an id prefix, main~2). Printed: the steps
+    /// only one of them has (or has with other parameters); per segment, by name, the motion
+    /// from A's posed segment to B's in armature space (angle, distance between the heads,
+    /// scale ratio), each including what the segment inherits from its parents; when the two
+    /// results have the same vertices, each vertex's displacement (max, mean, RMS); and the
+    /// surfaces: the symmetric Hausdorff distance (the largest distance from a vertex of either
+    /// result to the other's surface) and the mean distance (the mean of the two one-sided
+    /// means), exact point-to-triangle distances in mm.
     Diff(commands::history::DiffArgs),
     /// Three-way merge of another line of restoration into this one
     Merge(commands::merge::MergeArgs),

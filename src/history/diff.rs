@@ -52,13 +52,16 @@ pub struct OpsDiff {
 pub struct SegmentDiff {
     /// The segment.
     pub segment: String,
-    /// Angle of the rigid motion from A's pose to B's (degrees).
+    /// Angle of the rotation from A's posed segment to B's, in armature space (degrees). Like
+    /// the distance and the scale, it includes what the segment inherits from its parents: a
+    /// child of a turned segment turns with it.
     pub angle_deg: f64,
     /// Its axis (armature space).
     pub axis: [f64; 3],
-    /// Distance between the two posed heads (mm).
+    /// Distance between the two posed heads, in armature space (mm).
     pub distance_mm: f64,
-    /// B's channel scale over A's (geometric mean of the three axes).
+    /// How much larger the posed segment is in B than in A: the cube root of the volume change
+    /// of the motion from A's deform to B's (1 for a rigid motion), inherited scales included.
     pub scale_ratio: f64,
 }
 
@@ -193,8 +196,13 @@ pub fn segment_diffs(a: &Armature, b: &Armature) -> (Vec<SegmentDiff>, Vec<Strin
         let (angle_deg, axis) = rotation_of(&motion);
         let (pa, pb) = (rows(&a.pose.pose[i]), rows(&b.pose.pose[j]));
         let distance_mm = (0..3).map(|k| (pb[k][3] - pa[k][3]).powi(2)).sum::<f64>().sqrt();
-        let (sa, sb) = (a.pose.channels[i].scale, b.pose.channels[j].scale);
-        let ratio = (0..3).map(|k| f64::from(sb[k]) / f64::from(sa[k])).product::<f64>().cbrt();
+        // The motion's volume change, so that a scale a segment inherits counts as its angle
+        // and distance do.
+        let m = &motion;
+        let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+        let ratio = det.abs().cbrt();
         out.push(SegmentDiff { segment: s.name.clone(), angle_deg, axis, distance_mm, scale_ratio: ratio });
     }
     let only_b =

@@ -63,12 +63,39 @@ fn diff_reports_the_difference_of_two_teams_rotations() {
     assert!(d["hausdorff_mm"].as_f64().expect("h") > 0.1);
     env.run(&["diff", "main", "team-b", "--heatmap", "heat.ply"]).ok();
     assert!(env.path().join("heat.ply").exists());
+    // Bad values are refused before anything is compared or written.
+    env.run(&["diff", "main", "team-b", "--heatmap", "nodir/heat.ply"]).fails(2, "its folder does not exist");
+    env.run(&["diff", "main", "team-b", "--heatmap", "heat.stl"]).fails(2, "is a .ply file");
+    for bad in ["nan", "-1", "inf"] {
+        env.run(&["diff", "main", "team-b", &format!("--threshold={bad}")]).fails(2, "--threshold");
+    }
+    assert!(!env.path().join("nodir").exists() && !env.path().join("heat.stl").exists());
     env.run(&["diff", "main", "team-b", "--fail-over", "0.01"]).fails(1, "exceeds 0.01 mm");
     env.run(&["diff", "main", "team-b", "--fail-over", "100"]).ok();
     let same = json(env.run(&["diff", "main", "main", "--json"]).ok());
     assert_eq!(same["hausdorff_mm"], 0.0);
     assert_eq!(same["vertices"]["max_mm"], 0.0);
     env.run(&["diff", "main", "nosuch"]).fails(2, "unknown revision \"nosuch\"");
+}
+
+#[test]
+fn diff_reports_a_scale_with_what_the_children_inherit() {
+    let env = TestEnv::new();
+    rigged(&env);
+    env.run(&["branch", "team-b"]).ok();
+    env.run(&["switch", "team-b"]).ok();
+    env.run(&["pose", "seg4", "--scale", "0.9,0.9,0.9", "-m", "shrink fragment 4"]).ok();
+    let d = json(env.run(&["diff", "main", "team-b", "--json"]).ok());
+    for s in d["segments"].as_array().expect("segments") {
+        let ratio = s["scale_ratio"].as_f64().expect("ratio");
+        let angle = s["angle_deg"].as_f64().expect("angle");
+        match s["segment"].as_str().expect("name") {
+            // seg5 and seg6 are seg4's children: they shrink with it.
+            "seg4" | "seg5" | "seg6" => assert!((ratio - 0.9).abs() < 1e-6, "{s}"),
+            _ => assert!((ratio - 1.0).abs() < 1e-9, "{s}"),
+        }
+        assert!(angle.abs() < 1e-4, "a uniform scale turns nothing: {s}");
+    }
 }
 
 #[test]

@@ -15,18 +15,18 @@ use std::process::ExitCode;
 /// Arguments of `relic diff`.
 #[derive(Debug, Args)]
 pub struct DiffArgs {
-    /// The first restoration
+    /// The first restoration (a revision)
     pub a: String,
-    /// The second restoration
+    /// The second restoration (a revision)
     pub b: String,
-    /// Write B coloured by its distance to A (PLY)
+    /// Write B coloured by its distance to A's surface (PLY; blue 0 → red at the largest)
     #[arg(long, value_name = "FILE.ply")]
     pub heatmap: Option<PathBuf>,
     /// Exit 1 when the Hausdorff distance exceeds MM
     #[arg(long, value_name = "MM")]
     pub fail_over: Option<f64>,
     /// Vertices displaced by more than this count as changed (mm)
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, value_name = "MM")]
     pub threshold: f64,
 }
 
@@ -41,27 +41,46 @@ pub fn diff(env: &Env, args: DiffArgs) -> CliResult<ExitCode> {
             return Err(CliError::usage(format!("--fail-over {f} must be a distance of 0 mm or more")));
         }
     }
+    let t = args.threshold;
+    if !(t.is_finite() && t >= 0.0) {
+        return Err(CliError::usage(format!("--threshold {t} must be a distance of 0 mm or more")));
+    }
+    // The heatmap's file is checked before the surfaces are compared.
+    let heatmap = match &args.heatmap {
+        Some(path) => {
+            let path = if path.is_absolute() { path.clone() } else { env.cwd.join(path) };
+            if relic::io::Format::from_path(&path) != Some(relic::io::Format::Ply) {
+                return Err(CliError::usage(format!(
+                    "--heatmap {}: the heatmap is a .ply file",
+                    path.display()
+                )));
+            }
+            if path.is_dir() {
+                return Err(CliError::usage(format!("--heatmap {}: is a folder", path.display())));
+            }
+            if path.parent().is_some_and(|p| !p.is_dir()) {
+                return Err(CliError::usage(format!(
+                    "--heatmap {}: its folder does not exist",
+                    path.display()
+                )));
+            }
+            Some(path)
+        }
+        None => None,
+    };
     let repo = env.repo()?;
     let a = repo.resolve(&args.a)?;
     let b = repo.resolve(&args.b)?;
-    let diff::Compared { diff: d, b_mesh: mb, b_to_a, .. } = diff::compare(
-        repo.store(),
-        a,
-        b,
-        args.threshold,
-        &crate::cli::progress::Bar::new(env.quiet || env.json),
-    )
-    .map_err(step_err)?;
-    if let Some(path) = &args.heatmap {
-        let path = if path.is_absolute() { path.clone() } else { env.cwd.join(path) };
-        if relic::io::Format::from_path(&path) != Some(relic::io::Format::Ply) {
-            return Err(CliError::usage(format!("--heatmap {}: the heatmap is a .ply file", path.display())));
-        }
+    let diff::Compared { diff: d, b_mesh: mb, b_to_a, .. } =
+        diff::compare(repo.store(), a, b, t, &crate::cli::progress::Bar::new(env.quiet || env.json))
+            .map_err(step_err)?;
+    if let Some(path) = &heatmap {
         let (colors, _) = relic::render::colors::distance_map(&b_to_a, String::new());
         let scale = b_to_a.iter().copied().fold(0.0f64, f64::max);
-        relic::io::atomic_write(&path, |w| {
+        relic::io::atomic_write(path, |w| {
             relic::io::write_mesh(w, &mb, relic::io::Format::Ply, Some(&colors))
-        })?;
+        })
+        .map_err(|e| CliError::input(anyhow::anyhow!("{}: cannot write: {e}", path.display())))?;
         env.note(format!(
             "wrote {} (B coloured by distance to A: blue 0 → red {scale:.4} mm)",
             path.display()
@@ -116,6 +135,9 @@ pub fn diff(env: &Env, args: DiffArgs) -> CliResult<ExitCode> {
                 v.over_threshold,
                 v.threshold_mm
             );
+        }
+        if d.vertices.is_none() {
+            out!("vertices: not compared one by one (the two results do not have the same vertices)");
         }
         out!("surfaces: Hausdorff {:.4} mm, mean distance {:.4} mm", d.hausdorff_mm, d.mean_distance_mm);
     }
