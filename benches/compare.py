@@ -4,7 +4,8 @@
     bash benches/compare.sh [--vertices N] [--rounds R] [--venv DIR] [--python PY]
                             [--blender PATH] [--bpy-python PY] [--keep DIR]
 
-The data is `relic demo --vertices N` (a fragmented rib and its restoration history); the STL and
+The data is `relic demo --vertices N` (a fragmented rib and its restoration history; N from 500 to
+20,000,000, default 100,000; R rounds, default 5); the STL and
 PLY files the peers read are `relic export`s of its steps. Every round runs relic, then each peer,
 task by task, so that a slow phase of the machine hits both sides. The peers (trimesh, NumPy,
 pymeshlab, point-cloud-utils, fcpw, Blender, zstd, git) run in long-lived worker processes and are
@@ -20,6 +21,7 @@ This file is also the worker: `python3 compare.py --worker` (or inside Blender, 
 one JSON request per line on stdin and answers one `RELIC-BENCH {json}` line per request.
 """
 
+import atexit
 import json
 import os
 import platform
@@ -407,6 +409,12 @@ def first_line(argv):
     return None
 
 
+def usage(message):
+    """A bad argument: the message and exit 2, before anything is run or written."""
+    print(f"compare: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
 def parse_args(argv):
     opts = {"vertices": 100_000, "rounds": 5, "venv": None, "python": None, "keep": None,
             "blender": None, "bpy_python": None}
@@ -417,24 +425,27 @@ def parse_args(argv):
             sys.exit(0)
         key = a.lstrip("-").replace("-", "_")
         if not a.startswith("--") or key not in opts:
-            sys.exit(f"compare: unknown argument {a!r} (see --help)")
+            usage(f"unknown argument {a!r} (see --help)")
         try:
             opts[key] = next(it)
         except StopIteration:
-            sys.exit(f"compare: {a} needs a value")
+            usage(f"{a} needs a value")
     for k in ("vertices", "rounds"):
         try:
             opts[k] = int(opts[k])
         except ValueError:
-            sys.exit(f"compare: --{k} {opts[k]!r} is not a whole number")
+            usage(f"--{k} {opts[k]!r} is not a whole number")
     if opts["rounds"] < 1:
-        sys.exit("compare: --rounds must be at least 1")
+        usage("--rounds must be at least 1")
+    # relic demo's own range, checked before any peer is started.
+    if not 500 <= opts["vertices"] <= 20_000_000:
+        usage(f"--vertices {opts['vertices']} is outside 500..=20000000")
+    if opts["python"] and opts["venv"]:
+        usage("give --python or --venv, not both")
     return opts
 
 
 def peer_python(opts):
-    if opts["python"] and opts["venv"]:
-        sys.exit("compare: give --python or --venv, not both")
     if opts["python"]:
         return opts["python"]
     if opts["venv"]:
@@ -518,6 +529,9 @@ def main():
 
     # ---- the data
     work = opts["keep"] or tempfile.mkdtemp(prefix="relic-compare-")
+    if not opts["keep"]:
+        # Removed however the run ends (a failed step exits through sys.exit).
+        atexit.register(shutil.rmtree, work, ignore_errors=True)
     os.makedirs(work, exist_ok=True)
     demo = os.path.join(work, "rib")
     if not os.path.exists(os.path.join(demo, ".relic")):
@@ -788,8 +802,6 @@ def main():
               f"({(kib - base_kib) * 1024 / size:.1f}× without the binary's own)")
     for note in dict.fromkeys(notes):
         print(f"note: {note}")
-    if not opts["keep"]:
-        shutil.rmtree(work, ignore_errors=True)
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ pub struct DemoArgs {
     /// Seed of the fracture surfaces and displacements
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Approximate number of vertices
+    /// Approximate number of vertices (500 to 20,000,000)
     #[arg(long, default_value_t = 50_000)]
     pub vertices: usize,
 }
