@@ -420,9 +420,26 @@ pub(crate) fn parse_f32(tok: &str, at: Location) -> Result<f32, ReadErrorKind> {
         .parse()
         .map_err(|_| ReadErrorKind::Syntax { at: at.clone(), message: format!("{tok:?} is not a number") })?;
     if !v.is_finite() {
-        return Err(ReadErrorKind::NonFinite { at, value: f64::from(v) });
+        // A finite number written in the file that only overflows f32 is named as written.
+        return Err(match tok.parse::<f64>() {
+            Ok(x) if x.is_finite() => ReadErrorKind::Syntax { at, message: beyond_f32(tok) },
+            _ => ReadErrorKind::NonFinite { at, value: f64::from(v) },
+        });
     }
     Ok(v)
+}
+
+fn beyond_f32(value: &str) -> String {
+    format!("coordinate {value} is beyond the 32-bit float range (±3.4e38) meshes are read in")
+}
+
+/// The error for a coordinate `value`, read as a wider number, that is not a finite `f32`.
+pub(crate) fn not_f32(at: Location, value: f64) -> ReadErrorKind {
+    if value.is_finite() {
+        ReadErrorKind::Syntax { at, message: beyond_f32(&format!("{value:e}")) }
+    } else {
+        ReadErrorKind::NonFinite { at, value }
+    }
 }
 
 /// Fan-triangulates a polygon `(v0, v1, v2), (v0, v2, v3), …`.

@@ -380,7 +380,7 @@ fn read_elements(elements: &[Element], body: &mut dyn Body, ascii: bool) -> Resu
                             };
                             let f32v = f as f32;
                             if !f32v.is_finite() {
-                                return Err(ReadErrorKind::NonFinite { at: what.clone(), value: f });
+                                return Err(super::not_f32(what.clone(), f));
                             }
                             p[axis] = f32v;
                         }

@@ -194,6 +194,14 @@ fn bad_input_exits_2_and_creates_nothing() {
         ),
         ("short.obj", b"v 0 0 0\nv 1 0 0\nf 1 2\n".to_vec(), "line 3: a face has 2 vertices"),
         ("text.obj", b"v 0 0 zero\n".to_vec(), "line 1: \"zero\" is not a number"),
+        ("big.obj", b"v 0 0 1e39\n".to_vec(), "line 1: coordinate 1e39 is beyond the 32-bit float range"),
+        (
+            "big.ply",
+            b"ply\nformat ascii 1.0\nelement vertex 1\nproperty double x\nproperty double y\n\
+              property double z\nend_header\n0 -2.5e40 0\n"
+                .to_vec(),
+            "vertex 0: coordinate -2.5e40 is beyond the 32-bit float range",
+        ),
         ("none.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\n".to_vec(), "no triangles"),
         ("mesh.xyz", b"0 0 0\n".to_vec(), "unknown mesh format"),
         (
