@@ -1,8 +1,9 @@
 //! Undo: the newest command in the operation log that is neither an undo nor undone yet, nor a
 //! bisection's move of HEAD (those are passed over: a bisection ends where it began).
 
-use crate::repo::{Repo, RepoResult};
-use crate::store::{OpEntry, OpEntryId};
+use crate::history::refs::HEAD;
+use crate::repo::{RefChange, Repo, RepoError, RepoResult};
+use crate::store::{OpEntry, OpEntryId, RefTarget};
 use std::collections::BTreeSet;
 
 /// Finds the command `relic undo` takes back next.
@@ -19,4 +20,38 @@ pub fn last_undoable(repo: &Repo) -> RepoResult<Option<(OpEntryId, OpEntry)>> {
         }
     }
     Ok(None)
+}
+
+/// What `relic undo` does next: the command it takes back and the ref changes that do it (each
+/// ref back to its value before that command). Refused (`RepoError::BadInput`) when there is
+/// nothing to take back, or when taking it back would leave `HEAD` on no commit: the command that
+/// made the repository (`relic init`, or the last step of `relic clone`, which checks out what it
+/// fetched), since there is no state before it to go back to.
+pub fn plan(repo: &Repo) -> RepoResult<(OpEntryId, OpEntry, Vec<RefChange>)> {
+    let (id, entry) = last_undoable(repo)?.ok_or_else(|| {
+        RepoError::BadInput("nothing to undo: the operation log holds no command to take back".into())
+    })?;
+    let changes: Vec<RefChange> = entry
+        .updates
+        .iter()
+        .map(|u| RefChange { name: u.name.clone(), expected: u.new.clone(), new: u.old.clone() })
+        .collect();
+    let after = |name: &str| -> RepoResult<Option<RefTarget>> {
+        match changes.iter().find(|c| c.name == name) {
+            Some(c) => Ok(c.new.clone()),
+            None => repo.read_ref(name),
+        }
+    };
+    let checked_out = match after(HEAD)? {
+        Some(RefTarget::Commit(_)) => true,
+        Some(RefTarget::Symbolic(branch)) => matches!(after(&branch)?, Some(RefTarget::Commit(_))),
+        None => false,
+    };
+    if !checked_out {
+        return Err(RepoError::BadInput(format!(
+            "`{}` made this repository and cannot be undone: before it HEAD was on no commit; delete .relic to start over",
+            entry.command
+        )));
+    }
+    Ok((id, entry, changes))
 }

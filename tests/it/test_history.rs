@@ -317,6 +317,12 @@ fn revert_reset_and_undo_go_back() {
     assert!(env.run(&["oplog"]).ok().contains("undo of: relic checkout HEAD~1"));
     env.run(&["verify", "--all"]).ok();
     env.run(&["fsck"]).ok();
+    // Every step undone, down to the init: that is refused, and nothing moves.
+    let fresh = env.path().join("fresh");
+    std::fs::create_dir(&fresh).expect("dir");
+    env.run_in(&fresh, &["init", fixture("blender/rib/base.obj").to_str().expect("p")]).ok();
+    env.run_in(&fresh, &["undo"]).fails(2, "made this repository and cannot be undone");
+    env.run_in(&fresh, &["status"]).ok();
 }
 
 #[test]

@@ -371,6 +371,10 @@ fn a_reviewers_partial_clone_of_a_tag_verifies_and_deepens() {
     // A revision beyond what was fetched is named as such, not as a corrupt store.
     env.run_in(&r, &["show", "v1~1"]).fails(2, "this partial clone did not fetch");
     env.run_in(&r, &["revert", "v1"]).fails(2, "beyond this partial clone's history");
+    // The clone made the repository: there is no state before it for undo to go back to.
+    env.run_in(&r, &["undo"]).fails(2, "made this repository and cannot be undone");
+    env.run_in(&env.path().join("full"), &["undo"]).fails(2, "made this repository and cannot be undone");
+    env.run_in(&r, &["status"]).ok();
     env.run_in(&r, &["diff", "v1~2", "v1"]).fails(2, "relic fetch --deepen");
 
     // More history later, two commits at a time, then all of it.

@@ -251,18 +251,7 @@ pub fn undo(env: &Env) -> CliResult<ExitCode> {
             "a bisection is in progress: `relic bisect reset` first (undo never walks through its moves)",
         ));
     }
-    let (entry_id, entry) = relic::history::undo::last_undoable(&repo)?
-        .ok_or_else(|| CliError::usage("nothing to undo: the operation log holds no command to take back"))?;
-    if entry.updates.iter().any(|u| u.old.is_none() && u.name == HEAD) {
-        return Err(CliError::usage(
-            "the first command (relic init) cannot be undone; delete .relic to start over",
-        ));
-    }
-    let changes: Vec<RefChange> = entry
-        .updates
-        .iter()
-        .map(|u| RefChange { name: u.name.clone(), expected: u.new.clone(), new: u.old.clone() })
-        .collect();
+    let (entry_id, entry, changes) = relic::history::undo::plan(&repo)?;
     let mut ctx = env.context()?;
     ctx.command = format!("{} (undo of: {})", ctx.command, entry.command);
     repo.transact_undo(&changes, &ctx, entry_id)?;
