@@ -569,6 +569,11 @@ impl Repo {
         })
     }
 
+    /// A ref on disk that keeps a new ref `name` from being created ([`RefFiles::clash`]).
+    pub(crate) fn ref_clash(&self, name: &str) -> RepoResult<Option<String>> {
+        self.refs.clash(name).map_err(io_err("read", &self.dot.join(name)))
+    }
+
     /// Lists refs below a prefix (`refs/heads/`, `refs/tags/`).
     pub fn list_refs(&self, prefix: &str) -> RepoResult<Vec<(String, CommitId)>> {
         Ok(self

@@ -559,10 +559,28 @@ impl<'r> Transaction<'r> {
                 Err(e) => return Err(e.into()),
             }
         }
-        if self.read_ref(parsed.as_str())? != expected {
+        let current = self.read_ref(parsed.as_str())?;
+        if current != expected {
             return Err(RepoError::Conflict { name: name.to_string() });
         }
         let name = parsed.as_str().to_string();
+        if current.is_none() && new.is_some() && name != HEAD {
+            // A ref's file cannot also be a folder of refs: `a` and `a/b` cannot both exist.
+            let below = format!("{name}/");
+            let staged = self.refs.iter().find(|(k, (_, v))| {
+                v.is_some() && (k.starts_with(&below) || name.starts_with(&format!("{k}/")))
+            });
+            let other = match staged {
+                Some((k, _)) => Some(k.clone()),
+                None => self.repo.ref_clash(&name)?,
+            };
+            if let Some(other) = other {
+                return Err(RepoError::BadRef(format!(
+                    "cannot create {name}: {other} exists, and a ref's name cannot also be a folder of refs; \
+                     delete or rename {other} first"
+                )));
+            }
+        }
         match self.refs.get_mut(&name) {
             Some(entry) => entry.1 = new,
             None => {

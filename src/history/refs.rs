@@ -36,6 +36,8 @@ impl RefFiles {
             Ok(t) => t,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
             Err(e) if e.kind() == std::io::ErrorKind::IsADirectory => return Ok(None),
+            // A leading part of the name is a ref (`a` for `a/b`): no ref `a/b` exists.
+            Err(e) if e.kind() == std::io::ErrorKind::NotADirectory => return Ok(None),
             Err(e) => return Err(e),
         };
         let text = text.trim();
@@ -54,6 +56,36 @@ impl RefFiles {
                 format!("{} holds {text:?}, not a commit id", path.display()),
             )
         })
+    }
+
+    /// A ref on disk that keeps a ref `name` from being created: one named by a leading part of
+    /// it (`refs/heads/a` for `refs/heads/a/b`) or one below it (`refs/heads/a/b` for
+    /// `refs/heads/a`), since a ref's file cannot also be a folder of refs.
+    pub fn clash(&self, name: &str) -> std::io::Result<Option<String>> {
+        let full = RefName::parse(name).map_err(invalid)?.as_str().to_string();
+        let parts: Vec<&str> = full.split('/').collect();
+        for k in 2..parts.len() {
+            let prefix = parts[..k].join("/");
+            if self.dir.join(&prefix).is_file() {
+                return Ok(Some(prefix));
+            }
+        }
+        let path = self.dir.join(&full);
+        if path.is_dir() {
+            let mut stack = vec![path];
+            while let Some(d) = stack.pop() {
+                for e in std::fs::read_dir(&d)? {
+                    let p = e?.path();
+                    if p.is_dir() {
+                        stack.push(p);
+                    } else {
+                        let rel = p.strip_prefix(&self.dir).unwrap_or(&p);
+                        return Ok(Some(rel.to_string_lossy().into_owned()));
+                    }
+                }
+            }
+        }
+        Ok(None)
     }
 
     /// Writes (or with `None` deletes) a ref crash-safely.

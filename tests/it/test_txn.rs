@@ -55,6 +55,25 @@ fn refused(env: &TestEnv, repo: &Path, args: &[&str], needle: &str) {
     assert_same(&before, &snapshot(env.path()));
 }
 
+/// `a` and `a/b` cannot both be refs (a ref's file cannot be a folder of refs): the second is
+/// refused before anything is written, so no operation is left half done.
+#[test]
+fn a_ref_and_a_folder_of_refs_of_one_name_are_refused() {
+    let env = TestEnv::new();
+    let repo = setup(&env);
+    env.run_in(&repo, &["branch", "a/b"]).ok();
+    refused(&env, &repo, &["branch", "a"], "cannot create refs/heads/a: refs/heads/a/b exists");
+    env.run_in(&repo, &["tag", "t"]).ok();
+    refused(&env, &repo, &["tag", "t/v1"], "cannot create refs/tags/t/v1: refs/tags/t exists");
+    refused(&env, &repo, &["branch", "a/b/c"], "refs/heads/a/b exists");
+    env.run_in(&repo, &["status"]).ok();
+    env.run_in(&repo, &["fsck"]).ok();
+    // Once a/b is gone, a is a name again.
+    env.run_in(&repo, &["branch", "-d", "a/b"]).ok();
+    env.run_in(&repo, &["branch", "a"]).ok();
+    env.run_in(&repo, &["log", "a"]).ok();
+}
+
 #[test]
 fn ref_names_never_leave_their_namespace() {
     let env = TestEnv::new();
