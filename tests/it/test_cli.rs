@@ -175,6 +175,29 @@ fn verify_fails_after_an_object_is_altered() {
     assert_eq!(env.run(&["fsck"]).code, 1);
 }
 
+/// A branch whose tip commit is corrupt or gone fails `verify --all`: its history cannot be
+/// walked, so it is not passed over.
+#[test]
+fn verify_all_fails_on_a_branch_whose_tip_cannot_be_read() {
+    let env = TestEnv::new();
+    std::fs::copy(fixture("small/cube_binary.stl"), env.path().join("cube_binary.stl")).expect("copy");
+    env.run(&["init", "cube_binary.stl"]).ok();
+    env.run(&["branch", "side"]).ok();
+    env.run(&["switch", "side"]).ok();
+    env.run(&["smooth", "--iterations", "1", "-m", "smooth"]).ok();
+    env.run(&["switch", "main"]).ok();
+    let tip = env.run(&["rev-parse", "side"]).ok().trim().to_string();
+    let file = env.path().join(".relic/objects").join(&tip[..2]).join(&tip[2..]);
+    let mut bytes = std::fs::read(&file).expect("commit");
+    let k = bytes.len() / 2;
+    bytes[k] ^= 0x01;
+    std::fs::write(&file, &bytes).expect("write");
+    env.run(&["verify", "--all"]).fails(1, "refs/heads/side points at commit");
+    std::fs::remove_file(&file).expect("rm");
+    env.run(&["verify", "--all"]).fails(1, "is missing");
+    env.run(&["verify"]).ok();
+}
+
 #[test]
 fn outside_a_repository_and_with_dash_c() {
     let env = TestEnv::new();

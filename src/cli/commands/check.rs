@@ -26,6 +26,10 @@ pub fn verify(env: &Env, args: VerifyArgs) -> CliResult<ExitCode> {
         env.note(format!("warning: {p} (skipped; `relic fsck` lists every problem)"));
     }
     let ids: Vec<_> = if args.all {
+        // A branch or tag whose commit cannot be read has history that cannot be verified.
+        if let Some(p) = repo.broken_ref_tips()?.first() {
+            return Err(CliError::check(format!("verify failed: {p} (`relic fsck` lists every problem)")));
+        }
         let mut all = repo.all_commits()?;
         all.reverse(); // oldest first, so the first mismatch named is the earliest
         all.into_iter().map(|(id, _)| id).collect()
