@@ -204,6 +204,56 @@ impl Env {
         if p.is_absolute() { p.to_path_buf() } else { self.cwd.join(p) }
     }
 
+    /// An output file the user named (`what` is its flag), absolute. Refused (exit 2) before
+    /// anything is computed or written when it lies in a `.relic` folder, is a folder, or its
+    /// folder does not exist.
+    pub fn output_file(&self, p: &Path, what: &str) -> CliResult<PathBuf> {
+        let path = self.output_dir(p, what)?;
+        if path.is_dir() {
+            return Err(CliError::usage(format!("{what} {}: is a folder", path.display())));
+        }
+        if path.parent().is_some_and(|d| !d.is_dir()) {
+            return Err(CliError::usage(format!("{what} {}: its folder does not exist", path.display())));
+        }
+        Ok(path)
+    }
+
+    /// An output folder (or a file to be checked further) the user named, absolute; refused
+    /// (exit 2) when it lies in a `.relic` folder, as written or as the file system resolves its
+    /// deepest existing folder (symbolic links, `..`): a repository's store is written by relic
+    /// alone.
+    pub fn output_dir(&self, p: &Path, what: &str) -> CliResult<PathBuf> {
+        let path = self.path(p);
+        let mut resolved = None;
+        let mut at = Some(path.as_path());
+        while let Some(d) = at {
+            if let Ok(real) = std::fs::canonicalize(d) {
+                resolved = Some(real.join(path.strip_prefix(d).unwrap_or(Path::new(""))));
+                break;
+            }
+            at = d.parent();
+        }
+        let inside = |q: &Path| q.components().any(|c| c.as_os_str() == relic::repo::DOT_DIR);
+        if inside(&path) || resolved.as_deref().is_some_and(inside) {
+            return Err(CliError::usage(format!(
+                "{what} {}: is inside a {} folder, which only relic itself writes",
+                path.display(),
+                relic::repo::DOT_DIR
+            )));
+        }
+        Ok(path)
+    }
+
+    /// Writes an output file crash-safely; a failure is exit 2 naming the file.
+    pub fn write_output(
+        &self,
+        path: &Path,
+        write: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>,
+    ) -> CliResult<()> {
+        relic::io::atomic_write(path, write)
+            .map_err(|e| CliError::input(anyhow::anyhow!("{}: cannot write: {e}", path.display())))
+    }
+
     /// Returns the author, time and command line of this invocation.
     pub fn context(&self) -> CliResult<CommandContext> {
         Ok(CommandContext { author: author(), time: timestamp()?, command: self.command_line.clone() })

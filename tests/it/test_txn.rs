@@ -55,6 +55,40 @@ fn refused(env: &TestEnv, repo: &Path, args: &[&str], needle: &str) {
     assert_same(&before, &snapshot(env.path()));
 }
 
+/// No output flag writes into a `.relic` folder, named directly or through a symbolic link; an
+/// output that is a folder, or in a folder that does not exist, is named (exit 2).
+#[test]
+fn output_files_never_land_in_the_store() {
+    let env = TestEnv::new();
+    let repo = setup(&env);
+    std::fs::create_dir(repo.join("out")).expect("dir");
+    #[cfg(unix)]
+    std::os::unix::fs::symlink(".relic", repo.join("store")).expect("symlink");
+    let inside = "is inside a .relic folder";
+    for args in [
+        &["export", "-o", ".relic/HEAD.ply"][..],
+        &["export", "-o", ".relic/objects/x.stl"],
+        &["blame", "-o", ".relic/oplog.ply"],
+        &["render", "-o", ".relic/x.png"],
+        &["report", "-o", ".relic/report"],
+        &["animate", "-o", ".relic/a.glb"],
+        &["rig", "export", "-o", ".relic/HEAD"],
+        &["blender", "addon", "-o", ".relic/oplog"],
+        &["blender", "export", "-o", ".relic/bx"],
+        &["diff", "v1", "HEAD", "--heatmap", ".relic/h.ply"],
+        &["demo", ".relic/d"],
+    ] {
+        refused(&env, &repo, args, inside);
+    }
+    #[cfg(unix)]
+    refused(&env, &repo, &["export", "-o", "store/x.ply"], inside);
+    std::fs::create_dir(repo.join("out.ply")).expect("dir");
+    refused(&env, &repo, &["export", "-o", "out.ply"], "is a folder");
+    refused(&env, &repo, &["blame", "-o", "nodir/x.ply"], "its folder does not exist");
+    refused(&env, &repo, &["render", "-o", "out"], "is a folder");
+    env.run_in(&repo, &["fsck"]).ok();
+}
+
 /// `a` and `a/b` cannot both be refs (a ref's file cannot be a folder of refs): the second is
 /// refused before anything is written, so no operation is left half done.
 #[test]

@@ -71,7 +71,8 @@ pub fn animate(env: &Env, args: AnimateArgs) -> CliResult<ExitCode> {
         })?),
         None => None,
     };
-    let frames_dir = args.frames.as_ref().map(|d| if d.is_absolute() { d.clone() } else { env.cwd.join(d) });
+    let out = env.output_file(&args.output, "-o")?;
+    let frames_dir = args.frames.as_ref().map(|d| env.output_dir(d, "--frames")).transpose()?;
     if let Some(dir) = &frames_dir {
         if dir.exists() {
             let empty = dir.is_dir()
@@ -107,7 +108,6 @@ pub fn animate(env: &Env, args: AnimateArgs) -> CliResult<ExitCode> {
     let bar = crate::cli::progress::Bar::new(env.quiet || env.json);
     let anim =
         bar.phase("animating", || relic::animate::build(repo.store(), rev, &opts)).map_err(animate_error)?;
-    let out = if args.output.is_absolute() { args.output.clone() } else { env.cwd.join(&args.output) };
     let pngs: Vec<Vec<u8>> = if frames_dir.is_some() || video.is_some() {
         let count = anim.playback.frame_count(args.fps);
         if count > MAX_FRAMES {

@@ -256,10 +256,10 @@ fn import(
 }
 
 fn export(env: &Env, rev: Option<&str>, output: &Path) -> CliResult<ExitCode> {
+    let dir = env.output_dir(output, "-o")?;
     let repo = env.repo()?;
     let id = repo.resolve(rev.unwrap_or("HEAD"))?;
     let ex = blender::export::export(repo.store(), id).map_err(bridge_err)?;
-    let dir = abs(env, output);
     if dir.exists() && !dir.is_dir() {
         return Err(CliError::usage(format!("-o {}: not a folder", dir.display())));
     }
@@ -267,8 +267,7 @@ fn export(env: &Env, rev: Option<&str>, output: &Path) -> CliResult<ExitCode> {
         .map_err(|e| CliError::internal(anyhow::anyhow!("{}: cannot create: {e}", dir.display())))?;
     for (name, bytes) in &ex.files {
         let p = dir.join(name);
-        relic::io::atomic_write(&p, |w| w.write_all(bytes))
-            .map_err(|e| CliError::internal(anyhow::anyhow!("{}: {e}", p.display())))?;
+        env.write_output(&p, |w| w.write_all(bytes))?;
         if !env.json {
             out!("{}", p.display());
         }
@@ -285,9 +284,9 @@ fn export(env: &Env, rev: Option<&str>, output: &Path) -> CliResult<ExitCode> {
 }
 
 fn open(env: &Env, rev: Option<&str>, output: &Path, exe: Option<&Path>) -> CliResult<ExitCode> {
+    let out = env.output_file(output, "-o")?;
     let repo = env.repo()?;
     let id = repo.resolve(rev.unwrap_or("HEAD"))?;
-    let out = abs(env, output);
     blender::check_scene_output(&out).map_err(bridge_err)?;
     let inputs = blender::export::open_inputs(repo.store(), id).map_err(bridge_err)?;
     let exe = find_blender(exe)?;
@@ -325,16 +324,9 @@ fn open(env: &Env, rev: Option<&str>, output: &Path, exe: Option<&Path>) -> CliR
 }
 
 fn addon(env: &Env, output: &Path) -> CliResult<ExitCode> {
-    let out = abs(env, output);
-    if out.is_dir() {
-        return Err(CliError::usage(format!("-o {}: is a folder", out.display())));
-    }
-    if out.parent().is_some_and(|p| !p.is_dir()) {
-        return Err(CliError::usage(format!("-o {}: its folder does not exist", out.display())));
-    }
+    let out = env.output_file(output, "-o")?;
     let zip = blender::addon::zip();
-    relic::io::atomic_write(&out, |w| w.write_all(&zip))
-        .map_err(|e| CliError::internal(anyhow::anyhow!("{}: {e}", out.display())))?;
+    env.write_output(&out, |w| w.write_all(&zip))?;
     if !env.json {
         out!("{}", out.display());
     }

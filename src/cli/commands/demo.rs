@@ -48,7 +48,7 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
         return Err(CliError::usage(format!("--vertices {} is outside 500..=20000000", args.vertices)));
     }
     crate::cli::keep_mmap_threshold();
-    let dir = if args.dir.is_absolute() { args.dir.clone() } else { env.cwd.join(&args.dir) };
+    let dir = env.output_dir(&args.dir, "the demo folder")?;
     let dir = std::path::absolute(&dir)?;
     if dir.join(relic::repo::DOT_DIR).exists() {
         return Err(CliError::usage(format!(

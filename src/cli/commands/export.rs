@@ -58,6 +58,7 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
     if args.color.0.is_some() && format != Format::Ply {
         return Err(CliError::usage(format!("{}: vertex colours need a .ply file", args.output.display())));
     }
+    let out = env.output_file(&args.output, "-o")?;
     let repo = env.repo()?;
     let id = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
     let c = repo.commit(&id)?;
@@ -73,7 +74,6 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
         env.note(n);
     }
     let (mesh, colors) = (&colored.mesh, colored.colors);
-    let out = if args.output.is_absolute() { args.output.clone() } else { env.cwd.join(&args.output) };
     let mut warnings = Vec::new();
     let weld = (format == Format::Stl).then(|| relic::mesh::stl_weld(mesh));
     if let Some(w) = weld {

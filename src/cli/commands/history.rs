@@ -48,19 +48,10 @@ pub fn diff(env: &Env, args: DiffArgs) -> CliResult<ExitCode> {
     // The heatmap's file is checked before the surfaces are compared.
     let heatmap = match &args.heatmap {
         Some(path) => {
-            let path = if path.is_absolute() { path.clone() } else { env.cwd.join(path) };
+            let path = env.output_file(path, "--heatmap")?;
             if relic::io::Format::from_path(&path) != Some(relic::io::Format::Ply) {
                 return Err(CliError::usage(format!(
                     "--heatmap {}: the heatmap is a .ply file",
-                    path.display()
-                )));
-            }
-            if path.is_dir() {
-                return Err(CliError::usage(format!("--heatmap {}: is a folder", path.display())));
-            }
-            if path.parent().is_some_and(|p| !p.is_dir()) {
-                return Err(CliError::usage(format!(
-                    "--heatmap {}: its folder does not exist",
                     path.display()
                 )));
             }
@@ -271,7 +262,7 @@ pub struct BlameArgs {
 
 /// Runs `relic blame`: every vertex coloured by the step (first-parent chain) that last moved it.
 pub fn blame(env: &Env, args: BlameArgs) -> CliResult<ExitCode> {
-    let out_path = if args.output.is_absolute() { args.output.clone() } else { env.cwd.join(&args.output) };
+    let out_path = env.output_file(&args.output, "-o")?;
     if relic::io::Format::from_path(&out_path) != Some(relic::io::Format::Ply) {
         return Err(CliError::usage(format!("{}: blame writes a .ply file", out_path.display())));
     }
@@ -279,7 +270,7 @@ pub fn blame(env: &Env, args: BlameArgs) -> CliResult<ExitCode> {
     let tip = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
     let b = relic::history::blame::blame(repo.store(), tip)?;
     let colors: Vec<_> = b.step_of_vertex.iter().map(|&k| relic::render::colors::step_color(k)).collect();
-    relic::io::atomic_write(&out_path, |w| {
+    env.write_output(&out_path, |w| {
         relic::io::write_mesh(w, &b.mesh, relic::io::Format::Ply, Some(&colors))
     })?;
     if env.json {

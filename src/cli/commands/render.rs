@@ -66,7 +66,7 @@ fn output_files(out: &Path, turntable: Option<u32>) -> Vec<PathBuf> {
 
 /// Runs `relic render`.
 pub fn render(env: &Env, args: RenderArgs) -> CliResult<ExitCode> {
-    let out = if args.output.is_absolute() { args.output.clone() } else { env.cwd.join(&args.output) };
+    let out = env.output_file(&args.output, "-o")?;
     let is_png = out.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("png"));
     if !is_png {
         return Err(CliError::usage(format!("{}: relic render writes a .png file", args.output.display())));
@@ -100,8 +100,7 @@ pub fn render(env: &Env, args: RenderArgs) -> CliResult<ExitCode> {
     let files = output_files(&out, args.turntable);
     let pngs: Vec<Vec<u8>> = pics.images.iter().map(relic::render::encode_png).collect();
     for (path, bytes) in files.iter().zip(&pngs) {
-        relic::io::atomic_write(path, |w| w.write_all(bytes))
-            .map_err(|e| CliError::internal(anyhow::anyhow!("{}: cannot write: {e}", path.display())))?;
+        env.write_output(path, |w| w.write_all(bytes))?;
     }
     let frame = relic::render::describe_frame(pics.options.axes.as_ref());
     if env.json {

@@ -44,7 +44,7 @@ fn report_err(e: ReportError) -> CliError {
 
 /// Runs `relic report`.
 pub fn run(env: &Env, args: ReportArgs) -> CliResult<ExitCode> {
-    let dir = if args.output.is_absolute() { args.output.clone() } else { env.cwd.join(&args.output) };
+    let dir = env.output_dir(&args.output, "-o")?;
     if dir.exists() {
         if !dir.is_dir() {
             return Err(CliError::usage(format!("-o {}: not a folder", dir.display())));

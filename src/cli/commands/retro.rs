@@ -403,13 +403,12 @@ fn rig_show(env: &Env, repo: &Repo, rev: Option<&str>) -> CliResult<ExitCode> {
 }
 
 fn rig_export(env: &Env, repo: &Repo, rev: Option<&str>, output: &Path) -> CliResult<ExitCode> {
+    let path = env.output_file(output, "-o")?;
     let (_, _, a) = armature_at(repo, rev)?;
     let file = formats::write_rig(&a.rig);
-    let path = env.path(output);
     let mut text = serde_json::to_vec_pretty(&file).map_err(|e| CliError::internal(e.into()))?;
     text.push(b'\n');
-    relic::io::atomic_write(&path, |w| w.write_all(&text))
-        .map_err(|e| CliError::internal(anyhow::anyhow!("{}: {e}", path.display())))?;
+    env.write_output(&path, |w| w.write_all(&text))?;
     env.note(format!(
         "wrote {} ({})",
         path.display(),
