@@ -43,7 +43,7 @@ impl CliError {
         if broken_pipe {
             return ExitCode::SUCCESS;
         }
-        let _ = writeln!(std::io::stderr(), "error: {}", self.text());
+        let _ = writeln!(std::io::stderr(), "error: {}", crate::cli::printable(&self.text()));
         ExitCode::from(self.code)
     }
 

@@ -4,11 +4,35 @@
 //! and the process. Handlers turn validated arguments into library calls.
 
 /// Writes a line on stdout; a failed write (a closed pipe) ends the command through `?`.
+/// Prints one line of data, its control characters shown as escapes ([`printable`]).
 macro_rules! out {
+    () => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout())?;
+    }};
     ($($t:tt)*) => {{
         use std::io::Write as _;
-        writeln!(std::io::stdout(), $($t)*)?;
+        let line = format!($($t)*);
+        writeln!(std::io::stdout(), "{}", crate::cli::printable(&line))?;
     }};
+}
+
+/// `text` with every control character but newline and tab shown as its escape (`\u{1b}`,
+/// `\r`): a message, author or name from a history (perhaps a remote's) cannot drive the
+/// terminal it is printed on, clear it or overwrite a line.
+pub fn printable(text: &str) -> std::borrow::Cow<'_, str> {
+    if !text.chars().any(|c| c.is_control() && c != '\n' && c != '\t') {
+        return std::borrow::Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(text.len() + 8);
+    for c in text.chars() {
+        if c.is_control() && c != '\n' && c != '\t' {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    std::borrow::Cow::Owned(out)
 }
 
 mod commands;
@@ -262,7 +286,7 @@ impl Env {
     /// Prints a status line on stderr unless `-q`.
     pub fn note(&self, msg: impl std::fmt::Display) {
         if !self.quiet {
-            let _ = writeln!(std::io::stderr(), "{msg}");
+            let _ = writeln!(std::io::stderr(), "{}", printable(&msg.to_string()));
         }
     }
 

@@ -175,6 +175,27 @@ fn verify_fails_after_an_object_is_altered() {
     assert_eq!(env.run(&["fsck"]).code, 1);
 }
 
+/// Control characters in a message or an author (as a pushed history may carry them) are
+/// printed as escapes, never raw to the terminal; JSON keeps them exactly.
+#[test]
+fn control_characters_in_a_history_are_printed_as_escapes() {
+    let env = TestEnv::new();
+    env.copy_fixture("small/cube_binary.stl");
+    env.run(&["init", "cube_binary.stl"]).ok();
+    let message = "evil\x1b]0;pwned\x07\x1b[2J msg\nsecond line\rCR";
+    let author = [("RELIC_AUTHOR", "Eve\x1b[31m <e@x>")];
+    env.run_with(env.path(), &["smooth", "--iterations", "1", "-m", message], &author).ok();
+    for args in [&["log"][..], &["show"], &["log", "--oneline"], &["oplog"]] {
+        let out = env.run(args);
+        let text = out.ok();
+        assert!(!text.contains(['\x1b', '\x07', '\r']), "{args:?} printed a control character raw");
+    }
+    let shown = env.run(&["show"]).stdout;
+    assert!(shown.contains("evil\\u{1b}]0;pwned") && shown.contains("Eve\\u{1b}[31m"), "{shown}");
+    let log = json(env.run(&["log", "--json"]).ok());
+    assert_eq!(log[0]["message"], message);
+}
+
 /// A branch whose tip commit is corrupt or gone fails `verify --all`: its history cannot be
 /// walked, so it is not passed over.
 #[test]
