@@ -82,6 +82,9 @@ pub enum AnimateError {
     /// The request or the history cannot be animated; the message says why.
     #[error("{0}")]
     Invalid(String),
+    /// The video encoder (ffmpeg) could not be run or failed; the message says how.
+    #[error("{0}")]
+    Encoder(String),
     /// The store failed.
     #[error(transparent)]
     Store(#[from] StoreError),

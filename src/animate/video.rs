@@ -77,7 +77,7 @@ pub fn encode(
     }
     let fail = |m: String| {
         let _ = std::fs::remove_file(&tmp);
-        AnimateError::Invalid(m)
+        AnimateError::Encoder(m)
     };
     let mut child = Command::new(ffmpeg)
         .args(&args)
@@ -86,7 +86,7 @@ pub fn encode(
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
-        .map_err(|e| AnimateError::Invalid(format!("cannot run {}: {e}", ffmpeg.display())))?;
+        .map_err(|e| AnimateError::Encoder(format!("cannot run {}: {e}", ffmpeg.display())))?;
     let mut stderr = child.stderr.take();
     let errors = std::thread::spawn(move || {
         let mut s = String::new();

@@ -520,6 +520,24 @@ fn animate_encodes_mp4_and_gif_with_ffmpeg() {
         env.run_with(env.path(), &["animate", "-o", "a.mp4"], &[("PATH", empty.to_str().expect("path"))]);
     out.fails(2, "needs ffmpeg on PATH");
     assert!(!env.path().join("a.mp4").exists());
+    // An ffmpeg that runs and fails is an external program failing: exit 1, nothing written.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let bad = env.path().join("bad-bin");
+        std::fs::create_dir(&bad).expect("dir");
+        let exe = bad.join("ffmpeg");
+        std::fs::write(&exe, "#!/bin/sh\ncat > /dev/null\necho broken >&2\nexit 3\n").expect("script");
+        std::fs::set_permissions(&exe, std::fs::Permissions::from_mode(0o755)).expect("chmod");
+        let path = format!("{}:{}", bad.display(), std::env::var("PATH").unwrap_or_default());
+        let out = env.run_with(
+            env.path(),
+            &["animate", "-o", "a.mp4", "--fps", "2", "--size", "64,48"],
+            &[("PATH", path.as_str())],
+        );
+        out.fails(1, "ffmpeg failed");
+        assert!(!env.path().join("a.mp4").exists());
+    }
     if relic::animate::video::ffmpeg().is_none() {
         missing::<()>("ffmpeg", "install it with `apt-get install ffmpeg`");
         return;

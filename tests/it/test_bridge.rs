@@ -259,6 +259,10 @@ fn missing_blender_is_exit_2_with_how_to_install() {
         .fails(2, "RELIC_BLENDER=/nonexistent/b: no such file");
     env.run_with(env.path(), &["blender", "import", "x.blend"], &[("PATH", "/nonexistent")])
         .fails(2, "Blender was not found");
+    // A Blender that runs and fails is an external program failing: exit 1.
+    #[cfg(unix)]
+    env.run(&["blender", "import", "x.blend", "--blender", "/bin/false"])
+        .fails(1, "Blender (/bin/false) failed");
     std::fs::write(&blend, b"not a blend").expect("write");
     env.run(&["blender", "import", "x.blend"]).fails(2, "not a .blend file");
     assert_eq!(std::fs::read_dir(env.path()).expect("dir").count(), 1);

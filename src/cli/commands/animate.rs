@@ -183,6 +183,8 @@ pub fn animate(env: &Env, args: AnimateArgs) -> CliResult<ExitCode> {
 fn animate_error(e: AnimateError) -> CliError {
     match e {
         AnimateError::Store(s) => CliError::from(s),
+        // An external program failed: exit 1, as when Blender fails.
+        AnimateError::Encoder(m) => CliError::check(m),
         other => CliError::usage(other.to_string()),
     }
 }

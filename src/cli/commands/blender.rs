@@ -112,7 +112,9 @@ pub fn find_blender(given: Option<&Path>) -> CliResult<PathBuf> {
 
 fn bridge_err(e: BridgeError) -> CliError {
     match e {
-        BridgeError::Input(m) | BridgeError::Blender(m) => CliError::usage(m),
+        BridgeError::Input(m) => CliError::usage(m),
+        // An external program failed (or could not be run): exit 1.
+        BridgeError::Blender(m) => CliError::check(m),
         BridgeError::Repo(r) => CliError::from(r),
         BridgeError::Store(s) => CliError::from(s),
         other => CliError::internal(other.into()),
