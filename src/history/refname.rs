@@ -68,6 +68,10 @@ fn problem(name: &str) -> Option<String> {
     if name == HEAD || name == "@" {
         return Some(format!("{name:?} is reserved"));
     }
+    if name == "refs" || name.starts_with("refs/") {
+        // `refs/heads/main` as a branch's short name would read as the full name of another.
+        return Some("it starts with 'refs/', which names a ref in full".into());
+    }
     if name.starts_with('-') {
         return Some("it starts with '-'".into());
     }
@@ -230,6 +234,8 @@ mod tests {
             "",
             "HEAD",
             "@",
+            "refs/heads/main",
+            "refs",
             "-x",
             "/x",
             "x/",

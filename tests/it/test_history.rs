@@ -269,6 +269,7 @@ fn bisect_finds_the_step_that_pushed_tension_over_the_bound() {
     let run = env.run(&["bisect", "run", "--", "sh", script.to_str().expect("p"), "{mesh}"]);
     run.ok();
     assert_eq!(run.stdout.lines().last().expect("line"), format!("{} is the first bad commit", ids[12]));
+    assert!(!env.path().join(".relic/bisect-result.ply").exists(), "the judged result is not left behind");
     env.run(&["bisect", "reset"]).ok();
 }
 

@@ -181,6 +181,14 @@ fn run_auto(env: &Env, repo: &Repo, args: RunArgs) -> CliResult<ExitCode> {
     }
     let (good, bad) = b.ends();
     let before = repo.read_ref(HEAD)?;
+    // The result a command is given to judge is removed however the run ends.
+    struct Removed(std::path::PathBuf);
+    impl Drop for Removed {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_file(&self.0);
+        }
+    }
+    let _result_file = Removed(repo.dot_dir().join("bisect-result.ply"));
     let judge = |id: CommitId| -> CliResult<Option<bool>> {
         checkout(env, repo, id)?;
         let c = repo.commit(&id)?;
