@@ -483,7 +483,8 @@ fn run(env: &Env, command: Command) -> CliResult<ExitCode> {
         }
     }
     if !env.cwd.is_dir() {
-        return Err(CliError::usage(format!("-C {}: no such folder", env.cwd.display())));
+        let what = if env.cwd.exists() { "is not a folder" } else { "no such folder" };
+        return Err(CliError::usage(format!("-C {}: {what}", env.cwd.display())));
     }
     match command {
         Command::Init(a) => commands::init::run(env, a),

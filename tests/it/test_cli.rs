@@ -233,6 +233,8 @@ fn outside_a_repository_and_with_dash_c() {
     std::fs::create_dir(&deeper).expect("dir");
     env.run_in(&deeper, &["verify"]).ok();
     env.run(&["-C", "nowhere", "log"]).fails(2, "no such folder");
+    std::fs::write(env.path().join("a-file"), "x").expect("write");
+    env.run(&["-C", "a-file", "log"]).fails(2, "-C a-file: is not a folder");
     env.run(&["frobnicate"]).fails(2, "unrecognized subcommand");
 }
 

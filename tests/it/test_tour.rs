@@ -5,8 +5,13 @@ use crate::common::TestEnv;
 
 /// The commands of the README's "A short tour" block, without their comments.
 fn tour_commands() -> Vec<String> {
+    block_commands("## A short tour")
+}
+
+/// The commands of the first `sh` block after the README's `heading`, without their comments.
+fn block_commands(heading: &str) -> Vec<String> {
     let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).expect("README");
-    let tour = readme.split("## A short tour").nth(1).expect("the README has a tour");
+    let tour = readme.split(heading).nth(1).expect("the README has the section");
     let block = tour.split("```sh").nth(1).and_then(|b| b.split("```").next()).expect("a sh block");
     block
         .lines()
@@ -52,6 +57,22 @@ fn the_readme_tour_runs_on_the_demo() {
         }
     }
     assert!(exported_result.is_some(), "the tour exports the result");
+}
+
+/// The retroanimation examples run on the demo as written.
+#[test]
+fn the_readme_retroanimation_examples_run_on_the_demo() {
+    let env = TestEnv::new();
+    env.run(&["demo", "--vertices", "3000"]).ok();
+    let dir = env.path().join("relic-demo");
+    let commands = block_commands("### The retroanimation");
+    assert!(commands.len() >= 2, "{commands:?}");
+    for cmd in &commands {
+        let words: Vec<&str> = cmd.split_whitespace().collect();
+        assert_eq!(words[0], "relic", "{cmd}");
+        let out = env.run_in(&dir, &words[1..]);
+        assert_eq!(out.code, 0, "`{cmd}` failed:\nstdout: {}\nstderr: {}", out.stdout, out.stderr);
+    }
 }
 
 #[test]
