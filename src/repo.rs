@@ -921,25 +921,25 @@ impl Repo {
         Ok(crate::history::walk::ancestors(&self.store, &starts)?)
     }
 
-    /// The refs (and a detached `HEAD`) whose commit cannot be read (missing, corrupt, or another
-    /// type of object), one sentence each. [`Repo::all_commits`] walks from the other refs, so
-    /// `relic verify --all` states these itself.
-    pub fn broken_ref_tips(&self) -> RepoResult<Vec<String>> {
+    /// The refs (and a detached `HEAD`) whose tip cannot be walked from, one sentence each:
+    /// first those whose commit is missing or corrupt (history is lost or damaged), then those
+    /// that point at another type of object (a damaged ref, like a malformed ref file).
+    /// [`Repo::all_commits`] walks from the other refs, so `relic verify --all` states these.
+    pub fn broken_ref_tips(&self) -> RepoResult<(Vec<String>, Vec<String>)> {
         let mut named = self.list_refs("refs/")?;
         if let Ok(Some(RefTarget::Commit(c))) = self.read_ref(HEAD) {
             named.push((HEAD.into(), c));
         }
-        let mut out = Vec::new();
+        let (mut unreadable, mut not_commits) = (Vec::new(), Vec::new());
         for (name, c) in named {
             match self.store.read(&c.0) {
                 Ok(Object::Commit(_)) => {}
-                Ok(o) => out.push(format!("{name} points at a {}, not a commit: {c}", o.type_name())),
-                Err(e) => {
-                    out.push(format!("{name} points at commit {}, which cannot be read: {e}", c.0.short(12)))
-                }
+                Ok(o) => not_commits.push(format!("{name} points at a {}, not a commit: {c}", o.type_name())),
+                Err(e) => unreadable
+                    .push(format!("{name} points at commit {}, which cannot be read: {e}", c.0.short(12))),
             }
         }
-        Ok(out)
+        Ok((unreadable, not_commits))
     }
 
     /// Checks every object's hash and encoding, every reference between objects, every ref (its

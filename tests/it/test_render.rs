@@ -271,7 +271,7 @@ fn bad_options_exit_2_and_write_nothing() {
         (&["render", "-o", "x.png", "--color", "diff:nothere"], "unknown revision"),
         (&["render", "-o", "x.png", "--turntable", "0"], "1 to"),
         (&["render", "-o", "x.jpg"], "writes a .png"),
-        (&["render", "-o", "missing/x.png"], "no such folder"),
+        (&["render", "-o", "missing/x.png"], "its folder does not exist"),
         (&["render", "nothere", "-o", "x.png"], "unknown revision"),
     ];
     for (args, msg) in cases {
