@@ -3,8 +3,8 @@
 //! **Boundary:** this is the only module that knows clap, the terminal, environment variables
 //! and the process. Handlers turn validated arguments into library calls.
 
-/// Writes a line on stdout; a failed write (a closed pipe) ends the command through `?`.
-/// Prints one line of data, its control characters shown as escapes ([`printable`]).
+/// Writes a line of data on stdout, its control characters shown as escapes ([`printable`]); a
+/// failed write (a closed pipe) ends the command through `?`.
 macro_rules! out {
     () => {{
         use std::io::Write as _;

@@ -68,10 +68,7 @@ pub fn diff(env: &Env, args: DiffArgs) -> CliResult<ExitCode> {
     if let Some(path) = &heatmap {
         let (colors, _) = relic::render::colors::distance_map(&b_to_a, String::new());
         let scale = b_to_a.iter().copied().fold(0.0f64, f64::max);
-        relic::io::atomic_write(path, |w| {
-            relic::io::write_mesh(w, &mb, relic::io::Format::Ply, Some(&colors))
-        })
-        .map_err(|e| CliError::input(anyhow::anyhow!("{}: cannot write: {e}", path.display())))?;
+        env.write_output(path, |w| relic::io::write_mesh(w, &mb, relic::io::Format::Ply, Some(&colors)))?;
         env.note(format!(
             "wrote {} (B coloured by distance to A: blue 0 → red {scale:.4} mm)",
             path.display()

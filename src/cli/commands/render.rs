@@ -71,14 +71,6 @@ pub fn render(env: &Env, args: RenderArgs) -> CliResult<ExitCode> {
     if !is_png {
         return Err(CliError::usage(format!("{}: relic render writes a .png file", args.output.display())));
     }
-    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    if !parent.is_dir() {
-        return Err(CliError::usage(format!(
-            "{}: no such folder {}",
-            args.output.display(),
-            parent.display()
-        )));
-    }
     let req = RenderRequest {
         view: args.view,
         color: args.color.clone(),
