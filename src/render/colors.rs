@@ -318,13 +318,13 @@ pub fn result_colors(
             let mut legend = tension_legend();
             let mut notes = Vec::new();
             if st.covered_vertices < st.vertices {
-                let added = st.vertices - st.covered_vertices;
+                let uncovered = st.vertices - st.covered_vertices;
                 notes.push(format!(
-                    "tension covers {} of {} vertices; the {added} with no original edge to compare \
-                     (added by reconstruction) are gray",
+                    "tension covers {} of {} vertices; the {uncovered} with no original edge to compare \
+                     (added by reconstruction, or whose every edge a reconstruction replaced) are gray",
                     st.covered_vertices, st.vertices
                 ));
-                legend.title = format!("{} (gray: added, {added})", legend.title);
+                legend.title = format!("{} (gray: no original edge, {uncovered})", legend.title);
             }
             Ok(ResultColors { colors, legend, notes })
         }

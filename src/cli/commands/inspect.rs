@@ -324,7 +324,7 @@ pub fn show(env: &Env, args: ShowArgs) -> CliResult<ExitCode> {
             t.covered_vertices,
             t.vertices,
             if t.covered_vertices < t.vertices {
-                " (the others were added by reconstruction and have no original edge: gray)"
+                " (the others have no original edge: added by reconstruction, or every edge of theirs was replaced by one; gray)"
             } else {
                 ""
             }
