@@ -348,6 +348,10 @@ fn bad_rigs_poses_and_weights_are_refused() {
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (vec!["pose", "nosuch", "--translate", "1,0,0"], "no segment named \"nosuch\""),
         (vec!["pose", "seg2", "--translate", "nan,0,0"], "is not a finite number"),
+        (
+            vec!["pose", "seg2", "--translate", "1e39,0,0"],
+            "--translate \"1e39,0,0\": 1e39 is beyond the 32-bit float range",
+        ),
         (vec!["pose", "seg2", "--rotate", "Z:inf"], "is not an angle"),
         (vec!["pose", "seg2", "--rotate", "0,0,0:5"], "non-zero vector"),
         (vec!["pose", "seg2", "--scale", "0"], "must be positive"),

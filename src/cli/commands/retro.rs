@@ -293,6 +293,12 @@ fn parse_vec<const N: usize>(s: &str, what: &str) -> CliResult<[f64; N]> {
             .ok()
             .filter(|v| v.is_finite())
             .ok_or_else(|| CliError::usage(format!("{what} {s:?}: {p:?} is not a finite number")))?;
+        // Poses, rigs and axes are stored in 32-bit floats.
+        if !(*o as f32).is_finite() {
+            return Err(CliError::usage(format!(
+                "{what} {s:?}: {p} is beyond the 32-bit float range (±3.4e38) poses are stored in"
+            )));
+        }
     }
     Ok(out)
 }
