@@ -166,6 +166,18 @@ impl Verified {
     }
 }
 
+/// What [`Repo::all_commits`] finds.
+#[derive(Debug, Clone)]
+pub struct Reachable {
+    /// Every commit a ref or `HEAD` reaches, in log order.
+    pub commits: Vec<(CommitId, Commit)>,
+    /// The refs whose commit is missing or corrupt (history lost or damaged), one sentence each.
+    pub unreadable: Vec<String>,
+    /// The refs at another type of object (a damaged ref, like a malformed ref file), walked
+    /// past; one sentence each.
+    pub not_commits: Vec<String>,
+}
+
 /// What `relic fsck` found.
 #[derive(Debug, Default, Clone)]
 pub struct FsckReport {
@@ -907,39 +919,26 @@ impl Repo {
             .find(|id| ours.contains(id)))
     }
 
-    /// Returns every commit a ref or `HEAD` reaches, in log order.
-    pub fn all_commits(&self) -> RepoResult<Vec<(CommitId, Commit)>> {
-        let mut starts: Vec<CommitId> = Vec::new();
-        starts.extend(self.list_refs("refs/")?.into_iter().map(|(_, c)| c));
-        if let Ok(h) = self.head() {
-            starts.push(h.commit());
-        }
-        starts.sort();
-        starts.dedup();
-        // A ref at a non-commit is fsck's to report; the walk goes on from the others.
-        starts.retain(|c| matches!(self.store.read(&c.0), Ok(Object::Commit(_))));
-        Ok(crate::history::walk::ancestors(&self.store, &starts)?)
-    }
-
-    /// The refs (and a detached `HEAD`) whose tip cannot be walked from, one sentence each:
-    /// first those whose commit is missing or corrupt (history is lost or damaged), then those
-    /// that point at another type of object (a damaged ref, like a malformed ref file).
-    /// [`Repo::all_commits`] walks from the other refs, so `relic verify --all` states these.
-    pub fn broken_ref_tips(&self) -> RepoResult<(Vec<String>, Vec<String>)> {
+    /// Every commit a ref or `HEAD` reaches, in log order, and the refs whose tip cannot be
+    /// walked from, one sentence each (each tip is read once).
+    pub fn all_commits(&self) -> RepoResult<Reachable> {
         let mut named = self.list_refs("refs/")?;
         if let Ok(Some(RefTarget::Commit(c))) = self.read_ref(HEAD) {
             named.push((HEAD.into(), c));
         }
-        let (mut unreadable, mut not_commits) = (Vec::new(), Vec::new());
+        let (mut starts, mut unreadable, mut not_commits) = (Vec::new(), Vec::new(), Vec::new());
         for (name, c) in named {
             match self.store.read(&c.0) {
-                Ok(Object::Commit(_)) => {}
+                Ok(Object::Commit(_)) => starts.push(c),
                 Ok(o) => not_commits.push(format!("{name} points at a {}, not a commit: {c}", o.type_name())),
                 Err(e) => unreadable
                     .push(format!("{name} points at commit {}, which cannot be read: {e}", c.0.short(12))),
             }
         }
-        Ok((unreadable, not_commits))
+        starts.sort();
+        starts.dedup();
+        let commits = crate::history::walk::ancestors(&self.store, &starts)?;
+        Ok(Reachable { commits, unreadable, not_commits })
     }
 
     /// Checks every object's hash and encoding, every reference between objects, every ref (its

@@ -53,6 +53,15 @@ pub fn parent(store: &dyn ObjectStore, c: &Commit) -> Result<Parent, StepError> 
     }
 }
 
+/// What `relic show` and `relic report` say of a step whose first parent `p` a partial clone
+/// did not fetch ([`Parent::NotFetched`]).
+pub fn unmeasured_note(p: &CommitId) -> String {
+    format!(
+        "not taken: they are measured from the parent commit {}, which this partial clone did not fetch",
+        p.0.short(12)
+    )
+}
+
 /// Describes commit `c`, its motion measured from `parent` (see [`parent`]).
 pub fn describe(store: &dyn ObjectStore, c: &Commit, parent: &Parent) -> Result<StepFacts, StepError> {
     let state = store::read_state(store, &c.state)?;

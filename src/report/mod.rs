@@ -484,12 +484,7 @@ fn percent(x: f64) -> String {
 
 /// The measurements of a step, one line per moved segment.
 fn measurement_lines(s: &Step) -> Vec<String> {
-    let unmeasured = s.unmeasured.map(|p| {
-        format!(
-            "not taken: they are measured from the parent commit {}, which this partial clone did not fetch",
-            p.0.short(12)
-        )
-    });
+    let unmeasured = s.unmeasured.as_ref().map(crate::history::describe::unmeasured_note);
     let lines = s.measurements.iter().map(|m| {
         let mut parts = Vec::new();
         if m.angle_deg > 0.0 {

@@ -28,14 +28,14 @@ pub fn verify(env: &Env, args: VerifyArgs) -> CliResult<ExitCode> {
     let ids: Vec<_> = if args.all {
         // A branch or tag whose commit cannot be read has history that cannot be verified; one
         // at another type of object is a damaged ref, skipped like a malformed ref file.
-        let (unreadable, not_commits) = repo.broken_ref_tips()?;
-        if let Some(p) = unreadable.first() {
+        let reach = repo.all_commits()?;
+        if let Some(p) = reach.unreadable.first() {
             return Err(CliError::check(format!("verify failed: {p} (`relic fsck` lists every problem)")));
         }
-        for p in not_commits {
+        for p in &reach.not_commits {
             env.note(format!("warning: {p} (skipped; `relic fsck` lists every problem)"));
         }
-        let mut all = repo.all_commits()?;
+        let mut all = reach.commits;
         all.reverse(); // oldest first, so the first mismatch named is the earliest
         all.into_iter().map(|(id, _)| id).collect()
     } else {

@@ -275,12 +275,10 @@ pub fn show(env: &Env, args: ShowArgs) -> CliResult<ExitCode> {
         out.provenance.moved,
         out.provenance.reconstructed
     );
-    if let Some(p) = out.parent_not_fetched {
+    if let Some(p) = &out.parent_not_fetched {
         out!();
-        out!(
-            "measurements  not taken: they are measured from the parent commit {}, which this partial clone did not fetch (`relic fetch --deepen 1` brings it)",
-            p.0.short(12)
-        );
+        let note = relic::history::describe::unmeasured_note(p);
+        out!("measurements  {note} (`relic fetch --deepen 1` brings it)");
     }
     for m in &out.measurements {
         out!();
