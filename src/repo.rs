@@ -754,9 +754,14 @@ impl Repo {
                 }),
             };
         }
+        let short_hex = !lower.is_empty() && lower.len() < 4 && lower.chars().all(|c| c.is_ascii_hexdigit());
         Err(RepoError::UnknownRevision {
             rev: base.into(),
-            reason: "no branch, tag or commit has that name".into(),
+            reason: if short_hex {
+                "no branch or tag has that name, and a commit id prefix needs at least 4 hex digits".into()
+            } else {
+                "no branch, tag or commit has that name".into()
+            },
         })
     }
 

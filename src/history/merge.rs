@@ -178,8 +178,10 @@ fn direction_words(v: [f64; 3], axes: Option<&Axes>) -> String {
         ],
     };
     let (name, cos) = named.into_iter().max_by(|a, b| a.1.total_cmp(&b.1)).unwrap_or(("?", 1.0));
-    let off = libm::acos(cos.clamp(-1.0, 1.0)).to_degrees();
-    if off >= 1.0 { format!("{name} ({off:.0}° off)") } else { name.to_string() }
+    match crate::rig::measure::obliquity_deg(cos) {
+        Some(off) => format!("{name} ({off:.0}° off)"),
+        None => name.to_string(),
+    }
 }
 
 /// One part of a pose channel in words, for a conflict: the rotation's angle (degrees) and

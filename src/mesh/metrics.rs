@@ -167,6 +167,15 @@ pub fn stl_weld(mesh: &Mesh) -> StlWeld {
     StlWeld { used_vertices, welded_vertices, components: Some((before, count(&parent))) }
 }
 
+/// The area of the triangle `a b c` (half its corners' cross product's length), in `f64`.
+pub fn triangle_area(corners: [super::Position; 3]) -> f64 {
+    let [a, b, c] = corners.map(|p| p.map(f64::from));
+    let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+    let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+    let n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
+    0.5 * (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt()
+}
+
 /// Measures `mesh`.
 pub fn stats(mesh: &Mesh) -> MeshStats {
     let used = mesh.vertices_used();
@@ -186,11 +195,8 @@ pub fn stats(mesh: &Mesh) -> MeshStats {
     let mut area = 0.0f64;
     let mut volume6 = 0.0f64;
     for t in mesh.triangles() {
+        area += triangle_area(t.map(|i| pos[i as usize]));
         let [a, b, c] = t.map(|i| pos[i as usize].map(f64::from));
-        let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
-        let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
-        let n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
-        area += 0.5 * (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
         volume6 += a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
             + a[2] * (b[0] * c[1] - b[1] * c[0]);
     }

@@ -334,6 +334,42 @@ impl Traced {
     pub fn tension(&self) -> (Vec<Option<f64>>, crate::mesh::tension::TensionStats) {
         crate::mesh::tension::tension_by_origin(&self.base, &self.result, &self.lineage.origin)
     }
+
+    /// The result's surface area (mm²) and its reconstructed part. A triangle that does not
+    /// descend from a delineated one (its corners' origins are not the three corners of a
+    /// triangle of the delineated mesh: an infill's or a remesh's new triangle) counts whole,
+    /// even between original vertices; any other has its area split equally among its three
+    /// corners, and the parts of the reconstructed (displaced or added) corners count.
+    pub fn reconstructed_area(&self) -> (f64, f64) {
+        let key = |t: [u32; 3]| {
+            let mut k = t;
+            k.sort_unstable();
+            k
+        };
+        let mut delineated: Vec<[u32; 3]> = self.base.triangles().iter().map(|&t| key(t)).collect();
+        delineated.sort_unstable();
+        let origin = &self.lineage.origin;
+        let prov = &self.lineage.provenance;
+        let p = self.result.positions();
+        let (mut total, mut recon) = (0f64, 0f64);
+        for &t in self.result.triangles() {
+            let area = crate::mesh::triangle_area(t.map(|i| p[i as usize]));
+            total += area;
+            let o = t.map(|i| origin.get(i as usize).copied().unwrap_or(recon::NO_ORIGIN));
+            let descends =
+                o.iter().all(|&v| v != recon::NO_ORIGIN) && delineated.binary_search(&key(o)).is_ok();
+            if descends {
+                let k = t
+                    .iter()
+                    .filter(|&&i| prov.get(i as usize) == Some(&recon::Provenance::Reconstructed))
+                    .count();
+                recon += area * k as f64 / 3.0;
+            } else {
+                recon += area;
+            }
+        }
+        (total, recon)
+    }
 }
 
 /// Evaluates `state` and traces every vertex of the result back: its provenance and the

@@ -22,7 +22,6 @@ use crate::json::{Measurement, Provenance, format_time};
 use crate::mesh::ResultHash;
 use crate::mesh::tension::TensionStats;
 use crate::ops::Operation;
-use crate::ops::recon::Provenance as VertexProvenance;
 use crate::render::{ColorSpec, RenderOptions, RenderRequest, View};
 use crate::repo::{Repo, RepoError};
 use crate::store::{CommitId, StateId, StoreError};
@@ -104,8 +103,9 @@ pub struct Step {
     pub tension: Option<TensionStats>,
     /// Vertex counts by provenance.
     pub provenance: Provenance,
-    /// Share of the result's surface area that is reconstructed (0..1): each triangle's area
-    /// split equally among its three corners, the reconstructed corners' parts summed.
+    /// Share of the result's surface area that is reconstructed (0..1): a triangle an infill
+    /// or remesh added counts whole, any other by its reconstructed corners
+    /// ([`crate::ops::Traced::reconstructed_area`]).
     pub reconstructed_share: f64,
     /// The recorded result hash.
     pub result: ResultHash,
@@ -268,9 +268,9 @@ fn gather(
             provenance,
             tension,
         } = facts;
-        let (mesh, prov) = (traced.result, traced.lineage.provenance);
+        let (area, recon_area) = traced.reconstructed_area();
+        let mesh = traced.result;
         let changes_result = index == 0 || steps.last().is_some_and(|p| p.result != c.result);
-        let (area, recon_area) = surface_shares(&mesh, &prov);
         let activities = activities(&c.op, &measurements);
         steps.push(Step {
             index,
@@ -389,23 +389,6 @@ fn gather(
         relic_version: crate::VERSION.to_string(),
     };
     Ok((history, pics))
-}
-
-/// The total surface area and its reconstructed part (see [`Step::reconstructed_share`]).
-fn surface_shares(mesh: &crate::mesh::Mesh, prov: &[VertexProvenance]) -> (f64, f64) {
-    let p = mesh.positions();
-    let (mut total, mut recon) = (0f64, 0f64);
-    for t in mesh.triangles() {
-        let [a, b, c] = t.map(|i| p[i as usize].map(f64::from));
-        let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
-        let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
-        let n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
-        let area = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() / 2.0;
-        total += area;
-        let k = t.iter().filter(|&&i| prov.get(i as usize) == Some(&VertexProvenance::Reconstructed)).count();
-        recon += area * k as f64 / 3.0;
-    }
-    (total, recon)
 }
 
 /// Builds the report of `rev` in memory: the files to write into the output folder.

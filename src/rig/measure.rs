@@ -167,6 +167,14 @@ fn dot(a: [f64; 3], b: [f32; 3]) -> f64 {
     a[0] * f64::from(b[0]) + a[1] * f64::from(b[1]) + a[2] * f64::from(b[2])
 }
 
+/// How far (degrees) a direction is from the named direction it is worded by, given the cosine
+/// between the two, when that is 1° or more; `None` when the name alone is right to within 1°.
+/// `show`'s and a merge conflict's wording both use it.
+pub fn obliquity_deg(cos: f64) -> Option<f64> {
+    let off = libm::acos(cos.clamp(-1.0, 1.0)).to_degrees();
+    (off >= 1.0).then_some(off)
+}
+
 /// The motion in the paper's words: "8.2° counterclockwise about the dorsal-ventral axis (seen
 /// from dorsal), then 0.6 mm medially".
 pub fn anatomical_words(m: &SegmentMotion, axes: &Axes) -> String {
@@ -183,12 +191,7 @@ pub fn anatomical_words(m: &SegmentMotion, axes: &Axes) -> String {
             .unwrap_or((0, 0.0));
         let (name, tip, ..) = frame[k];
         let sense = if d >= 0.0 { "counterclockwise" } else { "clockwise" };
-        let off = (1.0 - d.abs()).max(0.0);
-        let oblique = if off > 0.02 {
-            format!(", axis {:.0}° off it", libm::acos(d.abs().min(1.0)).to_degrees())
-        } else {
-            String::new()
-        };
+        let oblique = obliquity_deg(d.abs()).map_or(String::new(), |off| format!(", axis {off:.0}° off it"));
         parts.push(format!("{:.1}° {sense} about the {name} axis (seen from {tip}{oblique})", m.angle_deg));
     }
     let comps: Vec<(f64, &str)> = frame

@@ -65,6 +65,7 @@ fn init_log_show_export_hash_verify() {
     env.run(&["fsck"]).ok();
     env.run(&["export", "-o", "out.xyz"]).fails(2, "unknown mesh format");
     env.run(&["show", "nosuchrev"]).fails(2, "unknown revision \"nosuchrev\"");
+    env.run(&["show", "6d"]).fails(2, "a commit id prefix needs at least 4 hex digits");
     env.run(&["init", "cube_binary.stl"]).fails(2, "already holds a relic repository");
 }
 

@@ -193,7 +193,9 @@ fn the_same_channel_changed_differently_is_a_conflict_resolved_as_asked() {
     assert_eq!(env.run(&["rev-parse", "HEAD"]).ok().trim(), head);
     assert_eq!(json(env.run(&["status", "--json"]).ok())["conflicts"], serde_json::json!([]));
     env.run(&["merge", "team-b"]).fails(1, "conflict");
-    env.run(&["resolve", "seg4.scale", "--value", "1,1,1.5"]).ok();
+    let resolved = env.run(&["resolve", "seg4.scale", "--value", "1,1,1.5"]);
+    resolved.ok();
+    assert!(resolved.stderr.contains("resolved seg4.scale: value [1.0, 1.0, 1.5]"), "{}", resolved.stderr);
     let show = json(env.run(&["show", "--json"]).ok());
     assert_eq!(show["op"]["kind"], "merge");
     env.run(&["resolve", "seg4.scale", "--ours"]).fails(2, "no merge in progress");

@@ -341,8 +341,18 @@ fn merge_conflicts_show_the_values_in_words() {
     env.run(&["axes", "--anterior", "+X", "--dorsal", "+Z"]).ok();
     env.run(&["branch", "team-b"]).ok();
     env.run(&["pose", "seg4", "--rotate", "dorsal:12"]).ok();
+    // An axis 11.3° off lateral (the anatomical frame's axes are anterior, dorsal, lateral): both the conflict and `show` say how far off.
+    env.run(&["pose", "seg2", "--rotate", "0,0.2,1:10", "--space", "anatomical"]).ok();
+    let show = env.run(&["show"]).ok().to_string();
+    assert!(
+        show.contains(
+            "10.0° counterclockwise about the medial-lateral axis (seen from lateral, axis 11° off it)"
+        ),
+        "{show}"
+    );
     env.run(&["pose", "seg1", "--translate", "1,0,0", "--space", "anatomical"]).ok();
     env.run(&["switch", "team-b"]).ok();
+    env.run(&["pose", "seg2", "--rotate", "dorsal:5"]).ok();
     env.run(&["pose", "seg4", "--rotate", "lateral:8.5"]).ok();
     env.run(&["pose", "seg1", "--translate", "0,0,-0.5", "--space", "anatomical"]).ok();
     env.run(&["switch", "main"]).ok();
@@ -358,6 +368,12 @@ fn merge_conflicts_show_the_values_in_words() {
         );
         assert!(
             text.contains("segment seg1: location base 0 mm, ours 1.000 mm towards anterior, theirs 0.500 mm towards medial"),
+            "{text}"
+        );
+        assert!(
+            text.contains(
+                "segment seg2: rotation base 0°, ours 10.0° about lateral (11° off), theirs 5.0° about dorsal"
+            ),
             "{text}"
         );
     }

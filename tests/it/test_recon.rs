@@ -183,6 +183,18 @@ fn fill_holes_closes_the_craniums_small_loops_and_leaves_the_molars_big_one() {
     assert_eq!(show["op"]["filled"], serde_json::json!([728]));
     assert_eq!(show["mesh"]["boundary_edges"], 0);
     assert!(show["mesh"]["volume"].as_f64().expect("closed") > 0.0, "the patch faces outwards");
+    // The patch is new surface between original vertices: the report counts its area as
+    // reconstructed (all of it, and nothing else, since no vertex moved).
+    let area =
+        |rev: &str| json(env.run(&["show", rev, "--json"]).ok())["mesh"]["area"].as_f64().expect("area");
+    let (before, after) = (area("HEAD~1"), area("HEAD"));
+    assert!(after > before);
+    env.run(&["report", "-o", "md", "--format", "md"]).ok();
+    let md = std::fs::read_to_string(env.path().join("md/README.md")).expect("report");
+    let want = format!("reconstructed share of the surface **{:.2} %**", (after - before) / after * 100.0);
+    assert!(md.contains(&want), "lacks {want:?}");
+    let none = format!("area {before:.4} mm²; reconstructed share of the surface 0.00 %");
+    assert!(md.contains(&none), "the delineation has none: lacks {none:?}");
 }
 
 #[test]

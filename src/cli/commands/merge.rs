@@ -170,7 +170,10 @@ pub fn resolve(env: &Env, args: ResolveArgs) -> CliResult<ExitCode> {
         }
     };
     let n = merge::resolve(repo.store(), &mut p, &args.path, &choice).map_err(CliError::from)?;
-    env.note(format!("resolved {n} conflict(s) at {}", args.path));
+    // What each conflict now holds, as the merge records it ("seg4.rotation: value [w, x, y, z]").
+    for r in &p.resolved[p.resolved.len() - n..] {
+        env.note(format!("resolved {r}"));
+    }
     if p.conflicts.is_empty() {
         finish(env, &repo, &p)?;
     } else {
