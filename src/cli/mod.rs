@@ -232,7 +232,7 @@ impl Env {
     /// anything is computed or written when it lies in a `.relic` folder, is a folder, or its
     /// folder does not exist.
     pub fn output_file(&self, p: &Path, what: &str) -> CliResult<PathBuf> {
-        let path = self.output_dir(p, what)?;
+        let path = self.output_path(p, what)?;
         if path.is_dir() {
             return Err(CliError::usage(format!("{what} {}: is a folder", path.display())));
         }
@@ -242,11 +242,28 @@ impl Env {
         Ok(path)
     }
 
-    /// An output folder (or a file to be checked further) the user named, absolute; refused
-    /// (exit 2) when it lies in a `.relic` folder, as written or as the file system resolves its
-    /// deepest existing folder (symbolic links, `..`): a repository's store is written by relic
-    /// alone.
+    /// An output folder the user named, absolute, that relic may create: refused (exit 2) as
+    /// [`Env::output_path`] refuses, when it is something other than a folder, or when it does
+    /// not exist and neither does the folder it would be made in (relic makes one folder, not
+    /// a path of them).
     pub fn output_dir(&self, p: &Path, what: &str) -> CliResult<PathBuf> {
+        let path = self.output_path(p, what)?;
+        if path.exists() && !path.is_dir() {
+            return Err(CliError::usage(format!("{what} {}: not a folder", path.display())));
+        }
+        if !path.exists() && path.parent().is_some_and(|d| !d.is_dir()) {
+            return Err(CliError::usage(format!(
+                "{what} {}: the folder it would be made in does not exist",
+                path.display()
+            )));
+        }
+        Ok(path)
+    }
+
+    /// An output path the user named, absolute; refused (exit 2) when it lies in a `.relic`
+    /// folder, as written or as the file system resolves its deepest existing folder (symbolic
+    /// links, `..`): a repository's store is written by relic alone.
+    fn output_path(&self, p: &Path, what: &str) -> CliResult<PathBuf> {
         let path = self.path(p);
         let mut resolved = None;
         let mut at = Some(path.as_path());

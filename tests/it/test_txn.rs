@@ -86,6 +86,16 @@ fn output_files_never_land_in_the_store() {
     refused(&env, &repo, &["export", "-o", "out.ply"], "is a folder");
     refused(&env, &repo, &["blame", "-o", "nodir/x.ply"], "its folder does not exist");
     refused(&env, &repo, &["render", "-o", "out"], "is a folder");
+    // An output folder relic makes: one level, in a folder that exists, and never over a file.
+    let missing = "the folder it would be made in does not exist";
+    refused(&env, &repo, &["report", "-o", "nodir/r"], missing);
+    refused(&env, &repo, &["animate", "-o", "a.glb", "--frames", "nodir/f"], missing);
+    refused(&env, &repo, &["blender", "export", "-o", "nodir/b"], missing);
+    refused(&env, &repo, &["demo", "nodir/d"], missing);
+    std::fs::write(repo.join("afile"), b"x").expect("file");
+    refused(&env, &repo, &["report", "-o", "afile"], "not a folder");
+    refused(&env, &repo, &["report", "-o", "afile/r"], missing);
+    assert!(!repo.join("nodir").exists());
     env.run_in(&repo, &["fsck"]).ok();
 }
 

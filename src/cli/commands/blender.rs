@@ -266,7 +266,7 @@ fn export(env: &Env, rev: Option<&str>, output: &Path) -> CliResult<ExitCode> {
         return Err(CliError::usage(format!("-o {}: not a folder", dir.display())));
     }
     std::fs::create_dir_all(&dir)
-        .map_err(|e| CliError::internal(anyhow::anyhow!("{}: cannot create: {e}", dir.display())))?;
+        .map_err(|e| CliError::input(anyhow::anyhow!("{}: cannot create: {e}", dir.display())))?;
     for (name, bytes) in &ex.files {
         let p = dir.join(name);
         env.write_output(&p, |w| w.write_all(bytes))?;

@@ -56,7 +56,8 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
             dir.display()
         )));
     }
-    std::fs::create_dir_all(&dir)?;
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| CliError::input(anyhow::anyhow!("{}: cannot create: {e}", dir.display())))?;
     let r = rib(RibParams { seed: args.seed, vertices: args.vertices })
         .map_err(|e| CliError::internal(e.into()))?;
     let write = |name: &str, mesh: &relic::mesh::Mesh| -> CliResult<()> {

@@ -76,12 +76,10 @@ pub fn run(env: &Env, args: ReportArgs) -> CliResult<ExitCode> {
     for f in &files {
         let path = f.path.split('/').fold(dir.clone(), |p, part| p.join(part));
         if let Some(parent) = path.parent() {
-            std::fs::create_dir_all(parent).map_err(|e| {
-                CliError::internal(anyhow::anyhow!("cannot create {}: {e}", parent.display()))
-            })?;
+            std::fs::create_dir_all(parent)
+                .map_err(|e| CliError::input(anyhow::anyhow!("cannot create {}: {e}", parent.display())))?;
         }
-        relic::io::atomic_write(&path, |w| w.write_all(&f.bytes))
-            .map_err(|e| CliError::internal(anyhow::anyhow!("{}: cannot write: {e}", path.display())))?;
+        env.write_output(&path, |w| w.write_all(&f.bytes))?;
         total += f.bytes.len();
     }
     let main = files.first().map(|f| dir.join(&f.path)).unwrap_or_else(|| dir.clone());
