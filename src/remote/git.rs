@@ -371,7 +371,9 @@ pub fn push(
     }
     let git = mapping_repo(repo)?;
     let mut map = read_map(repo);
-    let mut specs = Vec::new();
+    // Per ref: its name, the git commit it is to name, and whether it may move other than
+    // forwards.
+    let mut updates: Vec<(String, git2::Oid, bool)> = Vec::new();
     let mut pushed = Vec::new();
     for name in refs {
         let Some(store::RefTarget::Commit(c)) = repo.read_ref(name)? else {
@@ -379,7 +381,7 @@ pub fn push(
         };
         let oid = map_commit(repo, &git, &mut map, c)?;
         git.reference(name, oid, true, "relic push")?;
-        specs.push(format!("{}{name}:{name}", if force { "+" } else { "" }));
+        updates.push((name.clone(), oid, force));
         pushed.push((name.clone(), oid.to_string()));
     }
     write_map(repo, &map)?;
@@ -387,8 +389,127 @@ pub fn push(
     // The operation log travels too, under a ref of relic's own (replaced on every push).
     if let Some(name) = oplog_ref(repo)? {
         map_oplog(repo, &git, &name)?;
-        specs.push(format!("+{name}:{name}"));
+        let oid = git.refname_to_id(&name)?;
+        updates.push((name, oid, true));
     }
+    match &transport {
+        Transport::Local(path) => push_local(&git, path, &updates)?,
+        Transport::Network => push_network(&git, url, &updates, progress)?,
+    }
+    repo.hooks().failpoints.hit("push");
+    if !tracking.is_empty() {
+        repo.transact(&tracking, ctx)?;
+    }
+    // git's protocol has no way to set a server's HEAD; a folder's can be set directly. The
+    // push is done by now: a HEAD that cannot be set is left as it was.
+    let head = match &transport {
+        Transport::Local(path) => point_head_at_pushed(path, refs).unwrap_or_default(),
+        Transport::Network => None,
+    };
+    Ok(Pushed { refs: pushed, head })
+}
+
+/// The refusal of a push that would move `name` other than forwards.
+fn would_drop(name: &str, detail: &str) -> RemoteError {
+    RemoteError::Rejected(format!(
+        "the remote has commits this push would drop ({name}{detail}); pull first, or push --force"
+    ))
+}
+
+/// Pushes to a repository on this machine: the objects the pushed commits reach and its refs
+/// do not go into one pack in its object database, then each ref moves by compare-and-swap
+/// under the repository's lock on it — checked to be a fast-forward of the value it is swapped
+/// from, unless forced. Two pushes at once therefore never both succeed when one would drop
+/// the other's commits (git's local transport checks the refs it listed and then overwrites
+/// them, so one of the two was lost).
+fn push_local(
+    git: &git2::Repository,
+    path: &Path,
+    updates: &[(String, git2::Oid, bool)],
+) -> RemoteResult<()> {
+    let target = git2::Repository::open(path)?;
+    let mut walk = git.revwalk()?;
+    for (_, oid, _) in updates {
+        walk.push(*oid)?;
+    }
+    // What the target's refs reach (as far as this side has it) need not travel again.
+    for r in target.references()? {
+        if let Some(o) = r?.target() {
+            if git.find_commit(o).is_ok() {
+                walk.hide(o)?;
+            }
+        }
+    }
+    let mut pack = git.packbuilder()?;
+    pack.insert_walk(&mut walk)?;
+    if pack.object_count() > 0 {
+        let odb = target.odb()?;
+        let mut writer = odb.packwriter()?;
+        let mut failed = None;
+        pack.foreach(|buf| match std::io::Write::write_all(&mut writer, buf) {
+            Ok(()) => true,
+            Err(e) => {
+                failed = Some(e);
+                false
+            }
+        })?;
+        if let Some(e) = failed {
+            return Err(RemoteError::Git(git2::Error::from_str(&format!(
+                "cannot write to {}: {e}",
+                path.display()
+            ))));
+        }
+        writer.commit()?;
+    }
+    for (name, new, force) in updates {
+        // Another writer may move the ref between the read and the swap: then read it again.
+        let mut attempts = 0;
+        loop {
+            attempts += 1;
+            let current = match target.find_reference(name) {
+                Ok(r) => Some(r.target().ok_or_else(|| would_drop(name, ": it is a symbolic ref there"))?),
+                Err(e) if e.code() == git2::ErrorCode::NotFound => None,
+                Err(e) => return Err(e.into()),
+            };
+            let swapped = match current {
+                Some(cur) if cur == *new => break,
+                Some(cur) => {
+                    if !force && !target.graph_descendant_of(*new, cur).unwrap_or(false) {
+                        return Err(would_drop(name, &format!(": it is at {cur} there")));
+                    }
+                    target.reference_matching(name, *new, true, cur, "relic push").map(|_| ())
+                }
+                None => target.reference(name, *new, false, "relic push").map(|_| ()),
+            };
+            match swapped {
+                Ok(()) => break,
+                Err(e)
+                    if attempts < 20
+                        && matches!(
+                            e.code(),
+                            git2::ErrorCode::Modified | git2::ErrorCode::Exists | git2::ErrorCode::Locked
+                        ) =>
+                {
+                    std::thread::sleep(std::time::Duration::from_millis(10 * attempts));
+                }
+                Err(e) => return Err(e.into()),
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Pushes to a git server, which moves each ref by compare-and-swap itself.
+fn push_network(
+    git: &git2::Repository,
+    url: &str,
+    updates: &[(String, git2::Oid, bool)],
+    progress: &dyn crate::progress::Progress,
+) -> RemoteResult<()> {
+    let specs: Vec<String> = updates
+        .iter()
+        .map(|(name, _, force)| format!("{}{name}:{name}", if *force { "+" } else { "" }))
+        .collect();
     let mut remote = git.remote_anonymous(url)?;
     let rejected = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
     let sink = rejected.clone();
@@ -420,17 +541,7 @@ pub fn push(
             r.join(", ")
         )));
     }
-    repo.hooks().failpoints.hit("push");
-    if !tracking.is_empty() {
-        repo.transact(&tracking, ctx)?;
-    }
-    // git's protocol has no way to set a server's HEAD; a folder's can be set directly. The
-    // push is done by now: a HEAD that cannot be set is left as it was.
-    let head = match &transport {
-        Transport::Local(path) => point_head_at_pushed(path, refs).unwrap_or_default(),
-        Transport::Network => None,
-    };
-    Ok(Pushed { refs: pushed, head })
+    Ok(())
 }
 
 /// Points the `HEAD` of the bare repository at `path` at a branch just pushed (`main` when it

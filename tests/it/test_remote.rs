@@ -194,6 +194,55 @@ fn two_clones_diverge_pull_merges_and_both_converge() {
     env.run_in(&b, &["fsck"]).ok();
 }
 
+/// Two teams push diverged histories to one folder at the same moment, round after round:
+/// never do both pushes succeed (the remote would hold only one, the other's commit lost
+/// while its push said it landed). The one refused pulls, merges and pushes; nothing is lost.
+#[test]
+fn two_pushes_at_once_never_both_land() {
+    let env = TestEnv::new();
+    let a = env.path().join("a");
+    history(&env, &a);
+    let bare = env.path().join("shared.git");
+    let bare_s = bare.to_str().expect("p");
+    git(&["init", "-q", "--bare", bare_s]);
+    env.run_in(&a, &["remote", "add", "origin", bare_s]).ok();
+    env.run_in(&a, &["push"]).ok();
+    env.run(&["clone", bare_s, "b"]).ok();
+    let b = env.path().join("b");
+    let mut landed = Vec::new();
+    for round in 0..10 {
+        let (ma, mb) = (format!("A {round}"), format!("B {round}"));
+        env.run_in(&a, &["pose", "seg3", "--translate", "0.1,0,0", "-m", &ma]).ok();
+        env.run_in(&b, &["pose", "seg6", "--rotate", "X:1", "-m", &mb]).ok();
+        let (ra, rb) = std::thread::scope(|s| {
+            let ha = s.spawn(|| env.run_in(&a, &["push"]));
+            let hb = s.spawn(|| env.run_in(&b, &["push"]));
+            (ha.join().expect("a"), hb.join().expect("b"))
+        });
+        assert!(ra.code != 0 || rb.code != 0, "round {round}: both pushes said they landed");
+        let tip = git(&["--git-dir", bare_s, "log", "-1", "--format=%s", "main"]);
+        let (winner, loser, out) = match (ra.code, rb.code) {
+            (0, _) => (&ma, &b, rb),
+            (_, 0) => (&mb, &a, ra),
+            _ => panic!("round {round}: neither push landed: {} / {}", ra.stderr, rb.stderr),
+        };
+        assert_eq!(tip.trim(), winner, "round {round}: the remote lacks the push that landed");
+        assert_eq!(out.code, 1, "round {round}: {}", out.stderr);
+        assert!(out.stderr.contains("pull first"), "round {round}: {}", out.stderr);
+        env.run_in(loser, &["pull"]).ok();
+        env.run_in(loser, &["push"]).ok();
+        env.run_in(if loser == &a { &b } else { &a }, &["pull"]).ok();
+        landed.extend([ma, mb]);
+    }
+    // Every commit of both teams is in the remote's history.
+    let messages = git(&["--git-dir", bare_s, "log", "--format=%s", "main"]);
+    for m in &landed {
+        assert!(messages.lines().any(|l| l == m), "{m} is lost");
+    }
+    assert_eq!(log(&env, &a)[0]["id"], log(&env, &b)[0]["id"], "both converge");
+    env.run_in(&a, &["verify", "--all"]).ok();
+}
+
 /// Every file under `dir/.relic` and the blake3 hash of its bytes.
 fn dot_files(dir: &Path) -> std::collections::BTreeMap<String, String> {
     fn walk(d: &Path, base: &Path, out: &mut std::collections::BTreeMap<String, String>) {
