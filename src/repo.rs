@@ -477,6 +477,7 @@ impl Repo {
         if dot.exists() {
             return Err(RepoError::AlreadyExists(dir.to_path_buf()));
         }
+        refuse_within_store(dir)?;
         let Some(factor) = ops::units_in_mm(&op.units) else {
             return Err(RepoError::BadInput(format!(
                 "--units {:?}: not a unit relic knows (mm, um or µm, cm, m)",
@@ -490,7 +491,7 @@ impl Repo {
             scaled = ops::to_millimetres(mesh, factor).map_err(|e| out_of_range(mesh, &op, factor, e))?;
             &scaled
         };
-        let tmp = dir.join(format!(".relic.init-{}-{}", std::process::id(), crate::io::unique_suffix()));
+        let tmp = dir.join(format!("{INIT_PREFIX}{}-{}", std::process::id(), crate::io::unique_suffix()));
         let result = (|| {
             for sub in ["refs/heads", "refs/tags"] {
                 std::fs::create_dir_all(tmp.join(sub)).map_err(io_err("create", &tmp))?;
@@ -534,20 +535,52 @@ impl Repo {
         }
     }
 
-    /// Creates an empty repository (no commit; `HEAD` names `refs/heads/main`) in `dir`, for a
-    /// clone to fill.
-    pub fn init_empty(dir: &Path) -> RepoResult<Repo> {
+    /// Creates an empty repository (no commit; `HEAD` names `refs/heads/main`) for `dir`, for a
+    /// clone to fill. It is made in a temporary folder beside where `.relic` goes, which
+    /// [`Repo::publish`] renames into place once the clone is complete: an interrupted clone
+    /// leaves no `.relic` (so the next clone into `dir` is not refused), and its folder is
+    /// removed by the next clone into `dir` or by `relic fsck --repair`, once its process is
+    /// gone.
+    pub fn init_staged(dir: &Path) -> RepoResult<Repo> {
         let dot = dir.join(DOT_DIR);
         if dot.exists() {
             return Err(RepoError::AlreadyExists(dir.to_path_buf()));
         }
-        for sub in ["refs/heads", "refs/tags", "objects"] {
-            std::fs::create_dir_all(dot.join(sub)).map_err(io_err("create", &dot))?;
+        refuse_within_store(dir)?;
+        for (left, _) in staging_leftovers(dir) {
+            let _ = std::fs::remove_dir_all(&left);
         }
-        let head = dot.join(HEAD);
+        let tmp = dir.join(format!("{CLONE_PREFIX}{}-{}", std::process::id(), crate::io::unique_suffix()));
+        for sub in ["refs/heads", "refs/tags", "objects"] {
+            std::fs::create_dir_all(tmp.join(sub)).map_err(io_err("create", &tmp))?;
+        }
+        let head = tmp.join(HEAD);
         crate::io::atomic_write(&head, |w| w.write_all(b"ref: refs/heads/main\n"))
             .map_err(io_err("write", &head))?;
-        Repo::at(dir.to_path_buf(), dot)
+        Repo::at(dir.to_path_buf(), tmp)
+    }
+
+    /// Renames a repository [`Repo::init_staged`] made into place as `.relic`, and returns it
+    /// there (on failure, the staged folder is left for [`Repo::discard`]).
+    pub fn publish(&self) -> RepoResult<Repo> {
+        let dot = self.root.join(DOT_DIR);
+        if self.dot == dot {
+            return Repo::at(self.root.clone(), dot);
+        }
+        if dot.exists() {
+            return Err(RepoError::AlreadyExists(self.root.clone()));
+        }
+        std::fs::rename(&self.dot, &dot).map_err(io_err("create", &dot))?;
+        crate::io::sync_dir(&self.root);
+        Repo::at(self.root.clone(), dot)
+    }
+
+    /// Removes a repository [`Repo::init_staged`] made that is not to be published (a clone
+    /// that failed); a repository in place as `.relic` is never removed.
+    pub fn discard(self) {
+        if self.dot != self.root.join(DOT_DIR) {
+            let _ = std::fs::remove_dir_all(&self.dot);
+        }
     }
 
     /// Returns the folder that holds `.relic`.
@@ -1169,17 +1202,7 @@ impl Repo {
                 }
             }
         }
-        if let Ok(rd) = std::fs::read_dir(&self.root) {
-            for e in rd.flatten() {
-                let name = e.file_name().to_string_lossy().into_owned();
-                if name.starts_with(".relic.init-") && pid_gone(&name, ".relic.init-") {
-                    out.push((
-                        e.path(),
-                        format!("{} is the leftover folder of an interrupted relic init", e.path().display()),
-                    ));
-                }
-            }
-        }
+        out.extend(staging_leftovers(&self.root));
         out
     }
 
@@ -1356,4 +1379,57 @@ fn out_of_range(mesh: &Mesh, op: &ops::Delineation, factor: f64, e: MeshError) -
         op.units,
         f32::MAX
     ))
+}
+
+/// The prefix of the folder a clone fills before it becomes `.relic` ([`Repo::init_staged`]).
+const CLONE_PREFIX: &str = ".relic.clone-";
+/// The prefix of the folder `relic init` fills before it becomes `.relic`.
+const INIT_PREFIX: &str = ".relic.init-";
+
+/// The folders interrupted `relic init`s and clones left in `dir` (their processes gone), each
+/// with the sentence fsck reports.
+fn staging_leftovers(dir: &Path) -> Vec<(PathBuf, String)> {
+    let mut out = Vec::new();
+    let Ok(rd) = std::fs::read_dir(dir) else { return out };
+    for e in rd.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        for (prefix, what) in [(INIT_PREFIX, "relic init"), (CLONE_PREFIX, "relic clone")] {
+            if name.starts_with(prefix) && crate::txn::named_process_gone(&name, prefix) {
+                out.push((
+                    e.path(),
+                    format!("{} is the leftover folder of an interrupted {what}", e.path().display()),
+                ));
+            }
+        }
+    }
+    out
+}
+
+/// Whether `path` lies in a `.relic` folder, as written or as the file system resolves its
+/// deepest existing folder (symbolic links, `..`): a repository's store is written by relic
+/// alone, so no output and no other repository goes there.
+pub fn within_store(path: &Path) -> bool {
+    let inside = |q: &Path| q.components().any(|c| c.as_os_str() == DOT_DIR);
+    if inside(path) {
+        return true;
+    }
+    let mut at = Some(path);
+    while let Some(d) = at {
+        if let Ok(real) = std::fs::canonicalize(d) {
+            return inside(&real.join(path.strip_prefix(d).unwrap_or(Path::new(""))));
+        }
+        at = d.parent();
+    }
+    false
+}
+
+/// Refuses a repository in `dir` when `dir` lies in a `.relic` folder ([`within_store`]).
+fn refuse_within_store(dir: &Path) -> RepoResult<()> {
+    if within_store(dir) {
+        return Err(RepoError::BadInput(format!(
+            "{}: is inside a {DOT_DIR} folder, which only relic itself writes; choose a folder outside it",
+            dir.display()
+        )));
+    }
+    Ok(())
 }

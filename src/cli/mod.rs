@@ -204,8 +204,14 @@ impl Env {
     /// Opens the repository without taking or breaking its lock (for `relic fsck`, which
     /// reports a stale lock); an interrupted command is still finished first.
     pub fn repo_unlocked(&self) -> CliResult<Repo> {
+        Ok(Repo::discover(&self.cwd)?.with_hooks(self.hooks()))
+    }
+
+    /// What this invocation plugs into a repository: the failpoints, the lock wait and its
+    /// reports on stderr.
+    pub fn hooks(&self) -> relic::txn::Hooks {
         let quiet = self.quiet;
-        let hooks = relic::txn::Hooks {
+        relic::txn::Hooks {
             failpoints: self.failpoints.clone(),
             lock_timeout: std::time::Duration::from_secs(600),
             on_wait: Some(std::sync::Arc::new(move |owner: &str, waited: std::time::Duration| {
@@ -219,8 +225,7 @@ impl Env {
                     let _ = writeln!(std::io::stderr(), "note: {msg}");
                 }
             })),
-        };
-        Ok(Repo::discover(&self.cwd)?.with_hooks(hooks))
+        }
     }
 
     /// A path given on the command line, relative to the working folder.
@@ -263,19 +268,9 @@ impl Env {
     /// An output path the user named, absolute; refused (exit 2) when it lies in a `.relic`
     /// folder, as written or as the file system resolves its deepest existing folder (symbolic
     /// links, `..`): a repository's store is written by relic alone.
-    fn output_path(&self, p: &Path, what: &str) -> CliResult<PathBuf> {
+    pub fn output_path(&self, p: &Path, what: &str) -> CliResult<PathBuf> {
         let path = self.path(p);
-        let mut resolved = None;
-        let mut at = Some(path.as_path());
-        while let Some(d) = at {
-            if let Ok(real) = std::fs::canonicalize(d) {
-                resolved = Some(real.join(path.strip_prefix(d).unwrap_or(Path::new(""))));
-                break;
-            }
-            at = d.parent();
-        }
-        let inside = |q: &Path| q.components().any(|c| c.as_os_str() == relic::repo::DOT_DIR);
-        if inside(&path) || resolved.as_deref().is_some_and(inside) {
+        if relic::repo::within_store(&path) {
             return Err(CliError::usage(format!(
                 "{what} {}: is inside a {} folder, which only relic itself writes",
                 path.display(),

@@ -262,6 +262,47 @@ fn git(args: &[&str]) {
     assert!(out.status.success(), "git {args:?}: {}", String::from_utf8_lossy(&out.stderr));
 }
 
+/// A clone aborted at any of its write points leaves no `.relic` in its folder, so the clone
+/// can simply be run again; the folder it was filling is removed then, its process being gone.
+/// Nor does a clone go into a `.relic` folder.
+#[test]
+fn a_clone_killed_at_any_point_leaves_no_repository_behind() {
+    let env = TestEnv::new();
+    let base = sweep_base(&env);
+    let bare = base.join("remote.git");
+    let url = bare.to_str().expect("p");
+    let target = env.path().join("reviewer");
+    let mut aborted = 0;
+    for point in ["lock", "fetch", "object", "map", "entry", "journal", "ref", "state", "oplog", "done"] {
+        for k in [1, 3] {
+            let spec = format!("{point}:{k}");
+            let out = env.run_with(env.path(), &["clone", url, "reviewer"], &[("RELIC_FAILPOINT", &spec)]);
+            if out.code == 0 {
+                std::fs::remove_dir_all(&target).expect("rm");
+                continue;
+            }
+            assert_eq!(out.code, -1, "clone with {spec}: expected an abort:\n{}", out.stderr);
+            aborted += 1;
+            assert!(!target.join(".relic").exists(), "clone with {spec} left a .relic");
+            env.run(&["clone", url, "reviewer"]).ok();
+            let left: Vec<String> = std::fs::read_dir(&target)
+                .expect("dir")
+                .flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(".relic."))
+                .collect();
+            assert!(left.is_empty(), "after {spec}: {left:?} left");
+            env.run_in(&target, &["verify", "--all"]).ok();
+            std::fs::remove_dir_all(&target).expect("rm");
+        }
+    }
+    assert!(aborted >= 8, "only {aborted} clones aborted");
+    let repo = base.join("repo");
+    refused(&env, &repo, &["clone", url, ".relic/objects/zz"], "is inside a .relic folder");
+    let cube = fixture("small/cube_binary.stl").display().to_string();
+    refused(&env, &repo, &["-C", ".relic/objects", "init", &cube], "is inside a .relic folder");
+}
+
 /// `ROOT/base/repo`: the rib rigged and weighted, a branch `team-b` one pose step ahead, a pose
 /// step that was undone and a tag after it (garbage for `gc --keep-ops 1`), and `ROOT/base/remote.git`
 /// holding main and a branch `elsewhere` another clone pushed.

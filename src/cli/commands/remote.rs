@@ -335,7 +335,7 @@ pub fn clone(env: &Env, args: CloneArgs) -> CliResult<ExitCode> {
             PathBuf::from(last.trim_end_matches(".git"))
         }
     };
-    let dir = if dir.is_absolute() { dir } else { env.cwd.join(dir) };
+    let dir = env.output_path(&dir, "the clone's folder")?;
     if dir.join(relic::repo::DOT_DIR).exists() {
         return Err(CliError::from(relic::repo::RepoError::AlreadyExists(dir)));
     }
@@ -347,22 +347,34 @@ pub fn clone(env: &Env, args: CloneArgs) -> CliResult<ExitCode> {
     };
     scope.check().map_err(remote_err)?;
     git::check_remote(&args.url).map_err(remote_err)?;
+    if dir.exists() && !dir.is_dir() {
+        return Err(CliError::usage(format!("{}: not a folder", dir.display())));
+    }
     let created = !dir.exists();
-    std::fs::create_dir_all(&dir)?;
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| CliError::input(anyhow::anyhow!("{}: cannot create: {e}", dir.display())))?;
     let url = if std::path::Path::new(&args.url).exists() {
         std::path::absolute(&args.url)?.display().to_string()
     } else {
         args.url.clone()
     };
-    // Only what this clone created is removed on failure: never a repository that was there.
-    let mut made_repo = false;
-    let result = (|| -> CliResult<()> {
-        let repo = Repo::init_empty(&dir)?;
-        made_repo = true;
+    // The repository is filled in a folder of its own and becomes `.relic` only once complete;
+    // on failure that folder goes, and the clone's folder if this clone made it.
+    let staged = match Repo::init_staged(&dir) {
+        Ok(r) => r.with_hooks(env.hooks()),
+        Err(e) => {
+            if created {
+                let _ = std::fs::remove_dir(&dir);
+            }
+            return Err(e.into());
+        }
+    };
+    let result = (|| -> CliResult<String> {
+        let repo = &staged;
         let mut r = BTreeMap::new();
         r.insert("origin".to_string(), url.clone());
         repo.set_remotes(&r, &env.context()?)?;
-        let fetched = fetch_into(env, &repo, "origin", &url, &scope, args.no_verify)?;
+        let fetched = fetch_into(env, repo, "origin", &url, &scope, args.no_verify)?;
         let (tags, heads): (Vec<_>, Vec<_>) = fetched.into_iter().partition(|(r, _)| r.starts_with("tags/"));
         if heads.is_empty() {
             // A tag alone: HEAD detached at it, as a reviewer reads a published revision.
@@ -378,8 +390,11 @@ pub fn clone(env: &Env, args: CloneArgs) -> CliResult<ExitCode> {
                 }],
                 &env.context()?,
             )?;
-            out!("cloned {url} into {} ({tag} at {}, HEAD detached)", dir.display(), id.0.short(12));
-            return Ok(());
+            return Ok(format!(
+                "cloned {url} into {} ({tag} at {}, HEAD detached)",
+                dir.display(),
+                id.0.short(12)
+            ));
         }
         let (branch, id) = heads
             .iter()
@@ -402,16 +417,19 @@ pub fn clone(env: &Env, args: CloneArgs) -> CliResult<ExitCode> {
             ],
             &env.context()?,
         )?;
-        out!("cloned {url} into {} (branch {branch} at {})", dir.display(), id.0.short(12));
-        Ok(())
+        Ok(format!("cloned {url} into {} (branch {branch} at {})", dir.display(), id.0.short(12)))
     })();
-    if result.is_err() {
-        if made_repo {
-            let _ = std::fs::remove_dir_all(dir.join(relic::repo::DOT_DIR));
+    match result.and_then(|said| Ok((staged.publish()?, said))) {
+        Ok((_, said)) => {
+            out!("{said}");
+            Ok(ExitCode::SUCCESS)
         }
-        if created {
-            let _ = std::fs::remove_dir(&dir);
+        Err(e) => {
+            staged.discard();
+            if created {
+                let _ = std::fs::remove_dir(&dir);
+            }
+            Err(e)
         }
     }
-    result.map(|_| ExitCode::SUCCESS)
 }
