@@ -19,7 +19,8 @@ pub type Rgb = [u8; 3];
 /// Which colour map to use.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ColorSpec {
-    /// The tension map: stretched yellow, shrunk blue, unchanged black.
+    /// The tension map: stretched yellow, shrunk blue, unchanged black (in pictures, through
+    /// [`tension_picture_color`], unchanged is a dark gray that the shading shows the form on).
     Tension,
     /// Reconstructed gray, retrodeformed tan, original ivory.
     Provenance,
@@ -181,6 +182,37 @@ pub fn tension_legend() -> Legend {
     }
 }
 
+/// The level a picture of the tension map lifts black (unchanged bone) to.
+pub const TENSION_PICTURE_FLOOR: u8 = 96;
+
+/// A tension colour as a picture draws it: each channel lifted linearly from
+/// `0..=255` to `TENSION_PICTURE_FLOOR..=255`, so unchanged bone is a dark gray
+/// `(96, 96, 96)` that the Lambert shading modulates like any other colour (black would stay
+/// black), while stretched stays yellow `(255, 255, 96)` at +5 % and shrunk blue
+/// `(96, 96, 255)` at −5 %. Exported colours (PLY, glTF, Blender) keep the tension map's own.
+pub fn tension_picture_color(c: Rgb) -> Rgb {
+    let f = u32::from(TENSION_PICTURE_FLOOR);
+    c.map(|x| (f + (u32::from(x) * (255 - f) + 127) / 255) as u8)
+}
+
+/// Makes `c`, coloured by `spec`, ready for a picture: the tension map's colours and legend
+/// go through [`tension_picture_color`]; other maps are drawn as they are.
+pub fn for_picture(spec: Option<&ColorSpec>, c: &mut Colored) {
+    if spec != Some(&ColorSpec::Tension) {
+        return;
+    }
+    if let Some(colors) = &mut c.colors {
+        for x in colors.iter_mut() {
+            *x = tension_picture_color(*x);
+        }
+    }
+    if let Some(Legend { body: LegendBody::Ramp { samples, .. }, .. }) = &mut c.legend {
+        for x in samples.iter_mut() {
+            *x = tension_picture_color(*x);
+        }
+    }
+}
+
 fn ramp(from: Rgb, to: Rgb) -> Vec<Rgb> {
     let n = 101;
     (0..n)
@@ -324,7 +356,7 @@ pub fn result_colors(
                      (added by reconstruction, or whose every edge a reconstruction replaced) are gray",
                     st.covered_vertices, st.vertices
                 ));
-                legend.title = format!("{} (gray: no original edge, {uncovered})", legend.title);
+                legend.title = format!("{}\ngray: no original edge ({uncovered})", legend.title);
             }
             Ok(ResultColors { colors, legend, notes })
         }

@@ -351,6 +351,12 @@ pub struct Layout {
     pub caption: Option<Rect>,
 }
 
+/// The width of the legend column of a picture `width` pixels wide: 3/10 of it, whatever the
+/// legend says.
+pub fn legend_column_width(width: u32) -> u32 {
+    width / 10 * 3 + width % 10 * 3 / 10
+}
+
 /// The layout of a picture drawn with `opts`.
 pub fn layout(opts: &RenderOptions) -> Layout {
     let (w, h) = (opts.width, opts.height);
@@ -364,8 +370,10 @@ pub fn layout(opts: &RenderOptions) -> Layout {
         Rect { x: 0, y: h - bh, w, h: bh }
     });
     let bottom = bar.map_or(0, |b| b.h);
-    let legend = opts.legend.as_ref().map(|l| {
-        let lw = (overlay::legend_width(l, k) + 2 * pad).min(w / 2);
+    // The legend's column has a fixed share of the width, whatever its text says (the text
+    // wraps to fit it), so one revision, view and size is drawn at one scale with any map.
+    let legend = opts.legend.as_ref().map(|_| {
+        let lw = legend_column_width(w);
         Rect { x: w - lw, y: top, w: lw, h: h - top - bottom }
     });
     let right = legend.map_or(0, |l| l.w);
@@ -606,7 +614,8 @@ pub fn render_commit(
     req: &RenderRequest,
 ) -> Result<Pictures, colors::ColorError> {
     req.check().map_err(colors::ColorError::Input)?;
-    let c = colors::colored(repo, id, req.color.as_ref())?;
+    let mut c = colors::colored(repo, id, req.color.as_ref())?;
+    colors::for_picture(req.color.as_ref(), &mut c);
     let specimen =
         crate::history::walk::first_parents(repo.store(), *id)?.into_iter().last().and_then(|(_, root)| {
             match root.op {

@@ -23,18 +23,42 @@ pub fn ramp_height(k: u32) -> u32 {
     40 * k
 }
 
-/// The width of the legend's content (without padding).
-pub fn legend_width(l: &Legend, k: u32) -> u32 {
-    let title = font::text_width(&l.title, k);
-    let body = match &l.body {
-        LegendBody::Swatches(items) => {
-            items.iter().map(|(_, t)| swatch(k) + 2 * k + font::text_width(t, k)).max().unwrap_or(0)
+/// `text` broken into lines at most `max_w` pixels wide at scale `k`: at each `\n`, and
+/// between words; a word wider than `max_w` is broken between characters. No character is left
+/// out (a line holds at least one, even when one is wider than `max_w`).
+pub fn wrap(text: &str, max_w: u32, k: u32) -> Vec<String> {
+    let per_line = ((max_w + (font::ADVANCE - font::GLYPH_W) * k) / (font::ADVANCE * k)).max(1) as usize;
+    let mut lines = Vec::new();
+    for para in text.split('\n') {
+        let mut cur = String::new();
+        let mut cur_n = 0usize;
+        for word in para.split_whitespace() {
+            let mut chars: Vec<char> = word.chars().collect();
+            if cur_n > 0 && cur_n + 1 + chars.len() <= per_line {
+                cur.push(' ');
+                cur.extend(chars.iter());
+                cur_n += 1 + chars.len();
+                continue;
+            }
+            if cur_n > 0 {
+                lines.push(std::mem::take(&mut cur));
+            }
+            while chars.len() > per_line {
+                let rest = chars.split_off(per_line);
+                lines.push(chars.into_iter().collect());
+                chars = rest;
+            }
+            cur_n = chars.len();
+            cur = chars.into_iter().collect();
         }
-        LegendBody::Ramp { labels, .. } => {
-            ramp_width(k) + 4 * k + labels.iter().map(|(_, t)| font::text_width(t, k)).max().unwrap_or(0)
-        }
-    };
-    title.max(body)
+        lines.push(cur);
+    }
+    lines
+}
+
+/// The height of `n` lines of text, from the top of the first glyph to the bottom of the last.
+fn block_height(n: usize, k: u32) -> i64 {
+    if n == 0 { 0 } else { n as i64 * i64::from(line_height(k)) - 2 * i64::from(k) }
 }
 
 fn text(img: &mut Image, clip: Rect, x: i64, y: i64, k: u32, s: &str, c: Rgb) {
@@ -108,44 +132,84 @@ pub fn draw(img: &mut Image, opts: &RenderOptions, lay: &Layout, scale: f64) {
         }
     }
     if let (Some(r), Some(l)) = (lay.legend, &opts.legend) {
-        let (x, mut y) = (i64::from(r.x + pad), i64::from(r.y + pad));
-        text(img, r, x, y, k, &l.title, INK);
-        y += i64::from(line);
-        match &l.body {
-            LegendBody::Swatches(items) => {
-                let rows = (r.h.saturating_sub(2 * pad) / line).saturating_sub(1) as usize;
-                let shown = if items.len() > rows { rows.saturating_sub(1) } else { items.len() };
-                let s = i64::from(swatch(k));
-                for (c, t) in &items[..shown] {
-                    rect_in(img, r, x, y, s, s, *c);
-                    outline(img, r, x, y, s, s, INK);
-                    text(img, r, x + s + 2 * i64::from(k), y, k, t, INK);
-                    y += i64::from(line);
+        legend(img, r, k, l);
+    }
+}
+
+/// Draws legend `l` in the column `r`, every text wrapped to the column's width.
+fn legend(img: &mut Image, r: Rect, k: u32, l: &Legend) {
+    let pad = 4 * k;
+    let line = i64::from(line_height(k));
+    let inner = r.w.saturating_sub(2 * pad);
+    let (x, mut y) = (i64::from(r.x + pad), i64::from(r.y + pad));
+    let bottom = i64::from(r.y + r.h) - i64::from(pad);
+    for t in wrap(&l.title, inner, k) {
+        text(img, r, x, y, k, &t, INK);
+        y += line;
+    }
+    match &l.body {
+        LegendBody::Swatches(items) => {
+            let s = i64::from(swatch(k));
+            let label_x = x + s + 2 * i64::from(k);
+            let label_w = inner.saturating_sub(swatch(k) + 2 * k);
+            for (i, (c, t)) in items.iter().enumerate() {
+                let lines = wrap(t, label_w, k);
+                let more = if i + 1 < items.len() { line } else { 0 };
+                if i > 0 && y + lines.len() as i64 * line + more > bottom {
+                    for m in wrap(&format!("... {} more", items.len() - i), inner, k) {
+                        text(img, r, x, y, k, &m, INK);
+                        y += line;
+                    }
+                    break;
                 }
-                if shown < items.len() {
-                    text(img, r, x, y, k, &format!("... {} more", items.len() - shown), INK);
+                rect_in(img, r, x, y, s, s, *c);
+                outline(img, r, x, y, s, s, INK);
+                for t in lines {
+                    text(img, r, label_x, y, k, &t, INK);
+                    y += line;
                 }
             }
-            LegendBody::Ramp { samples, labels } => {
-                if samples.is_empty() {
-                    return;
+        }
+        LegendBody::Ramp { samples, labels } => {
+            if samples.is_empty() {
+                return;
+            }
+            let bw = i64::from(ramp_width(k));
+            let label_x = x + bw + 4 * i64::from(k);
+            let label_w = inner.saturating_sub(ramp_width(k) + 4 * k);
+            let mut wrapped: Vec<(f64, Vec<String>)> =
+                labels.iter().map(|(p, t)| (p.clamp(0.0, 1.0), wrap(t, label_w, k))).collect();
+            // From the high end (top) down.
+            wrapped.sort_by(|a, b| b.0.total_cmp(&a.0));
+            let half = |n: usize| block_height(n, k) / 2;
+            // The bar is tall enough that neighbouring labels, centred on their positions, keep
+            // a gap of 2k, and starts low enough that the top label clears the title.
+            let mut bh = i64::from(ramp_height(k));
+            for w in wrapped.windows(2) {
+                let dp = w[0].0 - w[1].0;
+                let need = half(w[0].1.len()) + half(w[1].1.len()) + 2 * i64::from(k);
+                if dp > 0.0 {
+                    bh = bh.max((need as f64 / dp).ceil() as i64 + 1);
                 }
-                let (bw, bh) = (i64::from(ramp_width(k)), i64::from(ramp_height(k)));
-                // Leave half a line above the bar so the top label fits.
-                let top = y + i64::from(line) / 2;
-                let n = samples.len() as i64;
-                for row in 0..bh {
-                    // Row 0 is the high end.
-                    let t = if bh > 1 { (bh - 1 - row) as f64 / (bh - 1) as f64 } else { 1.0 };
-                    let i = ((t * (n - 1) as f64).round() as i64).clamp(0, n - 1);
-                    rect_in(img, r, x, top + row, bw, 1, samples[i as usize]);
-                }
-                outline(img, r, x, top, bw, bh, INK);
-                for (pos, t) in labels {
-                    let cy = top + ((1.0 - pos.clamp(0.0, 1.0)) * (bh - 1) as f64).round() as i64;
-                    let ty = cy - i64::from(GLYPH_H * k) / 2;
-                    rect_in(img, r, x + bw, cy, 2 * i64::from(k), 1, INK);
-                    text(img, r, x + bw + 4 * i64::from(k), ty, k, t, INK);
+            }
+            let top_label =
+                wrapped.first().map_or(0, |(p, t)| half(t.len()) - ((1.0 - p) * (bh - 1) as f64) as i64);
+            let top = y + (line / 2).max(top_label);
+            let n = samples.len() as i64;
+            for row in 0..bh {
+                // Row 0 is the high end.
+                let t = if bh > 1 { (bh - 1 - row) as f64 / (bh - 1) as f64 } else { 1.0 };
+                let i = ((t * (n - 1) as f64).round() as i64).clamp(0, n - 1);
+                rect_in(img, r, x, top + row, bw, 1, samples[i as usize]);
+            }
+            outline(img, r, x, top, bw, bh, INK);
+            for (pos, lines) in &wrapped {
+                let cy = top + ((1.0 - pos) * (bh - 1) as f64).round() as i64;
+                rect_in(img, r, x + bw, cy, 2 * i64::from(k), 1, INK);
+                let mut ty = cy - half(lines.len());
+                for t in lines {
+                    text(img, r, label_x, ty, k, t, INK);
+                    ty += line;
                 }
             }
         }

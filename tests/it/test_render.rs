@@ -181,7 +181,7 @@ fn three_fragments(env: &TestEnv) {
 }
 
 #[test]
-fn the_tension_map_shows_stretched_yellow_shrunk_blue_unchanged_black() {
+fn the_tension_map_shows_stretched_yellow_shrunk_blue_unchanged_dark_gray() {
     let env = TestEnv::new();
     three_fragments(&env);
     let out =
@@ -190,9 +190,12 @@ fn the_tension_map_shows_stretched_yellow_shrunk_blue_unchanged_black() {
     assert!(out.stderr.contains("anatomical frame of `relic axes`"), "{}", out.stderr);
     let img = decode(&std::fs::read(env.path().join("t.png")).expect("t.png"));
     // Faces towards the viewer are lit by 0.871548: full colour at ±5 %, so ±4 % is
-    // 255 · 0.8 = 204, drawn 204 · 0.871548 = 178.
-    let v = (204.0 * LIT).round() as u8;
-    let (yellow, blue, black) = ([v, v, 0], [0, 0, v], [0, 0, 0]);
+    // 255 · 0.8 = 204, which a picture lifts from 0..255 to 96..255 (black, unchanged, to 96):
+    // 96 + 204 · 159 / 255 = 223, drawn 223 · 0.871548 = 194; 96 is drawn 84.
+    assert_eq!(render::colors::tension_picture_color([204, 204, 0]), [223, 223, 96]);
+    assert_eq!(render::colors::tension_picture_color([0, 0, 0]), [96, 96, 96]);
+    let (v, f) = ((223.0 * LIT).round() as u8, (96.0 * LIT).round() as u8);
+    let (yellow, blue, black) = ([v, v, f], [f, f, v], [f, f, f]);
     // Mean column of each colour: stretched (x ≈ 0.5) left of shrunk (x ≈ 3.5) left of unchanged.
     let mean_col = |c: [u8; 3]| {
         let (mut n, mut s) = (0u64, 0u64);
@@ -208,7 +211,9 @@ fn the_tension_map_shows_stretched_yellow_shrunk_blue_unchanged_black() {
         s / n
     };
     let (cy, cb, ck) = (mean_col(yellow), mean_col(blue), mean_col(black));
-    assert!(cy < cb && cb < ck, "yellow at {cy}, blue at {cb}, black at {ck}");
+    assert!(cy < cb && cb < ck, "yellow at {cy}, blue at {cb}, unchanged at {ck}");
+    // The legend's ramp shows the same colours: its unchanged middle is the lifted gray.
+    assert!(!img.pixels.contains(&[0, 0, 0]), "black drawn: unchanged bone must not be a silhouette");
     // The default bone colour appears nowhere: every vertex is coloured.
     assert!(!img.pixels.contains(&[198, 190, 175]));
 }
@@ -281,4 +286,115 @@ fn bad_options_exit_2_and_write_nothing() {
     // The same repository renders fine with good options.
     env.run(&["render", "-o", "x.png", "--color", "weights:b", "--size", "200,150"]).ok();
     assert!(env.path().join("x.png").exists());
+}
+
+/// The columns of the legend: the last `legend_column_width` of the picture.
+fn legend_x(img: &Image) -> u32 {
+    img.width - render::legend_column_width(img.width)
+}
+
+/// The bounding box (x0, y0, x1, y1) of the pixels that differ from the background, left of
+/// `right` and between `top` and `bottom` (exclusive).
+fn drawn_box(img: &Image, right: u32, top: u32, bottom: u32) -> Option<(u32, u32, u32, u32)> {
+    let mut b: Option<(u32, u32, u32, u32)> = None;
+    for y in top..bottom {
+        for x in 0..right {
+            if img.get(x, y) != render::BACKGROUND {
+                b = Some(match b {
+                    None => (x, y, x, y),
+                    Some((x0, y0, x1, y1)) => (x0.min(x), y0.min(y), x1.max(x), y1.max(y)),
+                });
+            }
+        }
+    }
+    b
+}
+
+#[test]
+fn legends_fit_in_the_picture_at_every_size_and_the_framing_does_not_depend_on_the_map() {
+    let env = TestEnv::new();
+    env.run(&["demo", "d", "--vertices", "3000"]).ok();
+    let d = env.path().join("d");
+    for (w, h) in [(480u32, 360u32), (800, 600), (1600, 1200), (300, 200)] {
+        let size = format!("{w},{h}");
+        let mut scales = Vec::new();
+        let mut boxes = Vec::new();
+        for map in ["tension", "provenance", "blame"] {
+            let out = env.run_in(&d, &["render", "-o", "r.png", "--color", map, "--size", &size, "--json"]);
+            let j: serde_json::Value = serde_json::from_str(out.ok()).expect("json");
+            scales.push(j["pixels_per_mm"].as_f64().expect("pixels_per_mm"));
+            let img = decode(&std::fs::read(d.join("r.png")).expect("r.png"));
+            assert_eq!((img.width, img.height), (w, h));
+            // Nothing reaches the right edge: the legend's text wraps inside its column, with
+            // its padding (4 pixels per text scale) left free.
+            let k = (w / 480).min(h / 360).max(1);
+            for y in 0..h {
+                for x in w - 4 * k..w {
+                    assert_eq!(
+                        img.get(x, y),
+                        render::BACKGROUND,
+                        "{map} {size}: pixel ({x}, {y}) in the margin"
+                    );
+                }
+            }
+            // The legend has text in its column.
+            let lx = legend_x(&img);
+            assert!(drawn_box(&img, w, 0, h).is_some_and(|b| b.2 >= lx), "{map} {size}: no legend");
+            // The mesh, left of the legend and between caption and scale bar.
+            let line = (7 + 2) * k;
+            boxes.push(drawn_box(&img, lx, 5 * k + line, h - (2 * 4 * k + line + 6 * k)));
+        }
+        assert!(scales.windows(2).all(|s| s[0] == s[1]), "{size}: pixels per mm {scales:?}");
+        assert!(boxes[0].is_some(), "{size}: no mesh");
+        assert!(boxes.windows(2).all(|b| b[0] == b[1]), "{size}: the mesh's extent differs: {boxes:?}");
+    }
+}
+
+#[test]
+fn legend_text_wraps_by_words_and_keeps_every_character() {
+    let legend = render::Legend {
+        title: "a very long title that would never fit in a narrow legend column\nsecond line (12345)".into(),
+        body: render::LegendBody::Swatches(vec![(
+            [255, 0, 0],
+            "a label that is much wider than the column".into(),
+        )]),
+    };
+    for (w, h) in [(480u32, 360u32), (160, 120)] {
+        let opts =
+            RenderOptions { width: w, height: h, legend: Some(legend.clone()), ..bare(View::Anterior) };
+        let img = render::render(&cube(), None, &opts);
+        for y in 0..h {
+            for x in w - 4..w {
+                assert_eq!(img.get(x, y), render::BACKGROUND, "{w}x{h}: pixel ({x}, {y})");
+            }
+        }
+        // The title's lines run down the column: ink below the first two lines of text.
+        let lx = legend_x(&img);
+        let ink_rows: Vec<u32> = (0..h).filter(|&y| (lx..w).any(|x| img.get(x, y) == render::INK)).collect();
+        assert!(ink_rows.last().copied().unwrap_or(0) > 4 + 2 * 9, "{w}x{h}: {ink_rows:?}");
+    }
+}
+
+#[test]
+fn the_tension_map_of_an_unchanged_mesh_shows_its_shading() {
+    let env = TestEnv::new();
+    env.run(&["init", &fixture("small/cube_ascii.stl").display().to_string()]).ok();
+    env.run(&["render", "-o", "t.png", "--color", "tension", "--view", "iso", "--size", "480,360"]).ok();
+    let img = decode(&std::fs::read(env.path().join("t.png")).expect("t.png"));
+    let lx = legend_x(&img);
+    // Inside the silhouette (left of the legend, below the caption, above the scale bar): the
+    // cube's three visible faces in three grays, none of them black.
+    let mut grays: Vec<[u8; 3]> = Vec::new();
+    for y in 20..320 {
+        for x in 0..lx {
+            let p = img.get(x, y);
+            if p != render::BACKGROUND && p != render::INK {
+                assert!(p[0] > 20 && p[0] == p[1] && p[1] == p[2], "({x}, {y}): {p:?} is not a lit gray");
+                if !grays.contains(&p) {
+                    grays.push(p);
+                }
+            }
+        }
+    }
+    assert!(grays.len() >= 3, "the faces are not shaded apart: {grays:?}");
 }
