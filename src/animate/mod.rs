@@ -1527,6 +1527,7 @@ pub fn build(
         triangles,
         colors: colors
             .map(|cs| (0..ng).map(|g| gcolor[g].map_or([235, 225, 200], |f| cs[f as usize])).collect()),
+        tension: opts.color == Some(ColorSpec::Tension),
         axes: last.axes,
     };
     Ok(Retroanimation { root, bin: bin.data, summary, playback })

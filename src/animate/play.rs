@@ -33,6 +33,9 @@ pub struct Playback {
     pub(super) triangles: Vec<[u32; 3]>,
     /// Each glTF vertex's colour (sRGB), when the file has colours.
     pub(super) colors: Option<Vec<Rgb>>,
+    /// Whether the colours are the tension map's, which frames draw as pictures of it do
+    /// ([`crate::render::colors::tension_picture_color`]).
+    pub(super) tension: bool,
     /// The final state's anatomical frame, which names the views of the frames.
     pub(super) axes: Option<crate::store::Axes>,
 }
@@ -171,10 +174,17 @@ impl Playback {
         let framing = crate::render::fit_all(&refs, &opts, &[]);
         drop(keys);
         let o = RenderOptions { framing: Some(framing), ..opts };
+        let lifted: Option<Vec<Rgb>> = match &self.colors {
+            Some(cs) if self.tension => {
+                Some(cs.iter().map(|&c| crate::render::colors::tension_picture_color(c)).collect())
+            }
+            _ => None,
+        };
+        let colors = lifted.as_deref().or(self.colors.as_deref());
         (0..self.frame_count(fps))
             .map(|i| {
                 let m = self.mesh_at(i as f64 / fps)?;
-                Ok(crate::render::render(&m, self.colors.as_deref(), &o))
+                Ok(crate::render::render(&m, colors, &o))
             })
             .collect()
     }

@@ -397,4 +397,18 @@ fn the_tension_map_of_an_unchanged_mesh_shows_its_shading() {
         }
     }
     assert!(grays.len() >= 3, "the faces are not shaded apart: {grays:?}");
+    // The retroanimation's frames draw the map as pictures do: the same lit grays.
+    env.run(&[
+        "animate", "-o", "a.glb", "--frames", "f", "--color", "tension", "--fps", "1", "--size", "480,360",
+    ])
+    .ok();
+    let frame = decode(&std::fs::read(env.path().join("f/frame-00000.png")).expect("frame"));
+    let mut frame_grays = 0;
+    for p in &frame.pixels {
+        if *p != render::BACKGROUND && *p != render::INK {
+            assert!(p[0] > 20 && p[0] == p[1] && p[1] == p[2], "frame: {p:?} is not a lit gray");
+            frame_grays += 1;
+        }
+    }
+    assert!(frame_grays > 1000, "the frame shows no cube");
 }
