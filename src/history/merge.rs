@@ -437,6 +437,18 @@ pub fn resolve(
                     match (part, v.as_slice()) {
                         (Part::Location, [x, y, z]) => ch.location = [*x, *y, *z],
                         (Part::Scale, [x, y, z]) => ch.scale = [*x, *y, *z],
+                        (Part::Rotation, [w, x, y, z])
+                            if !(f64::from(*w)
+                                .hypot(f64::from(*x))
+                                .hypot(f64::from(*y))
+                                .hypot(f64::from(*z))
+                                > 0.0) =>
+                        {
+                            p.conflicts.insert(i, c);
+                            return Err(HistoryError::Refused(format!(
+                                "--value {w},{x},{y},{z}: a rotation needs a non-zero quaternion"
+                            )));
+                        }
                         (Part::Rotation, [w, x, y, z]) => {
                             ch.rotation_mode = RotationMode::Quaternion;
                             ch.quaternion = [*w, *x, *y, *z];

@@ -193,6 +193,7 @@ fn the_same_channel_changed_differently_is_a_conflict_resolved_as_asked() {
     assert_eq!(env.run(&["rev-parse", "HEAD"]).ok().trim(), head);
     assert_eq!(json(env.run(&["status", "--json"]).ok())["conflicts"], serde_json::json!([]));
     env.run(&["merge", "team-b"]).fails(1, "conflict");
+    env.run(&["resolve", "seg4.scale", "--value", "0,1,1"]).fails(2, "zero scale");
     let resolved = env.run(&["resolve", "seg4.scale", "--value", "1,1,1.5"]);
     resolved.ok();
     assert!(resolved.stderr.contains("resolved seg4.scale: value [1.0, 1.0, 1.5]"), "{}", resolved.stderr);

@@ -379,6 +379,10 @@ fn merge_conflicts_show_the_values_in_words() {
     }
     let st = json(env.run(&["status", "--json"]).ok());
     assert!(st["conflicts"][0]["description"].as_str().is_some_and(|d| d.contains(" base ")), "{st:#}");
+    // A zero quaternion is no rotation: refused, as `pose --quat` refuses it, the conflict kept.
+    env.run(&["resolve", "seg2.rotation", "--value", "0,0,0,0"])
+        .fails(2, "a rotation needs a non-zero quaternion");
+    assert_eq!(json(env.run(&["status", "--json"]).ok())["conflicts"], st["conflicts"]);
 }
 
 /// The subcommands and long flags a `--help` text lists: (commands, flags).
