@@ -67,6 +67,87 @@ pub enum Next {
     OnlySkipped(Vec<CommitId>),
 }
 
+/// The word for a verdict: `bad`, `good` or `skip` (`None`), as `relic bisect log` writes it.
+pub fn verdict_word(bad: Option<bool>) -> &'static str {
+    match bad {
+        Some(true) => "bad",
+        Some(false) => "good",
+        None => "skip",
+    }
+}
+
+/// What [`Bisect::mark`] did with a verdict it accepted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Marked {
+    /// The verdict is new and recorded (one line more in the log).
+    Recorded,
+    /// The commit already had this verdict: nothing changed.
+    AlreadyKnown,
+}
+
+/// Why [`Bisect::mark`] refuses a verdict.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum MarkError {
+    /// The first bad commit is already known: the bisection takes no more verdicts.
+    Finished(CommitId),
+    /// The commit is not on the chain between the good and the bad end.
+    NotInRange(CommitId),
+    /// The commit already has a different verdict (`earlier`); `now` would contradict it.
+    Contradicts {
+        /// The commit.
+        id: CommitId,
+        /// Its verdict so far (`None` skipped).
+        earlier: Option<bool>,
+        /// The verdict refused.
+        now: Option<bool>,
+    },
+    /// The verdict disagrees with one on another commit: good after a bad one, or bad before
+    /// a good one, along first parents.
+    OutOfOrder {
+        /// The commit.
+        id: CommitId,
+        /// The verdict refused: bad (`true`) or good.
+        now: bool,
+        /// The commit with the opposite verdict it disagrees with.
+        other: CommitId,
+    },
+}
+
+impl std::fmt::Display for MarkError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MarkError::Finished(id) => write!(
+                f,
+                "the bisection has finished: {id} is the first bad commit; it takes no more \
+                 verdicts (`relic bisect log` shows them, `relic bisect reset` ends the bisection)"
+            ),
+            MarkError::NotInRange(id) => {
+                write!(f, "{} is not between the good and the bad commit", id.0.short(12))
+            }
+            MarkError::Contradicts { id, earlier, now } => write!(
+                f,
+                "{} is already marked {}; {} would contradict that (`relic bisect log` shows the \
+                 verdicts; `relic bisect reset` and start again to change one)",
+                id.0.short(12),
+                verdict_word(*earlier),
+                match now {
+                    None => "skipping it".to_string(),
+                    Some(b) => format!("marking it {}", verdict_word(Some(*b))),
+                }
+            ),
+            MarkError::OutOfOrder { id, now, other } => write!(
+                f,
+                "marking {} {} contradicts its first-parent {} {} being {}",
+                id.0.short(12),
+                verdict_word(Some(*now)),
+                if *now { "descendant" } else { "ancestor" },
+                other.0.short(12),
+                verdict_word(Some(!*now))
+            ),
+        }
+    }
+}
+
 impl Bisect {
     /// Starts between `bad` and `good`, which must be a first-parent ancestor of it.
     pub fn start(
@@ -130,7 +211,10 @@ impl Bisect {
     fn set(&mut self, i: usize, bad: Option<bool>) {
         for j in self.run_of(i) {
             match bad {
-                Some(b) => self.verdicts[j] = Some(b),
+                Some(b) => {
+                    self.verdicts[j] = Some(b);
+                    self.skipped.retain(|&k| k != j);
+                }
                 None => {
                     if !self.skipped.contains(&j) {
                         self.skipped.push(j);
@@ -176,33 +260,82 @@ impl Bisect {
         Next::Test(self.chain[best])
     }
 
-    /// Records a verdict for `id`: bad, good, or skipped (`None`).
-    pub fn mark(&mut self, id: CommitId, bad: Option<bool>) -> Result<(), String> {
-        let i = self
-            .chain
-            .iter()
-            .position(|c| *c == id)
-            .ok_or("that commit is not between the good and the bad one")?;
+    /// The first bad commit once it is known: then the bisection has finished.
+    pub fn finished(&self) -> Option<CommitId> {
+        match self.next() {
+            Next::FirstBad(id) => Some(id),
+            _ => None,
+        }
+    }
+
+    /// Whether the bisection still takes verdicts: refused once it has finished.
+    fn accepting(&self) -> Result<(), MarkError> {
+        match self.finished() {
+            Some(id) => Err(MarkError::Finished(id)),
+            None => Ok(()),
+        }
+    }
+
+    /// What is known of position `i`: `Some(verdict)` when judged or skipped, `None` untested.
+    fn known(&self, i: usize) -> Option<Option<bool>> {
+        match self.verdicts[i] {
+            Some(b) => Some(Some(b)),
+            None if self.skipped.contains(&i) => Some(None),
+            None => None,
+        }
+    }
+
+    /// Records a verdict for `id`: bad, good, or skipped (`None`). Refused once the bisection
+    /// has finished, and when it contradicts what is known: another verdict on the same commit
+    /// (skipping one already judged included), a good commit after a bad one or a bad one
+    /// before a good one. A verdict the commit already has changes nothing (and logs nothing);
+    /// a skipped commit may still be judged good or bad.
+    pub fn mark(&mut self, id: CommitId, bad: Option<bool>) -> Result<Marked, MarkError> {
+        self.accepting()?;
+        let i = self.chain.iter().position(|c| *c == id).ok_or(MarkError::NotInRange(id))?;
+        match self.known(i) {
+            Some(earlier) if earlier == bad => return Ok(Marked::AlreadyKnown),
+            Some(Some(earlier)) => {
+                return Err(MarkError::Contradicts { id, earlier: Some(earlier), now: bad });
+            }
+            _ => {}
+        }
+        let (lo, hi) = self.bounds();
+        match bad {
+            Some(false) if i > hi => {
+                return Err(MarkError::OutOfOrder { id, now: false, other: self.chain[hi] });
+            }
+            Some(true) if i < lo => {
+                return Err(MarkError::OutOfOrder { id, now: true, other: self.chain[lo] });
+            }
+            _ => {}
+        }
         self.record(i, bad);
-        Ok(())
+        Ok(Marked::Recorded)
     }
 
     fn record(&mut self, i: usize, bad: Option<bool>) {
         self.set(i, bad);
-        self.log.push(format!(
-            "{} {}",
-            match bad {
-                Some(true) => "bad",
-                Some(false) => "good",
-                None => "skip",
-            },
-            self.chain[i]
-        ));
+        self.log.push(format!("{} {}", verdict_word(bad), self.chain[i]));
     }
 
     /// Steps between good and bad.
     pub fn steps(&self) -> usize {
         self.chain.len() - 1
+    }
+
+    /// How many commits could still be the first bad one: those after the newest good commit
+    /// up to the oldest bad one, skipped ones included, commits whose result equals their
+    /// parent's not (they never are).
+    pub fn remaining(&self) -> usize {
+        let (lo, hi) = self.bounds();
+        (lo + 1..=hi).filter(|&i| !self.is_unchanged(i)).count()
+    }
+
+    /// Roughly how many more verdicts name the first bad commit: the base-2 logarithm of
+    /// [`Bisect::remaining`], rounded up (skips aside; 0 once it is known).
+    pub fn tests_left(&self) -> u32 {
+        self.remaining().max(1).next_power_of_two().trailing_zeros()
     }
 
     /// Runs the bisection with `judge` (bad, good or `None` for untestable): first the two
@@ -296,5 +429,121 @@ pub fn is_bad(check: &Check, traced: &crate::ops::Traced, reference: Option<&Mes
         }
         Check::SelfIntersections => crate::mesh::intersect::self_intersections(result, 1) > 0,
         Check::BoundaryEdges(n) => crate::mesh::stats(result).boundary_edges > *n,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::store::ObjectId;
+
+    fn id(n: u8) -> CommitId {
+        CommitId(ObjectId([n; 32]))
+    }
+
+    /// A bisection over `n` commits, good first and bad last, each changing the result.
+    fn bisect(n: u8) -> Bisect {
+        let chain: Vec<CommitId> = (0..n).map(id).collect();
+        let len = chain.len();
+        let mut verdicts = vec![None; len];
+        verdicts[0] = Some(false);
+        verdicts[len - 1] = Some(true);
+        Bisect {
+            chain,
+            verdicts,
+            skipped: vec![],
+            original: RefTarget::Commit(id(0)),
+            log: vec![],
+            unchanged: vec![false; len],
+        }
+    }
+
+    fn tested(b: &Bisect) -> CommitId {
+        match b.next() {
+            Next::Test(id) => id,
+            other => panic!("expected a commit to test, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_finished_bisection_takes_no_more_verdicts() {
+        let mut b = bisect(12);
+        let mut left = vec![(b.remaining(), b.tests_left())];
+        let mut last = None;
+        while let Next::Test(c) = b.next() {
+            assert_eq!(b.mark(c, Some(false)), Ok(Marked::Recorded));
+            left.push((b.remaining(), b.tests_left()));
+            last = Some(c);
+        }
+        // 11 candidates, then 6, 3, 2, 1: it counts down, and the estimate holds.
+        assert_eq!(left, vec![(11, 4), (6, 3), (3, 2), (2, 1), (1, 0)]);
+        assert_eq!(b.next(), Next::FirstBad(id(11)));
+        let log = b.log.clone();
+        let last = last.expect("tested");
+        for verdict in [Some(true), Some(false), None] {
+            assert_eq!(b.mark(last, verdict), Err(MarkError::Finished(id(11))));
+            assert_eq!(b.mark(id(11), verdict), Err(MarkError::Finished(id(11))));
+        }
+        assert_eq!(b.accepting(), Err(MarkError::Finished(id(11))));
+        assert_eq!(b.log, log, "a refused verdict is not logged");
+        assert_eq!(b.next(), Next::FirstBad(id(11)));
+        let msg = MarkError::Finished(id(11)).to_string();
+        assert!(msg.contains("has finished") && msg.contains(&id(11).to_string()), "{msg}");
+        assert!(msg.contains("relic bisect reset"), "{msg}");
+    }
+
+    #[test]
+    fn a_repeated_verdict_changes_nothing_and_a_contradicting_one_is_refused() {
+        // 0 good … 4 bad: 2 is skipped, 1 good, 3 bad; only the skipped 2 is left.
+        let mut b = bisect(5);
+        assert_eq!(tested(&b), id(2));
+        assert_eq!(b.mark(id(2), None), Ok(Marked::Recorded));
+        assert_eq!(tested(&b), id(1));
+        assert_eq!(b.mark(id(1), Some(false)), Ok(Marked::Recorded));
+        assert_eq!(tested(&b), id(3));
+        assert_eq!(b.mark(id(3), Some(true)), Ok(Marked::Recorded));
+        assert_eq!(b.next(), Next::OnlySkipped(vec![id(2), id(3)]));
+        let log = b.log.clone();
+        assert_eq!(log.len(), 3);
+        assert_eq!(b.mark(id(3), Some(true)), Ok(Marked::AlreadyKnown));
+        assert_eq!(b.mark(id(2), None), Ok(Marked::AlreadyKnown));
+        assert_eq!(b.log, log, "a repeated verdict adds no line");
+        assert_eq!(
+            b.mark(id(3), Some(false)),
+            Err(MarkError::Contradicts { id: id(3), earlier: Some(true), now: Some(false) })
+        );
+        assert_eq!(
+            b.mark(id(1), None),
+            Err(MarkError::Contradicts { id: id(1), earlier: Some(false), now: None })
+        );
+        assert_eq!(
+            b.mark(id(4), Some(false)),
+            Err(MarkError::Contradicts { id: id(4), earlier: Some(true), now: Some(false) })
+        );
+        assert_eq!(b.mark(id(9), Some(false)), Err(MarkError::NotInRange(id(9))));
+        assert_eq!(b.log, log, "a refused verdict adds no line");
+        // A skipped commit can still be judged: that names the first bad commit.
+        assert_eq!(b.mark(id(2), Some(false)), Ok(Marked::Recorded));
+        assert_eq!(b.next(), Next::FirstBad(id(3)));
+    }
+
+    #[test]
+    fn a_verdict_against_the_order_of_the_chain_is_refused() {
+        let mut b = bisect(9);
+        let mid = tested(&b);
+        assert_eq!(mid, id(4));
+        assert_eq!(b.mark(mid, Some(true)), Ok(Marked::Recorded));
+        // A good commit after the bad one.
+        assert_eq!(
+            b.mark(id(6), Some(false)),
+            Err(MarkError::OutOfOrder { id: id(6), now: false, other: id(4) })
+        );
+        assert_eq!(b.mark(id(2), Some(false)), Ok(Marked::Recorded));
+        // A bad commit before the good one.
+        assert_eq!(
+            b.mark(id(1), Some(true)),
+            Err(MarkError::OutOfOrder { id: id(1), now: true, other: id(2) })
+        );
+        assert_eq!(b.remaining(), 2);
     }
 }

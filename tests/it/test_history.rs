@@ -275,6 +275,109 @@ fn bisect_finds_the_step_that_pushed_tension_over_the_bound() {
     env.run(&["bisect", "reset"]).ok();
 }
 
+/// `n` poses of seg5 after the rigged rest pose, each changing the result; returns the rest
+/// commit and the poses' commits, oldest first.
+fn turns(env: &TestEnv, n: usize) -> (String, Vec<String>) {
+    rigged(env);
+    let rev = |env: &TestEnv| env.run(&["rev-parse", "HEAD"]).ok().trim().to_string();
+    let good = rev(env);
+    let mut ids = Vec::new();
+    for k in 1..=n {
+        env.run(&["pose", "seg5", "--rotate", "Z:0.5", "-m", &format!("turn {k}")]).ok();
+        ids.push(rev(env));
+    }
+    (good, ids)
+}
+
+fn log_lines(env: &TestEnv) -> Vec<String> {
+    env.run(&["bisect", "log"]).ok().lines().map(str::to_string).collect()
+}
+
+/// Once the first bad commit is named, verdicts are refused and the answer stays; the
+/// progress line counts the candidates down.
+#[test]
+fn a_finished_bisection_refuses_more_verdicts() {
+    let env = TestEnv::new();
+    let (good, ids) = turns(&env, 11);
+    let start = env.run(&["bisect", "start", "HEAD", &good]);
+    assert!(
+        start.ok().contains("(11 candidates for the first bad commit, roughly 4 tests left)"),
+        "{}",
+        start.stdout
+    );
+    let mut last = String::new();
+    for left in [
+        "(6 candidates for the first bad commit, roughly 3 tests left)",
+        "(3 candidates for the first bad commit, roughly 2 tests left)",
+        "(2 candidates for the first bad commit, roughly 1 test left)",
+        "is the first bad commit",
+    ] {
+        last = env.run(&["bisect", "good"]).ok().to_string();
+        assert!(last.contains(left), "wanted {left:?}:\n{last}");
+    }
+    let first_bad = &ids[10];
+    assert_eq!(last.lines().last().expect("line"), format!("{first_bad} is the first bad commit"));
+    let log = log_lines(&env);
+    assert_eq!(log.len(), 6, "{log:?}");
+    for verdict in ["bad", "good", "skip"] {
+        let out = env.run(&["bisect", verdict]);
+        out.fails(2, "the bisection has finished");
+        assert!(out.stderr.contains(&format!("{first_bad} is the first bad commit")), "{}", out.stderr);
+        assert!(out.stderr.contains("relic bisect reset"), "{}", out.stderr);
+        assert!(!out.stdout.contains("is the first bad commit"), "{}", out.stdout);
+    }
+    assert_eq!(log_lines(&env), log, "refused verdicts are not logged");
+    env.run(&["bisect", "reset"]).ok();
+}
+
+/// The same verdict again on a commit changes nothing; another one is refused.
+#[test]
+fn bisect_verdicts_on_one_commit_do_not_repeat_or_contradict() {
+    let env = TestEnv::new();
+    let (good, ids) = turns(&env, 4);
+    let rev = |env: &TestEnv| env.run(&["rev-parse", "HEAD"]).ok().trim().to_string();
+    env.run(&["bisect", "start", "HEAD", &good]).ok();
+    assert_eq!(rev(&env), ids[1]);
+    env.run(&["bisect", "skip"]).ok();
+    assert_eq!(rev(&env), ids[0]);
+    env.run(&["bisect", "good"]).ok();
+    assert_eq!(rev(&env), ids[2]);
+    // Only the skipped turn 2 is left untested besides the bad turn 3; HEAD stays on turn 3.
+    let out = env.run(&["bisect", "bad"]);
+    assert!(out.ok().contains("only skipped commits are left"), "{}", out.stdout);
+    assert_eq!(rev(&env), ids[2]);
+    let log = log_lines(&env);
+    assert_eq!(log.len(), 5, "{log:?}");
+    let again = env.run(&["bisect", "bad"]);
+    again.ok();
+    assert!(again.stderr.contains("already marked bad; nothing changed"), "{}", again.stderr);
+    assert_eq!(log_lines(&env), log, "a repeated verdict adds no line");
+    for verdict in ["good", "skip"] {
+        let out = env.run(&["bisect", verdict]);
+        out.fails(2, &format!("{} is already marked bad", &ids[2][..12]));
+        assert!(out.stderr.contains("would contradict"), "{}", out.stderr);
+    }
+    assert_eq!(log_lines(&env), log, "a refused verdict adds no line");
+    env.run(&["bisect", "reset"]).ok();
+}
+
+/// A command that exits 126–255 or is killed stops `bisect run` with how it ended.
+#[test]
+fn bisect_run_says_how_a_failing_command_ended() {
+    let env = TestEnv::new();
+    let (good, _) = turns(&env, 3);
+    for (body, says) in [("exit 126", "exited with 126"), ("kill -9 $$", "was killed by signal 9")] {
+        let script = env.path().join("chk.sh");
+        std::fs::write(&script, format!("#!/bin/sh\n{body}\n")).expect("script");
+        env.run(&["bisect", "start", "HEAD", &good]).ok();
+        let out = env.run(&["bisect", "run", "--", "sh", script.to_str().expect("p"), "{mesh}"]);
+        out.fails(1, &format!("`sh` {says}"));
+        assert!(out.stderr.contains("bisection stopped"), "{}", out.stderr);
+        assert!(!out.stderr.contains("Some("), "{}", out.stderr);
+        env.run(&["bisect", "reset"]).ok();
+    }
+}
+
 #[test]
 fn revert_reset_and_undo_go_back() {
     let env = TestEnv::new();

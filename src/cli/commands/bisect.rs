@@ -4,7 +4,7 @@ use crate::cli::Env;
 use crate::cli::commands::history::refuse_during_merge;
 use crate::cli::error::{CliError, CliResult};
 use clap::{Args, Subcommand};
-use relic::history::bisect::{self, Bisect, Next};
+use relic::history::bisect::{self, Bisect, Marked, Next};
 use relic::history::refs::HEAD;
 use relic::repo::Repo;
 use relic::store::{CommitId, RefTarget};
@@ -77,14 +77,20 @@ fn checkout(env: &Env, repo: &Repo, id: CommitId) -> CliResult<()> {
 fn advance(env: &Env, repo: &Repo, b: &Bisect) -> CliResult<Option<CommitId>> {
     let next = b.next();
     save(env, repo, b, if let Next::Test(id) = &next { Some(*id) } else { None })?;
+    report(repo, b, next)
+}
+
+/// Prints where the bisection stands: the commit to test and how much is left, or the answer.
+fn report(repo: &Repo, b: &Bisect, next: Next) -> CliResult<Option<CommitId>> {
     match next {
         Next::Test(id) => {
             let c = repo.commit(&id)?;
             out!(
-                "testing {} {} ({} steps between good and bad)",
+                "testing {} {} ({} for the first bad commit, roughly {} left)",
                 id.0.short(12),
                 c.message.lines().next().unwrap_or(""),
-                b.steps()
+                relic::ops::plural(b.remaining() as u64, "candidate"),
+                relic::ops::plural(u64::from(b.tests_left()), "test")
             );
             Ok(Some(id))
         }
@@ -133,8 +139,19 @@ pub fn run(env: &Env, cmd: BisectCommand) -> CliResult<ExitCode> {
                 _ => None,
             };
             let head = repo.head()?.commit();
-            b.mark(head, verdict).map_err(CliError::usage)?;
-            advance(env, &repo, &b)?;
+            match b.mark(head, verdict).map_err(|e| CliError::usage(e.to_string()))? {
+                Marked::Recorded => {
+                    advance(env, &repo, &b)?;
+                }
+                Marked::AlreadyKnown => {
+                    env.note(format!(
+                        "{} is already marked {}; nothing changed",
+                        head.0.short(12),
+                        bisect::verdict_word(verdict)
+                    ));
+                    report(&repo, &b, b.next())?;
+                }
+            }
         }
         BisectCommand::Reset => {
             let b = load(&repo)?;
@@ -213,10 +230,12 @@ fn run_auto(env: &Env, repo: &Repo, args: RunArgs) -> CliResult<ExitCode> {
                     Some(0) => Some(false),
                     Some(125) => None,
                     Some(c) if (1..=124).contains(&c) => Some(true),
-                    other => {
+                    _ => {
                         return Err(CliError::check(format!(
-                            "{:?} exited with {other:?}; bisection stopped",
-                            argv[0]
+                            "`{}` {} (0 is good, 1–124 bad, 125 skip); bisection stopped at {}",
+                            argv[0],
+                            how_it_ended(&status),
+                            id.0.short(12)
                         )));
                     }
                 }
@@ -267,4 +286,19 @@ fn run_auto(env: &Env, repo: &Repo, args: RunArgs) -> CliResult<ExitCode> {
     ));
     advance(env, repo, &b)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// How a command ended, for a message: `exited with 126`, `was killed by signal 9`.
+fn how_it_ended(status: &std::process::ExitStatus) -> String {
+    if let Some(code) = status.code() {
+        return format!("exited with {code}");
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::ExitStatusExt;
+        if let Some(signal) = status.signal() {
+            return format!("was killed by signal {signal}");
+        }
+    }
+    format!("ended abnormally ({status})")
 }
