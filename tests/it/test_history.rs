@@ -328,7 +328,13 @@ fn a_finished_bisection_refuses_more_verdicts() {
         assert!(!out.stdout.contains("is the first bad commit"), "{}", out.stdout);
     }
     assert_eq!(log_lines(&env), log, "refused verdicts are not logged");
+    let status = env.run(&["status"]).ok().to_string();
+    assert!(
+        status.contains(&format!("bisection finished: {} is the first bad commit", &first_bad[..12])),
+        "{status}"
+    );
     env.run(&["bisect", "reset"]).ok();
+    assert!(!env.run(&["status"]).ok().contains("bisect"));
 }
 
 /// The same verdict again on a commit changes nothing; another one is refused.

@@ -120,8 +120,14 @@ pub fn status(env: &Env) -> CliResult<ExitCode> {
         }
         out!("resolve with `relic resolve PATH --ours|--theirs|--base|--value V`, or `relic merge --abort`");
     }
-    if repo.dot_dir().join("BISECT").exists() {
-        out!("bisecting (`relic bisect good|bad|skip|reset`)");
+    if let Some(b) = repo.bisection()? {
+        match b.finished() {
+            Some(id) => out!(
+                "bisection finished: {} is the first bad commit (`relic bisect log`, `relic bisect reset`)",
+                id.0.short(12)
+            ),
+            None => out!("bisecting (`relic bisect good|bad|skip|reset`)"),
+        }
     }
     Ok(ExitCode::SUCCESS)
 }
