@@ -235,12 +235,12 @@ pub fn page(h: &History, pictures: &[Picture], animation: Result<Animation<'_>, 
         let _ = write!(
             out,
             "<p>The audit trail of revision <code>{}</code>: commit <code class=\"commit\">{}</code>, result hash \
-             <code class=\"result\">{}</code>. {} steps from the delineated mesh, along first parents. Written by \
-             relic {} from the history alone: every number below can be recomputed with <code>relic verify</code>.</p>",
+             <code class=\"result\">{}</code>. {} Written by relic {} from the history alone: every number below \
+             can be recomputed with <code>relic verify</code>.</p>",
             esc(&h.rev),
             l.id,
             l.result,
-            h.steps.len().saturating_sub(1),
+            esc(&super::scope_sentence(h)),
             esc(&h.relic_version)
         );
     }
@@ -256,18 +256,12 @@ pub fn page(h: &History, pictures: &[Picture], animation: Result<Animation<'_>, 
 
     // The specimen.
     out.push_str("<section id=\"specimen\"><h2>Specimen</h2>");
-    if let Some(first) = h.steps.first() {
+    if !h.steps.is_empty() {
         let _ = write!(
             out,
-            "<p><strong>{}</strong>. Delineated mesh <code>{}</code> ({} bytes, blake3 <code>{}</code>): {} vertices, \
-             {} triangles, area {} mm².</p>",
+            "<p><strong>{}</strong>. {}</p>",
             esc(&h.specimen),
-            esc(&h.source.0),
-            h.source.2,
-            esc(&h.source.1),
-            first.vertices,
-            first.triangles,
-            mm(first.area)
+            esc(&super::delineated_sentence(h))
         );
     }
     if let Some(l) = last {

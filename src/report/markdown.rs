@@ -33,29 +33,18 @@ pub fn page(h: &History, pictures: &[Picture]) -> String {
     if let Some(l) = h.steps.last() {
         let _ = writeln!(
             out,
-            "The audit trail of revision `{}`: commit `{}`, result hash `{}`. {} steps from the delineated mesh, \
-             along first parents. Written by relic {} from the history alone: every number below can be recomputed \
-             with `relic verify`.\n",
+            "The audit trail of revision `{}`: commit `{}`, result hash `{}`. {} Written by relic {} from the \
+             history alone: every number below can be recomputed with `relic verify`.\n",
             h.rev.replace('`', "'"),
             l.id,
             l.result,
-            h.steps.len().saturating_sub(1),
+            md(&super::scope_sentence(h)),
             h.relic_version
         );
     }
     out.push_str("## Specimen\n\n");
-    if let Some(f) = h.steps.first() {
-        let _ = writeln!(
-            out,
-            "**{}**. Delineated mesh `{}` ({} bytes, blake3 `{}`): {} vertices, {} triangles, area {} mm².\n",
-            md(&h.specimen),
-            h.source.0.replace('`', "'"),
-            h.source.2,
-            h.source.1,
-            f.vertices,
-            f.triangles,
-            mm(f.area)
-        );
+    if !h.steps.is_empty() {
+        let _ = writeln!(out, "**{}**. {}\n", md(&h.specimen), md(&super::delineated_sentence(h)));
     }
     if let Some(l) = h.steps.last() {
         let _ = writeln!(

@@ -120,6 +120,9 @@ pub struct Step {
     /// MorphoSource processing activity types of this step (empty when it does not change the
     /// mesh, e.g. an armature or weights step).
     pub activities: Vec<&'static str>,
+    /// The parents off the first-parent history (a merge's merged-in line) that this
+    /// repository holds, with their states: the merge used them too.
+    pub merged: Vec<(CommitId, StateId)>,
 }
 
 /// A comparison of the reported restoration (A) with another line (B).
@@ -136,8 +139,15 @@ pub struct Comparison {
 pub struct History {
     /// The specimen's name (from the delineation), or its source file.
     pub specimen: String,
-    /// The delineated mesh's source file, its blake3 and its size.
+    /// The delineated mesh's source file, its blake3 and its size (empty and 0 when the
+    /// delineation was not fetched).
     pub source: (String, String, u64),
+    /// The delineated mesh's vertices, triangles and area (mm²), from the base mesh every
+    /// state holds, so also known when the delineation was not fetched.
+    pub delineated: (u64, u64, f64),
+    /// In a partial clone, the parent of the oldest step here, which was not fetched: the
+    /// steps from the delineation up to it are missing.
+    pub not_fetched: Option<CommitId>,
     /// The revision as given.
     pub rev: String,
     /// The reported commit.
@@ -257,8 +267,19 @@ fn gather(
     };
     let mut pics: Vec<Picture> = Vec::new();
     let mut previous: Option<crate::mesh::Mesh> = None;
+    let mut delineated = (0, 0, 0.0);
     for (index, (id, c)) in chain.iter().enumerate() {
         let facts = crate::history::describe::describe(store, c, &parent)?;
+        if index == 0 {
+            let b = &facts.traced.base;
+            delineated = (b.vertex_count() as u64, b.triangle_count() as u64, crate::mesh::stats(b).area);
+        }
+        let mut merged = Vec::new();
+        for p in c.parents.iter().skip(1) {
+            if let Ok(pc) = crate::store::read_commit(store, p) {
+                merged.push((*p, pc.state));
+            }
+        }
         let crate::history::describe::StepFacts {
             state,
             traced,
@@ -294,6 +315,7 @@ fn gather(
             triangles: mesh.triangle_count() as u64,
             area,
             activities,
+            merged,
         });
         parent = crate::history::describe::Parent::Armature(armature.map(Box::new));
         if pictures && changes_result {
@@ -331,8 +353,12 @@ fn gather(
             d.specimen.clone().unwrap_or_else(|| d.source.clone()),
             (d.source.clone(), d.source_blake3.clone(), d.source_bytes),
         ),
-        _ => ("specimen".to_string(), (String::new(), String::new(), 0)),
+        _ => (
+            "a specimen whose delineation this clone did not fetch".to_string(),
+            (String::new(), String::new(), 0),
+        ),
     };
+    let not_fetched = steps.first().and_then(|s| s.unmeasured);
     drop(previous);
     if pictures {
         let maps = [
@@ -382,6 +408,8 @@ fn gather(
     let history = History {
         specimen,
         source,
+        delineated,
+        not_fetched,
         rev: rev.to_string(),
         head,
         steps,
@@ -461,6 +489,41 @@ fn mm(x: f64) -> String {
 }
 
 /// Percent with two decimals.
+/// How much of the history the report covers, as a sentence: every step from the delineated
+/// mesh, or in a partial clone the newest ones and what is missing.
+fn scope_sentence(h: &History) -> String {
+    match h.not_fetched {
+        None => format!(
+            "{} steps from the delineated mesh, along first parents.",
+            h.steps.len().saturating_sub(1)
+        ),
+        Some(p) => format!(
+            "The newest {} of its steps along first parents: this clone did not fetch commit {} or the history              before it (`relic fetch --deepen N` brings N more commits), so the delineation and the steps up to              there are not in this report.",
+            h.steps.len(),
+            p.0.short(12)
+        ),
+    }
+}
+
+/// The delineated mesh in words: its source file when the delineation is here, and its size.
+fn delineated_sentence(h: &History) -> String {
+    let (v, t, area) = h.delineated;
+    if h.not_fetched.is_some() {
+        format!(
+            "Delineated mesh: {v} vertices, {t} triangles, area {} mm² (its source file, blake3 and the specimen's              name are recorded by the delineation, which this clone did not fetch).",
+            mm(area)
+        )
+    } else {
+        format!(
+            "Delineated mesh {} ({} bytes, blake3 {}): {v} vertices, {t} triangles, area {} mm².",
+            h.source.0,
+            h.source.2,
+            h.source.1,
+            mm(area)
+        )
+    }
+}
+
 fn percent(x: f64) -> String {
     format!("{:.2} %", x * 100.0)
 }

@@ -31,13 +31,21 @@ pub fn document(h: &History) -> Value {
         json!({"prov:type": {"$": "prov:SoftwareAgent", "type": "prov:QUALIFIED_NAME"},
                "prov:label": format!("relic {}", h.relic_version), "relic:version": h.relic_version}),
     );
-    if let Some(first) = h.steps.first() {
-        entity.insert(
-            "relic:source".into(),
-            json!({"prov:label": h.source.0, "relic:blake3": h.source.1, "relic:bytes": h.source.2,
-                   "relic:role": "the segmented surface file the delineation imported"}),
-        );
-        let _ = first;
+    match h.not_fetched {
+        None if !h.steps.is_empty() => {
+            entity.insert(
+                "relic:source".into(),
+                json!({"prov:label": h.source.0, "relic:blake3": h.source.1, "relic:bytes": h.source.2,
+                       "relic:role": "the segmented surface file the delineation imported"}),
+            );
+        }
+        Some(p) => {
+            activity.insert(
+                format!("commit:{p}"),
+                json!({"prov:label": format!("commit {} (not fetched by this clone)", p.0.short(12))}),
+            );
+        }
+        None => {}
     }
     for (k, s) in h.steps.iter().enumerate() {
         let act = format!("commit:{}", s.id);
@@ -66,8 +74,8 @@ pub fn document(h: &History) -> Value {
         );
         associated.insert(format!("_:by{k}"), json!({"prov:activity": act, "prov:agent": who}));
         associated.insert(format!("_:with{k}"), json!({"prov:activity": act, "prov:agent": "relic:relic"}));
-        let inputs: Vec<String> = if k == 0 {
-            vec!["relic:source".into()]
+        let mut inputs: Vec<String> = if k == 0 {
+            if h.not_fetched.is_some() { vec![] } else { vec!["relic:source".into()] }
         } else {
             s.parents
                 .iter()
@@ -75,6 +83,19 @@ pub fn document(h: &History) -> Value {
                 .map(|x| format!("state:{}", x.state))
                 .collect()
         };
+        // A merge used, and was informed by, the merged-in line too.
+        for (j, (commit, state)) in s.merged.iter().enumerate() {
+            let e = format!("state:{state}");
+            entity.entry(e.clone()).or_insert_with(
+                || json!({"prov:label": format!("state of commit {} (merged in)", commit.0.short(12))}),
+            );
+            let a = format!("commit:{commit}");
+            activity.entry(a.clone()).or_insert_with(
+                || json!({"prov:label": format!("commit {} (merged in)", commit.0.short(12))}),
+            );
+            informed.insert(format!("_:merged{k}_{j}"), json!({"prov:informed": act, "prov:informant": a}));
+            inputs.push(e);
+        }
         for (j, input) in inputs.iter().enumerate() {
             used.insert(format!("_:use{k}_{j}"), json!({"prov:activity": act, "prov:entity": input}));
             derived.insert(
@@ -86,6 +107,11 @@ pub fn document(h: &History) -> Value {
             informed.insert(
                 format!("_:inf{k}"),
                 json!({"prov:informed": act, "prov:informant": format!("commit:{}", h.steps[k - 1].id)}),
+            );
+        } else if let Some(p) = h.not_fetched {
+            informed.insert(
+                format!("_:inf{k}"),
+                json!({"prov:informed": act, "prov:informant": format!("commit:{p}")}),
             );
         }
     }

@@ -45,7 +45,8 @@ pub fn files(repo: &Repo, h: &History, pictures: &[Picture]) -> ReportResult<Vec
     let mut graph: Vec<Value> = Vec::new();
     let mut has_part: Vec<Value> = Vec::new();
     let mut actions: Vec<Value> = Vec::new();
-    let delineated = h.steps.first().map(|s| mesh_file(&s.result));
+    // The delineation's mesh, when the delineation is among the steps (not in a partial clone).
+    let delineated = h.steps.first().filter(|_| h.not_fetched.is_none()).map(|s| mesh_file(&s.result));
     // The distinct result meshes, in step order.
     let mut written: BTreeSet<String> = BTreeSet::new();
     for s in &h.steps {
@@ -126,8 +127,21 @@ pub fn files(repo: &Repo, h: &History, pictures: &[Picture]) -> ReportResult<Vec
             "@id": state_id, "@type": "CreativeWork", "name": format!("relic state after step {}", s.index),
             "identifier": s.state.to_string(), "hasPart": {"@id": mesh_file(&s.result)},
         }));
-        let object: Vec<Value> = if k == 0 {
-            if h.source.0.is_empty() { vec![] } else { vec![json!({"@id": "#delineation-source"})] }
+        let mut object: Vec<Value> = if k == 0 {
+            match h.not_fetched {
+                Some(p) => {
+                    let id = format!("#commit-{p}");
+                    graph.push(json!({
+                        "@id": id, "@type": "CreativeWork", "identifier": p.to_string(),
+                        "name": format!("relic commit {} (not fetched by this clone)", p.0.short(12)),
+                        "description": "The parent of the oldest step here: a partial clone left it and the \
+                                        history before it out (`relic fetch --deepen N` brings them).",
+                    }));
+                    vec![json!({"@id": id})]
+                }
+                None if h.source.0.is_empty() => vec![],
+                None => vec![json!({"@id": "#delineation-source"})],
+            }
         } else {
             s.parents
                 .iter()
@@ -137,6 +151,17 @@ pub fn files(repo: &Repo, h: &History, pictures: &[Picture]) -> ReportResult<Vec
                 })
                 .collect()
         };
+        // A merge used the merged-in line's state too.
+        for (commit, state) in &s.merged {
+            let id = format!("#state-{state}");
+            if !graph.iter().any(|e| e["@id"] == json!(id)) {
+                graph.push(json!({
+                    "@id": id, "@type": "CreativeWork", "identifier": state.to_string(),
+                    "name": format!("relic state of commit {} (merged in)", commit.0.short(12)),
+                }));
+            }
+            object.push(json!({"@id": id}));
+        }
         let action_id = format!("#step-{}", s.index);
         graph.push(json!({
             "@id": action_id,
@@ -179,9 +204,9 @@ pub fn files(repo: &Repo, h: &History, pictures: &[Picture]) -> ReportResult<Vec
         "@type": "Dataset",
         "name": format!("Restoration of {}", h.specimen),
         "description": format!(
-            "The restoration history of {} at revision {} (commit {}), recorded with relic: {} steps from the \
-             delineated mesh, each a CreateAction with its input and output states; W3C PROV in prov.json.",
-            h.specimen, h.rev, h.head, h.steps.len().saturating_sub(1)
+            "The restoration history of {} at revision {} (commit {}), recorded with relic. {} Each step is a \
+             CreateAction with its input and output states; W3C PROV in prov.json.",
+            h.specimen, h.rev, h.head, super::scope_sentence(h)
         ),
         "datePublished": last.map(|s| s.time.clone()).unwrap_or_default(),
         "identifier": h.head.to_string(),

@@ -417,6 +417,32 @@ fn a_reviewers_partial_clone_of_a_tag_verifies_and_deepens() {
     env.run_in(&r, &["report", "-o", report.to_str().expect("p")]).ok();
     let html = std::fs::read_to_string(report.join("index.html")).expect("report");
     assert!(html.contains("not taken: they are measured from the parent commit"));
+    // The report says what the clone holds: the newest step, not the delineation, and the
+    // delineated mesh's size from the base mesh the state holds (not the step's result).
+    let parent_short = &parent.as_str().expect("id")[..12];
+    let root = log(&env, &a).last().expect("root")["id"].as_str().expect("id").to_string();
+    let delineated = json(env.run_in(&a, &["show", "--json", &root]).ok())["mesh"].clone();
+    for (dir, format, file) in [("md", "md", "README.md"), ("html2", "html", "index.html")] {
+        let out = r.join(dir);
+        env.run_in(&r, &["report", "-o", out.to_str().expect("p"), "--format", format]).ok();
+        let text = std::fs::read_to_string(out.join(file)).expect("report");
+        assert!(text.contains("The newest 1 of its steps along first parents"), "{format}");
+        assert!(text.contains(&format!("did not fetch commit {parent_short}")), "{format}");
+        let size = format!(
+            "Delineated mesh: {} vertices, {} triangles",
+            delineated["vertices"], delineated["triangles"]
+        );
+        assert!(text.contains(&size), "{format}: lacks {size:?}");
+    }
+    let crate_dir = r.join("crate");
+    env.run_in(&r, &["report", "-o", crate_dir.to_str().expect("p"), "--format", "ro-crate"]).ok();
+    let meta = json(&std::fs::read_to_string(crate_dir.join("ro-crate-metadata.json")).expect("crate"));
+    let graph = meta["@graph"].as_array().expect("graph");
+    let step0 = graph.iter().find(|e| e["@id"] == "#step-0").expect("step 0");
+    let missing = format!("#commit-{}", parent.as_str().expect("id"));
+    assert_eq!(step0["object"], serde_json::json!([{"@id": missing}]));
+    assert!(graph.iter().any(|e| e["@id"] == serde_json::json!(missing)));
+    assert!(graph.iter().all(|e| e.get("mediaParentID").is_none()), "no delineated mesh to derive from");
     // A revision beyond what was fetched is named as such, not as a corrupt store.
     env.run_in(&r, &["show", "v1~1"]).fails(2, "this partial clone did not fetch");
     env.run_in(&r, &["revert", "v1"]).fails(2, "beyond this partial clone's history");

@@ -227,6 +227,77 @@ fn bad_input_writes_nothing() {
     assert!(!env.path().join("x").exists());
 }
 
+/// The crate in `dir` as the Python `rocrate` and `prov` packages read it: its actions, their
+/// instruments, and the PROV activities and generations; `None` (skipped) without them.
+fn parsed_by_python(dir: &Path) -> Option<Value> {
+    let script = r#"
+import sys, json
+from rocrate.rocrate import ROCrate
+import prov.model
+crate = ROCrate(sys.argv[1])
+actions = [e for e in crate.get_entities() if e.type == "CreateAction"]
+doc = prov.model.ProvDocument.deserialize(sys.argv[1] + "/prov.json", format="json")
+print(json.dumps({
+  "actions": len(actions),
+  "instrument": sorted({a["instrument"].id for a in actions}),
+  "activities": len(list(doc.get_records(prov.model.ProvActivity))),
+  "generations": len(list(doc.get_records(prov.model.ProvGeneration))),
+}))
+"#;
+    let present = python_has("rocrate") && python_has("prov");
+    if !available("python3 with the rocrate and prov packages", present, "pip install rocrate prov") {
+        return None;
+    }
+    let out = Command::new(python()).args(["-c", script]).arg(dir).output().expect("python3");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    Some(serde_json::from_slice(&out.stdout).expect("json"))
+}
+
+/// A merge used both lines: the crate's action and the PROV activity of the merge take the
+/// merged-in line's state as well as the first parent's, and PROV says the merged-in commit
+/// informed it.
+#[test]
+fn a_merge_step_uses_both_lines_in_the_crate_and_prov() {
+    let env = TestEnv::new();
+    restored(&env);
+    env.run(&["merge", "team-b", "-m", "merge team b"]).ok();
+    let theirs = serde_json::from_str::<Value>(env.run(&["show", "team-b", "--json"]).ok()).expect("json");
+    let (their_id, their_state) = (
+        theirs["id"].as_str().expect("id").to_string(),
+        theirs["state"].as_str().expect("state").to_string(),
+    );
+    env.run(&["report", "-o", "crate", "--format", "ro-crate"]).ok();
+    let dir = env.path().join("crate");
+    let meta: Value = serde_json::from_str(&read(&dir.join("ro-crate-metadata.json"))).expect("json");
+    let graph = meta["@graph"].as_array().expect("graph");
+    let merge = graph.iter().filter(|e| e["@type"] == "CreateAction").last().expect("the merge's action");
+    let objects: Vec<&str> =
+        merge["object"].as_array().expect("object").iter().map(|o| o["@id"].as_str().expect("id")).collect();
+    let theirs_id = format!("#state-{their_state}");
+    assert!(objects.contains(&theirs_id.as_str()), "{objects:?}");
+    assert!(objects.len() >= 3, "the first parent's state and mesh, and the merged-in state: {objects:?}");
+    assert!(graph.iter().any(|e| e["@id"] == serde_json::json!(theirs_id)));
+    let prov: Value = serde_json::from_str(&read(&dir.join("prov.json"))).expect("prov");
+    let used: Vec<&Value> = prov["used"].as_object().expect("used").values().collect();
+    assert!(
+        used.iter().any(|u| u["prov:entity"] == serde_json::json!(format!("state:{their_state}"))),
+        "{used:?}"
+    );
+    let informed: Vec<&Value> = prov["wasInformedBy"].as_object().expect("informed").values().collect();
+    assert!(
+        informed.iter().any(|i| i["prov:informant"] == serde_json::json!(format!("commit:{their_id}"))),
+        "{informed:?}"
+    );
+    // The packages read it: one action per first-parent step, and the merged-in commit is an
+    // activity of its own.
+    if let Some(got) = parsed_by_python(&dir) {
+        // The log holds team-b's one commit besides the first-parent steps.
+        let first_parent = steps(&env).len() - 1;
+        assert_eq!(got["actions"], first_parent);
+        assert_eq!(got["activities"], first_parent + 1);
+    }
+}
+
 #[test]
 fn ro_crate_parses_with_rocrate_and_prov() {
     let env = TestEnv::new();
@@ -271,27 +342,7 @@ fn ro_crate_parses_with_rocrate_and_prov() {
         .map(|e| e["processingActivityType"].as_str().expect("type"))
         .collect();
     assert_eq!(kinds, ["TransformRotation", "TransformTranslation", "SmoothingNoiseReduction"]);
-    let script = r#"
-import sys, json
-from rocrate.rocrate import ROCrate
-import prov.model
-crate = ROCrate(sys.argv[1])
-actions = [e for e in crate.get_entities() if e.type == "CreateAction"]
-doc = prov.model.ProvDocument.deserialize(sys.argv[1] + "/prov.json", format="json")
-print(json.dumps({
-  "actions": len(actions),
-  "instrument": sorted({a["instrument"].id for a in actions}),
-  "activities": len(list(doc.get_records(prov.model.ProvActivity))),
-  "generations": len(list(doc.get_records(prov.model.ProvGeneration))),
-}))
-"#;
-    let present = python_has("rocrate") && python_has("prov");
-    if !available("python3 with the rocrate and prov packages", present, "pip install rocrate prov") {
-        return;
-    }
-    let out = Command::new(python()).args(["-c", script]).arg(&dir).output().expect("python3");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let got: Value = serde_json::from_slice(&out.stdout).expect("json");
+    let Some(got) = parsed_by_python(&dir) else { return };
     assert_eq!(got["actions"], log.len());
     assert_eq!(got["instrument"], serde_json::json!(["#relic"]));
     assert_eq!(got["activities"], log.len());
