@@ -438,11 +438,7 @@ pub fn resolve(
                         (Part::Location, [x, y, z]) => ch.location = [*x, *y, *z],
                         (Part::Scale, [x, y, z]) => ch.scale = [*x, *y, *z],
                         (Part::Rotation, [w, x, y, z])
-                            if !(f64::from(*w)
-                                .hypot(f64::from(*x))
-                                .hypot(f64::from(*y))
-                                .hypot(f64::from(*z))
-                                > 0.0) =>
+                            if !crate::rig::pose::quat_is_rotation([*w, *x, *y, *z]) =>
                         {
                             p.conflicts.insert(i, c);
                             return Err(HistoryError::Refused(format!(

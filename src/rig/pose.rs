@@ -143,6 +143,14 @@ impl Channel {
     }
 }
 
+/// Whether [`quat_to_mat3`] turns `q` by the rotation it names: its length (in `f32`, as
+/// evaluation computes it) is neither 0 nor so small that its reciprocal overflows (either
+/// would turn by 180° about X, or give NaN).
+pub fn quat_is_rotation(q: [f32; 4]) -> bool {
+    let ln = ((((q[0] * q[0]) + (q[1] * q[1])) + (q[2] * q[2])) + (q[3] * q[3])).sqrt();
+    ln != 0.0 && (1.0 / ln).is_finite()
+}
+
 /// `quat_to_mat3` after Blender's normalisation (zero → 180° about X), in double as B.3 says.
 pub fn quat_to_mat3(q: [f32; 4]) -> M3 {
     let ln = ((((q[0] * q[0]) + (q[1] * q[1])) + (q[2] * q[2])) + (q[3] * q[3])).sqrt();
