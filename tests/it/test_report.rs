@@ -270,7 +270,7 @@ fn a_merge_step_uses_both_lines_in_the_crate_and_prov() {
     let dir = env.path().join("crate");
     let meta: Value = serde_json::from_str(&read(&dir.join("ro-crate-metadata.json"))).expect("json");
     let graph = meta["@graph"].as_array().expect("graph");
-    let merge = graph.iter().filter(|e| e["@type"] == "CreateAction").last().expect("the merge's action");
+    let merge = graph.iter().rfind(|e| e["@type"] == "CreateAction").expect("the merge's action");
     let objects: Vec<&str> =
         merge["object"].as_array().expect("object").iter().map(|o| o["@id"].as_str().expect("id")).collect();
     let theirs_id = format!("#state-{their_state}");
