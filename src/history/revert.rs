@@ -45,20 +45,31 @@ pub fn revert(
         touched = true;
     }
     // Pose channels the step changed go back; everything else stays as it is now.
+    // A channel a later step set again is not this step's to give back: the later motion would
+    // be lost with it.
     let arm_before = retro::armature(store, before)?;
     let arm_after = retro::armature(store, after)?;
+    let arm_now = retro::armature(store, current)?;
     let mut restore: Vec<crate::rig::Channel> = Vec::new();
     if let Some(aa) = &arm_after {
         for ch in &aa.pose.channels {
             let old =
                 arm_before.as_ref().and_then(|b| b.pose.channels.iter().find(|c| c.segment == ch.segment));
-            match old {
-                Some(o) if !o.same_motion(ch) => restore.push(o.clone()),
+            let back = match old {
+                Some(o) if !o.same_motion(ch) => o.clone(),
                 None if !ch.same_motion(&crate::rig::Channel::rest(&ch.segment)) => {
-                    restore.push(crate::rig::Channel::rest(&ch.segment));
+                    crate::rig::Channel::rest(&ch.segment)
                 }
-                _ => {}
+                _ => continue,
+            };
+            let now = arm_now.as_ref().and_then(|n| n.pose.channels.iter().find(|c| c.segment == ch.segment));
+            if now.is_some_and(|n| !n.same_motion(ch)) {
+                return Err(HistoryError::from(format!(
+                    "a later step moved segment {:?} again; revert that one first",
+                    ch.segment
+                )));
             }
+            restore.push(back);
         }
     }
     // The reconstruction step.
@@ -74,6 +85,14 @@ pub fn revert(
         if topology && current.recon.len() > nb + 1 {
             return Err(HistoryError::from(
                 "later reconstruction steps are built on the topology this step made",
+            ));
+        }
+        // A later remesh holds its own copy of the surface this step made (its triangles, and
+        // positions copied from it): without this step it would still give the same result.
+        if current.recon[nb + 1..].iter().any(|s| matches!(s.data, ReconData::Remesh { .. })) {
+            return Err(HistoryError::from(
+                "a later reconstruction step remeshed the surface this step made, so taking this step out alone \
+                 would leave its effect in place; revert the later steps first",
             ));
         }
         next.recon.remove(nb);

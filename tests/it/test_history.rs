@@ -438,6 +438,42 @@ fn revert_reset_and_undo_go_back() {
     env.run_in(&fresh, &["status"]).ok();
 }
 
+/// A revert that could not take a step's effect out alone is refused, not recorded as a step
+/// that keeps it (or that drops a later step's effect with it).
+#[test]
+fn a_revert_that_would_lose_or_keep_an_effect_is_refused() {
+    let env = TestEnv::new();
+    rigged(&env);
+    env.run(&["pose", "seg2", "--rotate", "Z:10", "-m", "A"]).ok();
+    env.run(&["pose", "seg2", "--rotate", "Z:5", "-m", "B"]).ok();
+    let head = env.run(&["rev-parse", "HEAD"]).ok().to_string();
+    // Giving seg2 its channel before A back would drop B's 5° too.
+    env.run(&["revert", "HEAD~1"])
+        .fails(2, "a later step moved segment \"seg2\" again; revert that one first");
+    assert_eq!(env.run(&["rev-parse", "HEAD"]).ok(), head, "nothing recorded");
+    env.run(&["revert", "HEAD"]).ok();
+    env.run(&["revert", "HEAD~2"]).ok();
+    assert_eq!(json(env.run(&["status", "--json"]).ok())["posed_segments"], serde_json::json!([]));
+
+    // The demo infills, then records a sculpt as a remesh that holds the infilled surface.
+    let env = TestEnv::new();
+    env.run(&["demo", "d", "--vertices", "3000"]).ok();
+    let d = env.path().join("d");
+    let log = json(env.run_in(&d, &["log", "--json"]).ok());
+    let infill = log
+        .as_array()
+        .expect("log")
+        .iter()
+        .find(|c| c["op"]["kind"] == "fill-holes")
+        .and_then(|c| c["id"].as_str())
+        .expect("the demo's infill")
+        .to_string();
+    let head = env.run_in(&d, &["rev-parse", "HEAD"]).ok().to_string();
+    env.run_in(&d, &["revert", &infill])
+        .fails(2, "a later reconstruction step remeshed the surface this step made");
+    assert_eq!(env.run_in(&d, &["rev-parse", "HEAD"]).ok(), head, "nothing recorded");
+}
+
 #[test]
 fn log_per_segment_and_blame() {
     let env = TestEnv::new();
