@@ -1405,6 +1405,20 @@ fn local_transfer(git: &git2::Repository, path: &Path, specs: &[String]) -> Remo
     // Every object the wanted refs reach that the mapping repository lacks: the new commits,
     // and of each every tree and blob the mapping repository lacks, looked up one by one.
     let have = git.odb()?;
+    let theirs = src.odb()?;
+    // Every object is sized from its header before it is read or packed: packing reads it
+    // whole, so one huge object in a small repository would otherwise cost its size in memory.
+    let limit = codec::MAX_OBJECT_BYTES.max(MAX_JSON_BYTES);
+    let bounded = |oid: git2::Oid| -> RemoteResult<()> {
+        let (size, kind) = theirs.read_header(oid)?;
+        if size > limit {
+            return Err(RemoteError::Refused(format!(
+                "{} holds a git {kind} {oid} of {size} bytes, more than relic ever writes ({limit})",
+                path.display()
+            )));
+        }
+        Ok(())
+    };
     let mut pack = src.packbuilder()?;
     let mut seen = std::collections::HashSet::new();
     let mut commits: Vec<git2::Oid> = Vec::new();
@@ -1414,16 +1428,19 @@ fn local_transfer(git: &git2::Repository, path: &Path, specs: &[String]) -> Remo
             if !seen.insert(oid) {
                 return Ok(false);
             }
+            bounded(oid)?;
             if !have.exists(oid) {
                 pack.insert_object(oid, name)?;
             }
             Ok(true)
         };
     for (_, oid) in &updates {
+        bounded(*oid)?;
         let mut object = src.find_object(*oid, None)?;
         // An annotated tag, and any tag it names in turn.
         while let Some(tag) = object.as_tag() {
             add(&mut pack, tag.id(), None)?;
+            bounded(tag.target_id())?;
             object = tag.target()?;
         }
         match object.peel(git2::ObjectType::Commit) {
@@ -1447,6 +1464,7 @@ fn local_transfer(git: &git2::Repository, path: &Path, specs: &[String]) -> Remo
     }
     for c in walk {
         let c = c?;
+        bounded(c)?;
         if !have.exists(c) {
             pack.insert_object(c, None)?;
         }

@@ -306,6 +306,21 @@ fn refused(env: &TestEnv, b: &Path, bare: &Path, needles: &[&str]) {
     assert!(!target.exists(), "a refused clone leaves nothing behind");
 }
 
+/// A folder remote holding one object far larger than relic ever writes (200 MB of zeros,
+/// 200 KB on disk) is refused from the object's header, before it is read or packed: fetch and
+/// clone name it, and nothing changes.
+#[test]
+fn a_huge_object_in_a_folder_remote_is_refused_from_its_header() {
+    let env = TestEnv::new();
+    let (_, b, bare, tip) = shared_history(&env);
+    forge(&bare, tip, |repo, c| {
+        let huge = repo.blob(&vec![0u8; 200_000_000]).expect("blob");
+        let tree = with_file(repo, &c.tree().expect("t"), "objects/zz", Some(huge));
+        (tree, vec![tip], c.message().unwrap_or("").to_string())
+    });
+    refused(&env, &b, &bare, &["holds a git blob", "of 200000000 bytes, more than relic ever writes"]);
+}
+
 #[test]
 fn forged_histories_are_refused_before_any_ref_moves() {
     let env = TestEnv::new();
