@@ -26,11 +26,22 @@ pub fn last_undoable(repo: &Repo) -> RepoResult<Option<(OpEntryId, OpEntry)>> {
 /// ref back to its value before that command). Refused (`RepoError::BadInput`) when there is
 /// nothing to take back, or when taking it back would leave `HEAD` on no commit: the command that
 /// made the repository (`relic init`, or the last step of `relic clone`, which checks out what it
-/// fetched), since there is no state before it to go back to.
+/// fetched), since there is no state before it to go back to; and when it only moved
+/// remote-tracking branches (a push or a fetch), which record what a remote holds.
 pub fn plan(repo: &Repo) -> RepoResult<(OpEntryId, OpEntry, Vec<RefChange>)> {
     let (id, entry) = last_undoable(repo)?.ok_or_else(|| {
         RepoError::BadInput("nothing to undo: the operation log holds no command to take back".into())
     })?;
+    // A push or fetch only recorded what a remote holds: rewinding that record would misreport
+    // the remote, which keeps what it has.
+    if !entry.updates.is_empty() && entry.updates.iter().all(|u| u.name.starts_with("refs/remotes/")) {
+        return Err(RepoError::BadInput(format!(
+            "`{}` only recorded what a remote holds (its remote-tracking branches), which undo cannot take back \
+             from the remote; to take a step back use `relic revert` or `relic reset`, and to take a push back push \
+             the earlier commit with `relic push --force`",
+            entry.command
+        )));
+    }
     let changes: Vec<RefChange> = entry
         .updates
         .iter()

@@ -192,6 +192,11 @@ fn two_clones_diverge_pull_merges_and_both_converge() {
     assert_eq!(log(&env, &a)[0]["id"], merged[0]["id"], "A fast-forwards to the merge");
     env.run_in(&a, &["verify", "--all"]).ok();
     env.run_in(&b, &["fsck"]).ok();
+    // A push only recorded what the remote holds: undo cannot take that back from the remote,
+    // so it says so rather than misreport the remote's branch.
+    let tracking = env.run_in(&b, &["rev-parse", "origin/main"]).ok().to_string();
+    env.run_in(&b, &["undo"]).fails(2, "only recorded what a remote holds");
+    assert_eq!(env.run_in(&b, &["rev-parse", "origin/main"]).ok(), tracking);
 }
 
 /// Two teams push diverged histories to one folder at the same moment, round after round:
