@@ -467,7 +467,7 @@ pub fn set_channels(
     let mut channels = a.pose.channels.clone();
     let mut moved = Vec::new();
     for c in changed {
-        let i = a.rig.index_of(&c.segment).ok_or_else(|| RigError::UnknownSegment(c.segment.clone()))?;
+        let i = a.rig.find(&c.segment)?;
         c.check()?;
         if !channels[i].same_motion(c) {
             moved.push(c.segment.clone());
@@ -602,7 +602,7 @@ pub fn pose_change(
     req: &PoseRequest,
 ) -> Result<PoseChange, StepError> {
     let a = require_armature(store, state)?;
-    let i = a.rig.index_of(&req.segment).ok_or_else(|| RigError::UnknownSegment(req.segment.clone()))?;
+    let i = a.rig.find(&req.segment)?;
     let (l3, rs3) = channel_bases(&a.rig, &a.pose, i);
     let mut ch = a.pose.channels[i].clone();
     let mut change = PoseChange {

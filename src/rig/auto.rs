@@ -242,7 +242,7 @@ pub fn subdivide(
     parts: usize,
     blend_mm: f64,
 ) -> Result<(Rig, Option<Weights>, Vec<String>), RigError> {
-    let i = rig.index_of(name).ok_or_else(|| RigError::UnknownSegment(name.into()))?;
+    let i = rig.find(name)?;
     if parts < 2 {
         return Err(RigError::Invalid(format!("--parts {parts}: a subdivision needs at least 2 parts")));
     }

@@ -37,8 +37,8 @@ pub enum RigError {
     /// The data breaks a rule; the message names the segment, vertex or value.
     #[error("{0}")]
     Invalid(String),
-    /// A segment that does not exist.
-    #[error("no segment named {0:?}")]
+    /// A segment that does not exist: the message names it and the segments there are.
+    #[error("{0}")]
     UnknownSegment(String),
 }
 
@@ -81,6 +81,18 @@ impl Rig {
     /// Returns the index of a segment by name.
     pub fn index_of(&self, name: &str) -> Option<usize> {
         self.segments.iter().position(|s| s.name == name)
+    }
+
+    /// The index of the segment `name`, or the error naming it and the segments there are.
+    pub fn find(&self, name: &str) -> Result<usize, RigError> {
+        self.index_of(name).ok_or_else(|| {
+            const SHOWN: usize = 40;
+            let mut names: Vec<&str> = self.segments.iter().take(SHOWN).map(|s| s.name.as_str()).collect();
+            if self.segments.len() > SHOWN {
+                names.push("…");
+            }
+            RigError::UnknownSegment(format!("no segment named {name:?} (segments: {})", names.join(", ")))
+        })
     }
 
     /// Returns the parent index of segment `i` (a search: use [`Rig::parents`] in loops).

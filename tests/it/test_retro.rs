@@ -346,7 +346,11 @@ fn bad_rigs_poses_and_weights_are_refused() {
     write("heavy.json", weights(1.5, 0));
     write("vertex.json", weights(0.5, 999_999));
     let cases: Vec<(Vec<&str>, &str)> = vec![
-        (vec!["pose", "nosuch", "--translate", "1,0,0"], "no segment named \"nosuch\""),
+        (
+            vec!["pose", "nosuch", "--translate", "1,0,0"],
+            "no segment named \"nosuch\" (segments: seg1, seg2,",
+        ),
+        (vec!["pose", "seg2", "--rotate", "upward:5"], "\"upward\" is not an axis; give X, Y, Z"),
         (vec!["pose", "seg2", "--translate", "nan,0,0"], "is not a finite number"),
         (
             vec!["pose", "seg2", "--translate", "1e39,0,0"],

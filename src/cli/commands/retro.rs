@@ -581,6 +581,13 @@ fn parse_rotate(s: &str) -> CliResult<(String, [f64; 3], f64, Option<Space>)> {
     if let Some(v) = retro::parse_axis(axis.trim()) {
         return Ok((axis.trim().to_string(), v.map(f64::from), deg, None));
     }
+    if !axis.contains(',') {
+        return Err(CliError::usage(format!(
+            "--rotate {s:?}: {:?} is not an axis; give X, Y, Z (or -X, -Y, -Z), anterior, posterior, dorsal, \
+             ventral, lateral, medial, or a vector X,Y,Z",
+            axis.trim()
+        )));
+    }
     let v = parse_vec::<3>(axis, "--rotate axis")?;
     Ok((axis.trim().to_string(), v, deg, None))
 }
