@@ -73,7 +73,27 @@ pub fn describe(store: &dyn ObjectStore, c: &Commit, parent: &Parent) -> Result<
         Parent::Armature(_) => None,
     };
     if let (Some(a), Parent::Armature(before)) = (&armature, parent) {
-        for seg in c.op.posed_segments() {
+        // A merge or a revert poses what its channels say: every segment whose channel differs
+        // from the first parent's is measured, as a pose step's segments are.
+        let segments = match &c.op {
+            crate::ops::Operation::Merge(_) | crate::ops::Operation::Revert(_) => a
+                .pose
+                .channels
+                .iter()
+                .filter(|ch| {
+                    let old = before
+                        .as_deref()
+                        .and_then(|b| b.pose.channels.iter().find(|o| o.segment == ch.segment));
+                    !old.map_or_else(
+                        || ch.same_motion(&crate::rig::Channel::rest(&ch.segment)),
+                        |o| o.same_motion(ch),
+                    )
+                })
+                .map(|ch| ch.segment.clone())
+                .collect(),
+            op => op.posed_segments(),
+        };
+        for seg in segments {
             let before = before.as_deref().map(|p| (&p.rig, &p.pose));
             if let Some(m) = crate::rig::measure::segment_motion(before, (&a.rig, &a.pose), &seg) {
                 measurements.push(Measurement::new(&m, state.axes.as_ref()));

@@ -181,9 +181,9 @@ pub struct OutputFile {
 }
 
 /// The MorphoSource processing activity types a step's op amounts to.
-fn activities(op: &Operation, measurements: &[Measurement]) -> Vec<&'static str> {
+fn activities(op: &Operation, measurements: &[Measurement], changes_result: bool) -> Vec<&'static str> {
     match op {
-        Operation::Pose(_) | Operation::PoseImport(_) => {
+        Operation::Pose(_) | Operation::PoseImport(_) | Operation::Revert(_) | Operation::Merge(_) => {
             let mut out = Vec::new();
             if measurements.iter().any(|m| m.angle_deg > 0.0) {
                 out.push("TransformRotation");
@@ -193,6 +193,12 @@ fn activities(op: &Operation, measurements: &[Measurement]) -> Vec<&'static str>
             }
             if measurements.iter().any(|m| m.scale.iter().any(|s| (s - 1.0).abs() > 1e-9)) {
                 out.push("TransformScale");
+            }
+            match op {
+                Operation::Merge(_) => out.insert(0, "Merge"),
+                // A revert that changes the mesh and moves no segment took a reconstruction out.
+                Operation::Revert(_) if out.is_empty() && changes_result => out.push("Reconstruction"),
+                _ => {}
             }
             out
         }
@@ -205,7 +211,6 @@ fn activities(op: &Operation, measurements: &[Measurement]) -> Vec<&'static str>
         Operation::Smooth(_) => vec!["SmoothingNoiseReduction"],
         Operation::RemoveIslands(_) => vec!["Reconstruction"],
         Operation::Reflect(_) => vec!["TransformReflection"],
-        Operation::Merge(_) => vec!["Merge"],
         _ => vec![],
     }
 }
@@ -292,7 +297,7 @@ fn gather(
         let (area, recon_area) = traced.reconstructed_area();
         let mesh = traced.result;
         let changes_result = index == 0 || steps.last().is_some_and(|p| p.result != c.result);
-        let activities = activities(&c.op, &measurements);
+        let activities = activities(&c.op, &measurements, changes_result);
         steps.push(Step {
             index,
             id: *id,

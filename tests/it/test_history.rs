@@ -452,6 +452,11 @@ fn a_revert_that_would_lose_or_keep_an_effect_is_refused() {
         .fails(2, "a later step moved segment \"seg2\" again; revert that one first");
     assert_eq!(env.run(&["rev-parse", "HEAD"]).ok(), head, "nothing recorded");
     env.run(&["revert", "HEAD"]).ok();
+    // The revert is measured like the step it takes back: seg2 turns back by B's 5°.
+    let m = json(env.run(&["show", "--json"]).ok())["measurements"].clone();
+    assert_eq!(m.as_array().map(Vec::len), Some(1), "{m:#}");
+    assert_eq!(m[0]["segment"], "seg2");
+    assert!((m[0]["angle_deg"].as_f64().expect("angle") - 5.0).abs() < 1e-3, "{m:#}");
     env.run(&["revert", "HEAD~2"]).ok();
     assert_eq!(json(env.run(&["status", "--json"]).ok())["posed_segments"], serde_json::json!([]));
 

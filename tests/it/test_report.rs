@@ -261,6 +261,12 @@ fn a_merge_step_uses_both_lines_in_the_crate_and_prov() {
     let env = TestEnv::new();
     restored(&env);
     env.run(&["merge", "team-b", "-m", "merge team b"]).ok();
+    // The merge is measured against its first parent: team b's further 2° of fragment 4.
+    let m = serde_json::from_str::<Value>(env.run(&["show", "--json"]).ok()).expect("json")["measurements"]
+        .clone();
+    assert_eq!(m.as_array().map(Vec::len), Some(1), "{m:#}");
+    assert_eq!(m[0]["segment"], "seg4");
+    assert!((m[0]["angle_deg"].as_f64().expect("angle") - 2.0).abs() < 1e-3, "{m:#}");
     let theirs = serde_json::from_str::<Value>(env.run(&["show", "team-b", "--json"]).ok()).expect("json");
     let (their_id, their_state) = (
         theirs["id"].as_str().expect("id").to_string(),
