@@ -306,21 +306,6 @@ fn refused(env: &TestEnv, b: &Path, bare: &Path, needles: &[&str]) {
     assert!(!target.exists(), "a refused clone leaves nothing behind");
 }
 
-/// A folder remote holding one object far larger than relic ever writes (200 MB of zeros,
-/// 200 KB on disk) is refused from the object's header, before it is read or packed: fetch and
-/// clone name it, and nothing changes.
-#[test]
-fn a_huge_object_in_a_folder_remote_is_refused_from_its_header() {
-    let env = TestEnv::new();
-    let (_, b, bare, tip) = shared_history(&env);
-    forge(&bare, tip, |repo, c| {
-        let huge = repo.blob(&vec![0u8; 200_000_000]).expect("blob");
-        let tree = with_file(repo, &c.tree().expect("t"), "objects/zz", Some(huge));
-        (tree, vec![tip], c.message().unwrap_or("").to_string())
-    });
-    refused(&env, &b, &bare, &["holds a git blob", "of 200000000 bytes, more than relic ever writes"]);
-}
-
 #[test]
 fn forged_histories_are_refused_before_any_ref_moves() {
     let env = TestEnv::new();
@@ -422,14 +407,21 @@ fn forged_histories_are_refused_before_any_ref_moves() {
     let blob = repo.blob(&huge).expect("blob");
     drop(huge);
     let name = "ff".repeat(32);
-    let f = forge(&bare, tip, |r, c| {
+    forge(&bare, tip, |r, c| {
         (
             with_file(r, &c.tree().expect("t"), &path_of(&name), Some(blob)),
             vec![parent],
             c.message().expect("m").into(),
         )
     });
-    refused(&env, &b, &bare, &[&format!("git commit {f}"), &path_of(&name), "holds 134217729 bytes"]);
+    // From a folder, its header is read before the transfer packs it (packing reads an object
+    // whole): refused there, naming it.
+    refused(
+        &env,
+        &b,
+        &bare,
+        &[&format!("holds a git blob {blob} of 134217729 bytes, more than relic ever writes")],
+    );
 
     // 8. A nested operation-log ref is refused before anything moves.
     repo.reference("refs/heads/main", tip, true, "restore").expect("ref");

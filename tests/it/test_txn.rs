@@ -366,7 +366,13 @@ fn check_recovered(
     let at_new = &now == new;
     assert!(at_new || &now == old, "{what}: the refs are neither the old nor the new operation:\n{now:?}");
     if at_new && old != new {
-        env.run_in(repo, &["undo"]).ok();
+        let undo = env.run_in(repo, &["undo"]);
+        if what.starts_with("[\"push\"]") || what.starts_with("[\"fetch\"]") {
+            // They only moved remote-tracking branches, which undo does not take back.
+            undo.fails(2, "only recorded what a remote holds");
+        } else {
+            undo.ok();
+        }
         env.run_in(repo, &["fsck"]).ok();
     }
     at_new
