@@ -473,11 +473,7 @@ impl Repo {
         ctx: &CommandContext,
         message: &str,
     ) -> RepoResult<(Repo, CommitId)> {
-        let dot = dir.join(DOT_DIR);
-        if dot.exists() {
-            return Err(RepoError::AlreadyExists(dir.to_path_buf()));
-        }
-        refuse_within_store(dir)?;
+        check_new_repository(dir)?;
         let Some(factor) = ops::units_in_mm(&op.units) else {
             return Err(RepoError::BadInput(format!(
                 "--units {:?}: not a unit relic knows (mm, um or µm, cm, m)",
@@ -491,12 +487,8 @@ impl Repo {
             scaled = ops::to_millimetres(mesh, factor).map_err(|e| out_of_range(mesh, &op, factor, e))?;
             &scaled
         };
-        let tmp = dir.join(format!("{INIT_PREFIX}{}-{}", std::process::id(), crate::io::unique_suffix()));
+        let repo = Repo::stage(dir, INIT_PREFIX)?;
         let result = (|| {
-            for sub in ["refs/heads", "refs/tags"] {
-                std::fs::create_dir_all(tmp.join(sub)).map_err(io_err("create", &tmp))?;
-            }
-            let repo = Repo::at(dir.to_path_buf(), tmp.clone())?;
             let base = store::write_mesh(&repo.store, mesh)?;
             let state = State::of_base(base);
             let state_id = store::write_state(&repo.store, &state)?;
@@ -522,17 +514,28 @@ impl Repo {
             )?;
             Ok(id)
         })();
-        match result {
-            Ok(id) => {
-                std::fs::rename(&tmp, &dot).map_err(io_err("create", &dot))?;
-                crate::io::sync_dir(dir);
-                Ok((Repo::at(dir.to_path_buf(), dot)?, id))
-            }
+        match result.and_then(|id| Ok((repo.publish()?, id))) {
+            Ok(done) => Ok(done),
             Err(e) => {
-                let _ = std::fs::remove_dir_all(&tmp);
+                repo.discard();
                 Err(e)
             }
         }
+    }
+
+    /// An empty repository for `dir` in a temporary folder `PREFIX`PID-… beside where `.relic`
+    /// goes, for [`Repo::publish`] to rename into place once it is complete; the folders
+    /// interrupted inits and clones left there go first.
+    fn stage(dir: &Path, prefix: &str) -> RepoResult<Repo> {
+        check_new_repository(dir)?;
+        for (left, _) in staging_leftovers(dir) {
+            let _ = std::fs::remove_dir_all(&left);
+        }
+        let tmp = dir.join(format!("{prefix}{}-{}", std::process::id(), crate::io::unique_suffix()));
+        for sub in ["refs/heads", "refs/tags"] {
+            std::fs::create_dir_all(tmp.join(sub)).map_err(io_err("create", &tmp))?;
+        }
+        Repo::at(dir.to_path_buf(), tmp)
     }
 
     /// Creates an empty repository (no commit; `HEAD` names `refs/heads/main`) for `dir`, for a
@@ -542,31 +545,19 @@ impl Repo {
     /// removed by the next clone into `dir` or by `relic fsck --repair`, once its process is
     /// gone.
     pub fn init_staged(dir: &Path) -> RepoResult<Repo> {
-        let dot = dir.join(DOT_DIR);
-        if dot.exists() {
-            return Err(RepoError::AlreadyExists(dir.to_path_buf()));
+        let repo = Repo::stage(dir, CLONE_PREFIX)?;
+        let head = repo.dot.join(HEAD);
+        if let Err(e) = crate::io::atomic_write(&head, |w| w.write_all(b"ref: refs/heads/main\n")) {
+            repo.discard();
+            return Err(io_err("write", &head)(e));
         }
-        refuse_within_store(dir)?;
-        for (left, _) in staging_leftovers(dir) {
-            let _ = std::fs::remove_dir_all(&left);
-        }
-        let tmp = dir.join(format!("{CLONE_PREFIX}{}-{}", std::process::id(), crate::io::unique_suffix()));
-        for sub in ["refs/heads", "refs/tags", "objects"] {
-            std::fs::create_dir_all(tmp.join(sub)).map_err(io_err("create", &tmp))?;
-        }
-        let head = tmp.join(HEAD);
-        crate::io::atomic_write(&head, |w| w.write_all(b"ref: refs/heads/main\n"))
-            .map_err(io_err("write", &head))?;
-        Repo::at(dir.to_path_buf(), tmp)
+        Ok(repo)
     }
 
     /// Renames a repository [`Repo::init_staged`] made into place as `.relic`, and returns it
     /// there (on failure, the staged folder is left for [`Repo::discard`]).
     pub fn publish(&self) -> RepoResult<Repo> {
         let dot = self.root.join(DOT_DIR);
-        if self.dot == dot {
-            return Repo::at(self.root.clone(), dot);
-        }
         if dot.exists() {
             return Err(RepoError::AlreadyExists(self.root.clone()));
         }
@@ -1423,8 +1414,12 @@ pub fn within_store(path: &Path) -> bool {
     false
 }
 
-/// Refuses a repository in `dir` when `dir` lies in a `.relic` folder ([`within_store`]).
-fn refuse_within_store(dir: &Path) -> RepoResult<()> {
+/// Refuses a new repository in `dir` when `dir` holds one already, or lies in a `.relic`
+/// folder ([`within_store`]).
+fn check_new_repository(dir: &Path) -> RepoResult<()> {
+    if dir.join(DOT_DIR).exists() {
+        return Err(RepoError::AlreadyExists(dir.to_path_buf()));
+    }
     if within_store(dir) {
         return Err(RepoError::BadInput(format!(
             "{}: is inside a {DOT_DIR} folder, which only relic itself writes; choose a folder outside it",

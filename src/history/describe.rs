@@ -81,13 +81,7 @@ pub fn describe(store: &dyn ObjectStore, c: &Commit, parent: &Parent) -> Result<
                 .channels
                 .iter()
                 .filter(|ch| {
-                    let old = before
-                        .as_deref()
-                        .and_then(|b| b.pose.channels.iter().find(|o| o.segment == ch.segment));
-                    !old.map_or_else(
-                        || ch.same_motion(&crate::rig::Channel::rest(&ch.segment)),
-                        |o| o.same_motion(ch),
-                    )
+                    !crate::ops::retro::channel_or_rest(before.as_deref(), &ch.segment).same_motion(ch)
                 })
                 .map(|ch| ch.segment.clone())
                 .collect(),

@@ -234,12 +234,6 @@ fn part_words(part: Part, ch: &Channel, rest: &crate::rig::math::M4, axes: Optio
     }
 }
 
-fn channel_of(arm: &Option<retro::Armature>, name: &str) -> Channel {
-    arm.as_ref()
-        .and_then(|a| a.pose.channels.iter().find(|c| c.segment == name).cloned())
-        .unwrap_or_else(|| Channel::rest(name))
-}
-
 /// Merges three states; returns the pending merge (with no conflicts when it merged cleanly).
 pub fn merge(
     store: &dyn ObjectStore,
@@ -328,7 +322,11 @@ pub fn merge(
         let [ab, ao, at] = arms;
         let (ab, ao, at) = (ab?, ao?, at?);
         for s in &rig.segments {
-            let (cb, co, ct) = (channel_of(&ab, &s.name), channel_of(&ao, &s.name), channel_of(&at, &s.name));
+            let (cb, co, ct) = (
+                retro::channel_or_rest(ab.as_ref(), &s.name),
+                retro::channel_or_rest(ao.as_ref(), &s.name),
+                retro::channel_or_rest(at.as_ref(), &s.name),
+            );
             let mut m = co.clone();
             for part in Part::ALL {
                 if part.same(&co, &ct) || part.same(&ct, &cb) {

@@ -53,17 +53,11 @@ pub fn revert(
     let mut restore: Vec<crate::rig::Channel> = Vec::new();
     if let Some(aa) = &arm_after {
         for ch in &aa.pose.channels {
-            let old =
-                arm_before.as_ref().and_then(|b| b.pose.channels.iter().find(|c| c.segment == ch.segment));
-            let back = match old {
-                Some(o) if !o.same_motion(ch) => o.clone(),
-                None if !ch.same_motion(&crate::rig::Channel::rest(&ch.segment)) => {
-                    crate::rig::Channel::rest(&ch.segment)
-                }
-                _ => continue,
-            };
-            let now = arm_now.as_ref().and_then(|n| n.pose.channels.iter().find(|c| c.segment == ch.segment));
-            if now.is_some_and(|n| !n.same_motion(ch)) {
+            let back = retro::channel_or_rest(arm_before.as_ref(), &ch.segment);
+            if back.same_motion(ch) {
+                continue;
+            }
+            if arm_now.as_ref().and_then(|n| n.channel(&ch.segment)).is_some_and(|n| !n.same_motion(ch)) {
                 return Err(HistoryError::from(format!(
                     "a later step moved segment {:?} again; revert that one first",
                     ch.segment

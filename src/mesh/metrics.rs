@@ -176,6 +176,12 @@ pub fn triangle_area(corners: [super::Position; 3]) -> f64 {
     0.5 * (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt()
 }
 
+/// The surface area of `mesh` (the sum of its triangles' [`triangle_area`], in order).
+pub fn surface_area(mesh: &Mesh) -> f64 {
+    let pos = mesh.positions();
+    mesh.triangles().iter().fold(0.0, |a, t| a + triangle_area(t.map(|i| pos[i as usize])))
+}
+
 /// Measures `mesh`.
 pub fn stats(mesh: &Mesh) -> MeshStats {
     let used = mesh.vertices_used();

@@ -13,7 +13,9 @@ pub mod tension;
 pub mod topology;
 
 pub use canon::{ResultHash, result_hash, write_canonical};
-pub use metrics::{MeshStats, StlWeld, edge_use_counts, stats, stl_weld, triangle_area, vertex_components};
+pub use metrics::{
+    MeshStats, StlWeld, edge_use_counts, stats, stl_weld, surface_area, triangle_area, vertex_components,
+};
 
 use thiserror::Error;
 

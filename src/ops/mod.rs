@@ -346,18 +346,33 @@ impl Traced {
             k.sort_unstable();
             k
         };
-        let mut delineated: Vec<[u32; 3]> = self.base.triangles().iter().map(|&t| key(t)).collect();
-        delineated.sort_unstable();
         let origin = &self.lineage.origin;
         let prov = &self.lineage.provenance;
+        let (base, result) = (self.base.triangles(), self.result.triangles());
+        // Most results keep the delineated triangles first, on the same vertices (every step but
+        // a remesh): those descend without a look-up, and only what follows them is looked up,
+        // in the delineated triangles sorted once, when there is anything to look up.
+        let identity = origin.iter().enumerate().all(|(i, &o)| o as usize == i);
+        let kept = if identity && result.len() >= base.len() && result[..base.len()] == *base {
+            base.len()
+        } else {
+            0
+        };
+        let delineated: Vec<[u32; 3]> = if kept < result.len() {
+            let mut d: Vec<[u32; 3]> = base.iter().map(|&t| key(t)).collect();
+            d.sort_unstable();
+            d
+        } else {
+            Vec::new()
+        };
         let p = self.result.positions();
         let (mut total, mut recon) = (0f64, 0f64);
-        for &t in self.result.triangles() {
+        for (n, &t) in result.iter().enumerate() {
             let area = crate::mesh::triangle_area(t.map(|i| p[i as usize]));
             total += area;
             let o = t.map(|i| origin.get(i as usize).copied().unwrap_or(recon::NO_ORIGIN));
-            let descends =
-                o.iter().all(|&v| v != recon::NO_ORIGIN) && delineated.binary_search(&key(o)).is_ok();
+            let descends = n < kept
+                || (o.iter().all(|&v| v != recon::NO_ORIGIN) && delineated.binary_search(&key(o)).is_ok());
             if descends {
                 let k = t
                     .iter()

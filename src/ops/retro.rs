@@ -322,6 +322,19 @@ pub struct Armature {
     pub pose: PoseObject,
 }
 
+impl Armature {
+    /// The pose channel of `segment`, when the rig has it.
+    pub fn channel(&self, segment: &str) -> Option<&Channel> {
+        self.pose.channels.iter().find(|c| c.segment == segment)
+    }
+}
+
+/// The pose channel of `segment` in `arm`, or the rest channel when there is no armature or
+/// no such segment (what a state without that pose poses).
+pub fn channel_or_rest(arm: Option<&Armature>, segment: &str) -> Channel {
+    arm.and_then(|a| a.channel(segment)).cloned().unwrap_or_else(|| Channel::rest(segment))
+}
+
 /// Reads the state's rig and pose.
 pub fn armature(store: &dyn ObjectStore, state: &State) -> Result<Option<Armature>, StepError> {
     let (Some(r), Some(p)) = (state.rig, state.pose) else { return Ok(None) };

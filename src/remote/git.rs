@@ -442,25 +442,9 @@ fn push_local(
     }
     let mut pack = git.packbuilder()?;
     pack.insert_walk(&mut walk)?;
-    if pack.object_count() > 0 {
-        let odb = target.odb()?;
-        let mut writer = odb.packwriter()?;
-        let mut failed = None;
-        pack.foreach(|buf| match std::io::Write::write_all(&mut writer, buf) {
-            Ok(()) => true,
-            Err(e) => {
-                failed = Some(e);
-                false
-            }
-        })?;
-        if let Some(e) = failed {
-            return Err(RemoteError::Git(git2::Error::from_str(&format!(
-                "cannot write to {}: {e}",
-                path.display()
-            ))));
-        }
-        writer.commit()?;
-    }
+    write_pack(&mut pack, &target.odb()?)?.map_err(|e| {
+        RemoteError::Git(git2::Error::from_str(&format!("cannot write to {}: {e}", path.display())))
+    })?;
     for (name, new, force) in updates {
         // Another writer may move the ref between the read and the swap: then read it again.
         let mut attempts = 0;
@@ -497,6 +481,29 @@ fn push_local(
         }
     }
     Ok(())
+}
+
+/// Writes what `pack` holds into `odb` as one pack (nothing when it is empty) and returns its
+/// size in bytes. A failure to write the pack's bytes is the inner `Err`, for the caller to
+/// word; git's own errors (reading an object, indexing the pack) are the outer one.
+fn write_pack(
+    pack: &mut git2::PackBuilder<'_>,
+    odb: &git2::Odb<'_>,
+) -> RemoteResult<Result<u64, std::io::Error>> {
+    if pack.object_count() == 0 {
+        return Ok(Ok(0));
+    }
+    let mut writer = odb.packwriter()?;
+    let (mut bytes, mut failed) = (0u64, None);
+    pack.foreach(|chunk| {
+        bytes += chunk.len() as u64;
+        std::io::Write::write_all(&mut writer, chunk).map_err(|e| failed = Some(e)).is_ok()
+    })?;
+    if let Some(e) = failed {
+        return Ok(Err(e));
+    }
+    writer.commit()?;
+    Ok(Ok(bytes))
 }
 
 /// Pushes to a git server, which moves each ref by compare-and-swap itself.
@@ -1484,23 +1491,9 @@ fn local_transfer(git: &git2::Repository, path: &Path, specs: &[String]) -> Remo
             }
         }
     }
-    let mut bytes = 0u64;
-    if pack.object_count() > 0 {
-        use std::io::Write;
-        let mut writer = have.packwriter()?;
-        let mut failed = None;
-        pack.foreach(|chunk| {
-            bytes += chunk.len() as u64;
-            writer.write_all(chunk).map_err(|e| failed = Some(e)).is_ok()
-        })?;
-        if let Some(e) = failed {
-            return Err(RemoteError::Refused(format!(
-                "the pack from {} could not be indexed: {e}",
-                path.display()
-            )));
-        }
-        writer.commit()?;
-    }
+    let bytes = write_pack(&mut pack, &have)?.map_err(|e| {
+        RemoteError::Refused(format!("the pack from {} could not be indexed: {e}", path.display()))
+    })?;
     for (name, oid) in updates {
         git.reference(&name, oid, true, "relic fetch")?;
     }

@@ -277,7 +277,7 @@ fn gather(
         let facts = crate::history::describe::describe(store, c, &parent)?;
         if index == 0 {
             let b = &facts.traced.base;
-            delineated = (b.vertex_count() as u64, b.triangle_count() as u64, crate::mesh::stats(b).area);
+            delineated = (b.vertex_count() as u64, b.triangle_count() as u64, crate::mesh::surface_area(b));
         }
         let mut merged = Vec::new();
         for p in c.parents.iter().skip(1) {
