@@ -315,46 +315,21 @@ pub fn merge(
         }
     };
     // Pose channels, part by part, for the merged rig's segments.
-    let mut channels = Vec::new();
-    if let Some(rig_id) = state.rig {
-        let rig = store::read_rig(store, &rig_id)?.rig;
-        let arms = [b, o, t].map(|s| retro::armature(store, s));
-        let [ab, ao, at] = arms;
-        let (ab, ao, at) = (ab?, ao?, at?);
-        for s in &rig.segments {
-            let (cb, co, ct) = (
-                retro::channel_or_rest(ab.as_ref(), &s.name),
-                retro::channel_or_rest(ao.as_ref(), &s.name),
-                retro::channel_or_rest(at.as_ref(), &s.name),
-            );
-            let mut m = co.clone();
-            for part in Part::ALL {
-                if part.same(&co, &ct) || part.same(&ct, &cb) {
-                    continue;
-                }
-                if part.same(&co, &cb) {
-                    part.copy(&ct, &mut m);
-                } else {
-                    let rest =
-                        rig.index_of(&s.name).map(|i| rig.rest[i].arm_mat).unwrap_or(crate::rig::math::I4);
-                    let words = |c: &Channel| part_words(part, c, &rest, state.axes.as_ref());
-                    conflicts.push(Conflict {
-                        path: format!("{}.{}", s.name, part.name()),
-                        description: format!(
-                            "segment {}: {} base {}, ours {}, theirs {}",
-                            s.name,
-                            part.name(),
-                            words(&cb),
-                            words(&co),
-                            words(&ct)
-                        ),
-                        base: Some(cb.clone()),
-                        ours: Some(co.clone()),
-                        theirs: Some(ct.clone()),
-                    });
-                }
-            }
-            channels.push(m);
+    let (channels, channel_conflicts) = match state.rig {
+        Some(rig_id) => merge_channels(store, [b, o, t], &rig_id, state.axes.as_ref(), None)?,
+        None => (Vec::new(), Vec::new()),
+    };
+    conflicts.extend(channel_conflicts);
+    // A rig and weights taken cleanly from different sides may not name the same segments.
+    if !conflicts.iter().any(|c| c.path == "rig" || c.path == "weights") {
+        if let Some(why) = disagreement(store, [b, o, t], state.rig.as_ref(), state.weights.as_ref())? {
+            conflicts.push(Conflict {
+                path: "weights".into(),
+                base: None,
+                ours: None,
+                theirs: None,
+                description: format!("the merged rig and weights disagree: {why}"),
+            });
         }
     }
     Ok(Pending {
@@ -368,6 +343,124 @@ pub fn merge(
         conflicts,
         resolved: vec![],
     })
+}
+
+/// The three-way merge of the pose channels of `rig_id`'s segments, with the conflicts it
+/// leaves. Segments in `keep` (a merge's channels so far) keep their channel, resolutions
+/// included, and get no conflict: only the others are merged.
+fn merge_channels(
+    store: &dyn ObjectStore,
+    [b, o, t]: [&State; 3],
+    rig_id: &RigId,
+    axes: Option<&Axes>,
+    keep: Option<&[Channel]>,
+) -> Result<(Vec<Channel>, Vec<Conflict>), HistoryError> {
+    let rig = store::read_rig(store, rig_id)?.rig;
+    let [ab, ao, at] = [b, o, t].map(|s| retro::armature(store, s));
+    let (ab, ao, at) = (ab?, ao?, at?);
+    let mut channels = Vec::with_capacity(rig.segments.len());
+    let mut conflicts = Vec::new();
+    for s in &rig.segments {
+        if let Some(kept) = keep.and_then(|k| k.iter().find(|c| c.segment == s.name)) {
+            channels.push(kept.clone());
+            continue;
+        }
+        let (cb, co, ct) = (
+            retro::channel_or_rest(ab.as_ref(), &s.name),
+            retro::channel_or_rest(ao.as_ref(), &s.name),
+            retro::channel_or_rest(at.as_ref(), &s.name),
+        );
+        let mut m = co.clone();
+        for part in Part::ALL {
+            if part.same(&co, &ct) || part.same(&ct, &cb) {
+                continue;
+            }
+            if part.same(&co, &cb) {
+                part.copy(&ct, &mut m);
+            } else {
+                let rest = rig.index_of(&s.name).map(|i| rig.rest[i].arm_mat).unwrap_or(crate::rig::math::I4);
+                let words = |c: &Channel| part_words(part, c, &rest, axes);
+                conflicts.push(Conflict {
+                    path: format!("{}.{}", s.name, part.name()),
+                    description: format!(
+                        "segment {}: {} base {}, ours {}, theirs {}",
+                        s.name,
+                        part.name(),
+                        words(&cb),
+                        words(&co),
+                        words(&ct)
+                    ),
+                    base: Some(cb.clone()),
+                    ours: Some(co.clone()),
+                    theirs: Some(ct.clone()),
+                });
+            }
+        }
+        channels.push(m);
+    }
+    Ok((channels, conflicts))
+}
+
+/// Where a merged rig and merged weights taken from different sides disagree, in words: a
+/// weight group for a segment some side's rig has but the merged rig does not (its vertices
+/// would silently follow the other segments), or a merged segment that some side weighted but
+/// the merged weights do not (it would move nothing). `None` when they agree.
+fn disagreement(
+    store: &dyn ObjectStore,
+    sides: [&State; 3],
+    rig: Option<&RigId>,
+    weights: Option<&WeightsId>,
+) -> Result<Option<String>, HistoryError> {
+    let segments = |r: Option<&RigId>| -> Result<BTreeSet<String>, HistoryError> {
+        Ok(match r {
+            Some(r) => store::read_rig(store, r)?
+                .rig
+                .segments
+                .into_iter()
+                .filter(|s| s.deform)
+                .map(|s| s.name)
+                .collect(),
+            None => BTreeSet::new(),
+        })
+    };
+    let groups = |w: Option<&WeightsId>| -> Result<BTreeSet<String>, HistoryError> {
+        Ok(match w {
+            Some(w) => store::read_weights_object(store, w)?.groups.into_iter().map(|g| g.name).collect(),
+            None => BTreeSet::new(),
+        })
+    };
+    let (segs, grps) = (segments(rig)?, groups(weights)?);
+    // What a side already had (a group its own rig lacks, a segment its own weights lack) was
+    // that side's choice, and is not the merge's doing.
+    let (mut side_segs, mut side_paired) = (BTreeSet::new(), BTreeSet::new());
+    let (mut had_orphan, mut had_unweighted) = (BTreeSet::new(), BTreeSet::new());
+    for s in sides {
+        let (ss, gs) = (segments(s.rig.as_ref())?, groups(s.weights.as_ref())?);
+        side_paired.extend(ss.intersection(&gs).cloned());
+        had_orphan.extend(gs.difference(&ss).cloned());
+        had_unweighted.extend(ss.difference(&gs).cloned());
+        side_segs.extend(ss);
+    }
+    let orphaned: Vec<&String> = grps
+        .iter()
+        .filter(|g| !segs.contains(*g) && side_segs.contains(*g) && !had_orphan.contains(*g))
+        .collect();
+    let unweighted: Vec<&String> = segs
+        .iter()
+        .filter(|s| !grps.contains(*s) && side_paired.contains(*s) && !had_unweighted.contains(*s))
+        .collect();
+    let names = |v: &[&String]| v.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(", ");
+    let mut why = Vec::new();
+    if !orphaned.is_empty() {
+        why.push(format!("the weights weigh {} but the rig has no such segment", names(&orphaned)));
+    }
+    if !unweighted.is_empty() {
+        why.push(format!(
+            "the rig's {} would move nothing: the weights have no group for it",
+            names(&unweighted)
+        ));
+    }
+    Ok((!why.is_empty()).then(|| why.join("; ")))
 }
 
 /// Which side a resolution takes.
@@ -481,16 +574,49 @@ pub fn resolve(
                 _ => {}
             }
             if c.path == "rig" {
-                // New rig: channels by name from the merged ones so far.
-                if let Some(r) = p.state.rig {
-                    let rig = store::read_rig(store, &r)?.rig;
-                    p.channels = crate::rig::pose::carry_over(&rig, &p.channels);
+                // New rig: segments it shares with the merged rig so far keep their channels
+                // (and open conflicts); its other segments are merged three ways now.
+                let old: BTreeSet<String> = p.channels.iter().map(|c| c.segment.clone()).collect();
+                let (channels, added) = match p.state.rig {
+                    Some(r) => {
+                        let [b, o, t] = &p.sides;
+                        merge_channels(store, [b, o, t], &r, p.state.axes.as_ref(), Some(&p.channels))?
+                    }
+                    None => (Vec::new(), Vec::new()),
+                };
+                let now: BTreeSet<&str> = channels.iter().map(|c| c.segment.as_str()).collect();
+                p.conflicts.retain(|c| channel_path(&c.path).is_none_or(|(seg, _)| now.contains(seg)));
+                p.conflicts.extend(
+                    added
+                        .into_iter()
+                        .filter(|c| channel_path(&c.path).is_some_and(|(seg, _)| !old.contains(seg))),
+                );
+                p.channels = channels;
+            }
+            if matches!(c.path.as_str(), "rig" | "weights") {
+                let other = if c.path == "rig" { "weights" } else { "rig" };
+                if !p.conflicts.iter().any(|c| c.path == other) {
+                    let [b, o, t] = &p.sides;
+                    if let Some(why) =
+                        disagreement(store, [b, o, t], p.state.rig.as_ref(), p.state.weights.as_ref())?
+                    {
+                        // Reopened: the user picks the other half to match.
+                        p.conflicts.push(Conflict {
+                            path: other.into(),
+                            base: None,
+                            ours: None,
+                            theirs: None,
+                            description: format!(
+                                "the {} taken ({label}) and the merged {other} disagree: {why}",
+                                c.path
+                            ),
+                        });
+                    }
                 }
             }
         }
         p.resolved.push(format!("{}: {label}", c.path));
     }
-    let _ = store;
     Ok(hits.len())
 }
 
@@ -500,6 +626,10 @@ pub fn finish(store: &dyn ObjectStore, p: &Pending) -> Result<State, HistoryErro
         return Err(HistoryError::from(format!("{} conflict(s) still open", p.conflicts.len())));
     }
     let mut state = p.state.clone();
+    let [b, o, t] = &p.sides;
+    if let Some(why) = disagreement(store, [b, o, t], state.rig.as_ref(), state.weights.as_ref())? {
+        return Err(HistoryError::Refused(format!("the merged rig and weights disagree: {why}")));
+    }
     if let Some(r) = state.rig {
         let rig = store::read_rig(store, &r)?.rig;
         let channels = crate::rig::pose::carry_over(&rig, &p.channels);

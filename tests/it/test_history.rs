@@ -630,3 +630,62 @@ fn log_of_a_segment_no_rig_has_is_refused_naming_the_known_ones() {
     assert_eq!(log.lines().count(), 1, "{log}");
     assert!(log.contains("rig import"), "{log}");
 }
+
+/// Each team subdivides a different segment and poses its new part: the rig and the weights
+/// conflict. Taking the rig from one side keeps that side's pose of its new part, and weights
+/// from the other side, which name a different new part, are not accepted silently.
+#[test]
+fn a_rig_taken_from_one_side_keeps_its_pose_and_must_agree_with_the_weights() {
+    let setup = || {
+        let env = TestEnv::new();
+        rigged(&env);
+        env.run(&["branch", "team-b"]).ok();
+        env.run(&["rig", "subdivide", "seg2"]).ok();
+        env.run(&["pose", "seg2.001", "--rotate", "Z:5"]).ok();
+        env.run(&["switch", "team-b"]).ok();
+        env.run(&["rig", "subdivide", "seg4"]).ok();
+        env.run(&["pose", "seg4.001", "--rotate", "Z:5"]).ok();
+        env.run(&["switch", "main"]).ok();
+        env.run(&["merge", "team-b"]).fails(1, "conflict(s) to resolve");
+        let open: Vec<Value> = json(env.run(&["status", "--json"]).ok())["conflicts"]
+            .as_array()
+            .expect("conflicts")
+            .iter()
+            .map(|c| c["path"].clone())
+            .collect();
+        assert_eq!(open, [serde_json::json!("rig"), serde_json::json!("weights")]);
+        env
+    };
+    let result = |env: &TestEnv, rev: &str| json(env.run(&["show", rev, "--json"]).ok())["result"].clone();
+
+    // Theirs for both: the merge holds exactly team b's restoration, their seg4.001 turn included.
+    let env = setup();
+    env.run(&["resolve", "rig", "--theirs"]).ok();
+    env.run(&["resolve", "weights", "--theirs"]).ok();
+    assert_eq!(result(&env, "HEAD"), result(&env, "team-b"));
+    env.run(&["verify", "--all"]).ok();
+
+    // Ours for both: exactly ours.
+    let env = setup();
+    let ours = result(&env, "HEAD");
+    env.run(&["resolve", "rig", "--ours"]).ok();
+    env.run(&["resolve", "weights", "--ours"]).ok();
+    assert_eq!(result(&env, "HEAD"), ours);
+
+    // Their rig with our weights: seg2.001's group would weigh a segment that rig lacks, and
+    // seg4.001 would move nothing. The rig is reopened, and nothing is committed until it agrees.
+    let env = setup();
+    let head = env.run(&["rev-parse", "HEAD"]).ok().trim().to_string();
+    env.run(&["resolve", "rig", "--theirs"]).ok();
+    let out = env.run(&["resolve", "weights", "--ours"]);
+    out.ok();
+    for needle in ["disagree", "\"seg2.001\"", "\"seg4.001\""] {
+        assert!(out.stdout.contains(needle), "{needle}: {}", out.stdout);
+    }
+    let st = json(env.run(&["status", "--json"]).ok());
+    assert_eq!(st["conflicts"][0]["path"], "rig");
+    assert_eq!(env.run(&["rev-parse", "HEAD"]).ok().trim(), head, "nothing committed");
+    env.run(&["resolve", "rig", "--ours"]).ok();
+    assert_eq!(result(&env, "HEAD"), ours);
+    env.run(&["verify", "--all"]).ok();
+}
