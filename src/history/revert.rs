@@ -6,9 +6,50 @@
 
 use super::HistoryError;
 use crate::ops::recon::ReconData;
-use crate::ops::retro;
+use crate::ops::retro::{self, RevertOp};
+use crate::repo::{Repo, RepoError, RepoResult};
 use crate::rig::pose;
-use crate::store::{self, ObjectStore, State};
+use crate::store::{self, CommitId, ObjectStore, State};
+
+/// A revert ready to record on HEAD: its step, the state it gives and its default message.
+#[derive(Debug, Clone)]
+pub struct Planned {
+    /// The step.
+    pub op: RevertOp,
+    /// HEAD's state without the reverted step's effect.
+    pub state: State,
+    /// `revert "FIRST LINE OF ITS MESSAGE"`.
+    pub message: String,
+}
+
+/// Plans reverting commit `id` on top of HEAD. Refused (`RepoError::BadInput`) for the
+/// delineation, for a merge, and for a step [`revert`] cannot take out alone.
+pub fn plan(repo: &Repo, id: CommitId) -> RepoResult<Planned> {
+    let c = repo.commit(&id)?;
+    let Some(parent) = c.parents.first().copied() else {
+        return Err(RepoError::BadInput(
+            "the delineation cannot be reverted: it is the base of every step".into(),
+        ));
+    };
+    if c.parents.len() > 1 {
+        return Err(RepoError::BadInput(format!(
+            "{} is a merge; revert the steps it brought in one by one",
+            id.0.short(12)
+        )));
+    }
+    let state_of = |id: &CommitId| -> RepoResult<State> {
+        Ok(store::read_state(repo.store(), &repo.commit(id)?.state)?)
+    };
+    let before = state_of(&parent)?;
+    let after = state_of(&id)?;
+    let current = state_of(&repo.head()?.commit())?;
+    let state = revert(repo.store(), &before, &after, &current).map_err(|e| match e {
+        HistoryError::Refused(m) => RepoError::BadInput(format!("cannot revert {}: {m}", id.0.short(12))),
+        HistoryError::Store(s) => RepoError::from(s),
+    })?;
+    let message = format!("revert \"{}\"", c.message.lines().next().unwrap_or(""));
+    Ok(Planned { op: RevertOp { reverted: id, message: c.message }, state, message })
+}
 
 /// Builds the state `current` would be without the step that turned `before` into `after`.
 pub fn revert(

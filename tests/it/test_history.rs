@@ -688,4 +688,5 @@ fn a_rig_taken_from_one_side_keeps_its_pose_and_must_agree_with_the_weights() {
     env.run(&["resolve", "rig", "--ours"]).ok();
     assert_eq!(result(&env, "HEAD"), ours);
     env.run(&["verify", "--all"]).ok();
+    env.run(&["revert", "HEAD"]).fails(2, "is a merge; revert the steps it brought in one by one");
 }

@@ -1,14 +1,14 @@
 //! `relic diff`, `reset`, `revert`, `undo`, `blame`: comparing and going back.
 
 use crate::cli::Env;
-use crate::cli::commands::retro::{head_state, record, step_err};
+use crate::cli::commands::retro::{record, step_err};
 use crate::cli::error::{CliError, CliResult};
 use clap::Args;
 use relic::history::diff;
 use relic::history::refs::{HEAD, HEADS};
 use relic::ops::Operation;
 use relic::repo::{Head, RefChange, Repo};
-use relic::store::{self, CommitId, RefTarget, State};
+use relic::store::RefTarget;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -28,10 +28,6 @@ pub struct DiffArgs {
     /// Vertices displaced by more than this count as changed (mm)
     #[arg(long, default_value_t = 0.1, value_name = "MM")]
     pub threshold: f64,
-}
-
-fn state_of(repo: &Repo, id: &CommitId) -> CliResult<State> {
-    Ok(store::read_state(repo.store(), &repo.commit(id)?.state)?)
 }
 
 /// Runs `relic diff`.
@@ -202,30 +198,9 @@ pub fn revert(env: &Env, args: RevertArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     refuse_during_merge(&repo)?;
     let id = repo.resolve(&args.rev)?;
-    let c = repo.commit(&id)?;
-    let Some(parent) = c.parents.first().copied() else {
-        return Err(CliError::usage("the delineation cannot be reverted: it is the base of every step"));
-    };
-    if c.parents.len() > 1 {
-        return Err(CliError::usage(format!(
-            "{} is a merge; revert the steps it brought in one by one",
-            id.0.short(12)
-        )));
-    }
-    let before = state_of(&repo, &parent)?;
-    let after = state_of(&repo, &id)?;
-    let (_, current) = head_state(&repo)?;
-    let next =
-        relic::history::revert::revert(repo.store(), &before, &after, &current).map_err(|e| match e {
-            relic::history::HistoryError::Refused(m) => {
-                CliError::usage(format!("cannot revert {}: {m}", id.0.short(12)))
-            }
-            other => CliError::from(other),
-        })?;
-    let op = Operation::Revert(relic::ops::retro::RevertOp { reverted: id, message: c.message.clone() });
-    let msg =
-        args.message.unwrap_or_else(|| format!("revert \"{}\"", c.message.lines().next().unwrap_or("")));
-    let id = record(env, &repo, op, &next, &msg)?;
+    let plan = relic::history::revert::plan(&repo, id)?;
+    let msg = args.message.unwrap_or(plan.message);
+    let id = record(env, &repo, Operation::Revert(plan.op), &plan.state, &msg)?;
     super::retro::print_json_commit(env, &repo, &[id])?;
     Ok(ExitCode::SUCCESS)
 }
