@@ -360,9 +360,28 @@ pub fn write_mesh(
             "vertex colours can only be written to .ply",
         ));
     }
+    write_mesh_with_faces(out, mesh, format, colors, &[])
+}
+
+/// [`write_mesh`], with colours of their own for some triangles (ascending triangle index; a
+/// colour map's `faces`, such as the provenance map's new triangles). With any, a `.ply` also
+/// gets a colour per face: the given one, or else the mean of its corners'.
+pub fn write_mesh_with_faces(
+    out: &mut dyn Write,
+    mesh: &Mesh,
+    format: Format,
+    colors: Option<&[Rgb]>,
+    faces: &[(u32, Rgb)],
+) -> std::io::Result<()> {
+    if (colors.is_some() || !faces.is_empty()) && format != Format::Ply {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "vertex colours can only be written to .ply",
+        ));
+    }
     match format {
         Format::Stl => stl::write(out, mesh),
-        Format::Ply => ply::write(out, mesh, colors),
+        Format::Ply => ply::write(out, mesh, colors, faces),
         Format::Obj => obj::write(out, mesh),
     }
 }

@@ -455,8 +455,15 @@ fn read_elements(elements: &[Element], body: &mut dyn Body, ascii: bool) -> Resu
 }
 
 /// Writes a binary little-endian PLY with `float` positions, optional `uchar` colours and a
-/// `uchar`/`uint` face list, keeping vertex order.
-pub(super) fn write(out: &mut dyn Write, mesh: &Mesh, colors: Option<&[Rgb]>) -> std::io::Result<()> {
+/// `uchar`/`uint` face list, keeping vertex order. With colours and `faces` (see
+/// [`super::write_mesh_with_faces`]), each face gets `uchar` colours too.
+pub(super) fn write(
+    out: &mut dyn Write,
+    mesh: &Mesh,
+    colors: Option<&[Rgb]>,
+    faces: &[(u32, Rgb)],
+) -> std::io::Result<()> {
+    let face_colors = colors.filter(|_| !faces.is_empty());
     let mut header = format!(
         "ply\nformat binary_little_endian 1.0\ncomment written by relic {}\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\n",
         crate::VERSION,
@@ -466,9 +473,13 @@ pub(super) fn write(out: &mut dyn Write, mesh: &Mesh, colors: Option<&[Rgb]>) ->
         header.push_str("property uchar red\nproperty uchar green\nproperty uchar blue\n");
     }
     header.push_str(&format!(
-        "element face {}\nproperty list uchar uint vertex_indices\nend_header\n",
+        "element face {}\nproperty list uchar uint vertex_indices\n",
         mesh.triangle_count()
     ));
+    if face_colors.is_some() {
+        header.push_str("property uchar red\nproperty uchar green\nproperty uchar blue\n");
+    }
+    header.push_str("end_header\n");
     out.write_all(header.as_bytes())?;
     let mut buf = Vec::with_capacity(1 << 16);
     for (i, p) in mesh.positions().iter().enumerate() {
@@ -483,10 +494,24 @@ pub(super) fn write(out: &mut dyn Write, mesh: &Mesh, colors: Option<&[Rgb]>) ->
             buf.clear();
         }
     }
-    for t in mesh.triangles() {
+    let mut own = faces.iter().peekable();
+    for (n, t) in mesh.triangles().iter().enumerate() {
         buf.push(3);
         for i in t {
             buf.extend_from_slice(&i.to_le_bytes());
+        }
+        if let Some(c) = face_colors {
+            while own.peek().is_some_and(|&&(f, _)| (f as usize) < n) {
+                own.next();
+            }
+            let rgb = match own.peek() {
+                Some(&&(f, rgb)) if f as usize == n => rgb,
+                _ => {
+                    let sum = |k: usize| t.iter().map(|&i| u32::from(c[i as usize][k])).sum::<u32>();
+                    [0, 1, 2].map(|k| ((sum(k) + 1) / 3) as u8)
+                }
+            };
+            buf.extend_from_slice(&rgb);
         }
         if buf.len() > 60_000 {
             out.write_all(&buf)?;

@@ -341,39 +341,14 @@ impl Traced {
     /// even between original vertices; any other has its area split equally among its three
     /// corners, and the parts of the reconstructed (displaced or added) corners count.
     pub fn reconstructed_area(&self) -> (f64, f64) {
-        let key = |t: [u32; 3]| {
-            let mut k = t;
-            k.sort_unstable();
-            k
-        };
-        let origin = &self.lineage.origin;
+        let descent = self.descent();
         let prov = &self.lineage.provenance;
-        let (base, result) = (self.base.triangles(), self.result.triangles());
-        // Most results keep the delineated triangles first, on the same vertices (every step but
-        // a remesh): those descend without a look-up, and only what follows them is looked up,
-        // in the delineated triangles sorted once, when there is anything to look up.
-        let identity = origin.iter().enumerate().all(|(i, &o)| o as usize == i);
-        let kept = if identity && result.len() >= base.len() && result[..base.len()] == *base {
-            base.len()
-        } else {
-            0
-        };
-        let delineated: Vec<[u32; 3]> = if kept < result.len() {
-            let mut d: Vec<[u32; 3]> = base.iter().map(|&t| key(t)).collect();
-            d.sort_unstable();
-            d
-        } else {
-            Vec::new()
-        };
         let p = self.result.positions();
         let (mut total, mut recon) = (0f64, 0f64);
-        for (n, &t) in result.iter().enumerate() {
+        for (n, &t) in self.result.triangles().iter().enumerate() {
             let area = crate::mesh::triangle_area(t.map(|i| p[i as usize]));
             total += area;
-            let o = t.map(|i| origin.get(i as usize).copied().unwrap_or(recon::NO_ORIGIN));
-            let descends = n < kept
-                || (o.iter().all(|&v| v != recon::NO_ORIGIN) && delineated.binary_search(&key(o)).is_ok());
-            if descends {
+            if descent.descends(n, t) {
                 let k = t
                     .iter()
                     .filter(|&&i| prov.get(i as usize) == Some(&recon::Provenance::Reconstructed))
@@ -385,6 +360,65 @@ impl Traced {
         }
         (total, recon)
     }
+
+    /// The result's new triangles, in order: those that do not descend from a delineated
+    /// triangle (an infill's or a remesh's), as [`Traced::reconstructed_area`] counts them whole.
+    pub fn new_triangles(&self) -> Vec<u32> {
+        let descent = self.descent();
+        (0u32..)
+            .zip(self.result.triangles())
+            .filter(|&(n, &t)| !descent.descends(n as usize, t))
+            .map(|(n, _)| n)
+            .collect()
+    }
+
+    fn descent(&self) -> Descent<'_> {
+        let origin = &self.lineage.origin;
+        let (base, result) = (self.base.triangles(), self.result.triangles());
+        // Most results keep the delineated triangles first, on the same vertices (every step but
+        // a remesh): those descend without a look-up, and only what follows them is looked up,
+        // in the delineated triangles sorted once, when there is anything to look up.
+        let identity = origin.iter().enumerate().all(|(i, &o)| o as usize == i);
+        let kept = if identity && result.len() >= base.len() && result[..base.len()] == *base {
+            base.len()
+        } else {
+            0
+        };
+        let delineated: Vec<[u32; 3]> = if kept < result.len() {
+            let mut d: Vec<[u32; 3]> = base.iter().map(|&t| sorted(t)).collect();
+            d.sort_unstable();
+            d
+        } else {
+            Vec::new()
+        };
+        Descent { origin, kept, delineated }
+    }
+}
+
+/// Which of a result's triangles descend from a delineated triangle ([`Traced::descent`]).
+struct Descent<'a> {
+    origin: &'a [u32],
+    /// The first `kept` result triangles are the delineated ones, on the same vertices.
+    kept: usize,
+    /// The delineated triangles, corners sorted, sorted (empty when all are kept).
+    delineated: Vec<[u32; 3]>,
+}
+
+impl Descent<'_> {
+    /// Whether result triangle `n`, with corners `t`, descends from a delineated triangle.
+    fn descends(&self, n: usize, t: [u32; 3]) -> bool {
+        if n < self.kept {
+            return true;
+        }
+        let o = t.map(|i| self.origin.get(i as usize).copied().unwrap_or(recon::NO_ORIGIN));
+        o.iter().all(|&v| v != recon::NO_ORIGIN) && self.delineated.binary_search(&sorted(o)).is_ok()
+    }
+}
+
+fn sorted(t: [u32; 3]) -> [u32; 3] {
+    let mut k = t;
+    k.sort_unstable();
+    k
 }
 
 /// Evaluates `state` and traces every vertex of the result back: its provenance and the

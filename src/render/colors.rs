@@ -97,6 +97,10 @@ pub struct Colored {
     pub mesh: Mesh,
     /// One colour per vertex of `mesh`, or none for the plain bone.
     pub colors: Option<Vec<Rgb>>,
+    /// Triangles drawn in a colour of their own rather than their corners' (ascending
+    /// triangle index): the provenance map's new triangles, which may lie between original
+    /// vertices.
+    pub faces: Vec<(u32, Rgb)>,
     /// The legend of the colours.
     pub legend: Option<Legend>,
     /// The state's anatomical frame (`relic axes`), if set.
@@ -264,14 +268,21 @@ pub fn colored(repo: &Repo, id: &CommitId, spec: Option<&ColorSpec>) -> Result<C
     let axes = state.axes;
     let Some(spec) = spec else {
         let mesh = crate::ops::evaluate(repo.store(), &state)?;
-        return Ok(Colored { mesh, colors: None, legend: None, axes, notes: Vec::new() });
+        return Ok(Colored { mesh, colors: None, faces: Vec::new(), legend: None, axes, notes: Vec::new() });
     };
     match spec {
         ColorSpec::Blame => {
             let b = crate::history::blame::blame(repo.store(), *id)?;
             let legend = blame_legend(&b);
             let colors = b.step_of_vertex.iter().map(|&k| step_color(k)).collect();
-            Ok(Colored { mesh: b.mesh, colors: Some(colors), legend: Some(legend), axes, notes: Vec::new() })
+            Ok(Colored {
+                mesh: b.mesh,
+                colors: Some(colors),
+                faces: Vec::new(),
+                legend: Some(legend),
+                axes,
+                notes: Vec::new(),
+            })
         }
         ColorSpec::Diff(rev) => {
             let other = repo.resolve(rev)?;
@@ -281,7 +292,14 @@ pub fn colored(repo: &Repo, id: &CommitId, spec: Option<&ColorSpec>) -> Result<C
             let (_, _, to_a) = crate::history::diff::surface_distances(&a, &mesh);
             let (colors, legend) =
                 distance_map(&to_a, format!("distance to {} ({})", other.0.short(12), rev));
-            Ok(Colored { mesh, colors: Some(colors), legend: Some(legend), axes, notes: Vec::new() })
+            Ok(Colored {
+                mesh,
+                colors: Some(colors),
+                faces: Vec::new(),
+                legend: Some(legend),
+                axes,
+                notes: Vec::new(),
+            })
         }
         spec => {
             let traced = crate::ops::evaluate_traced(repo.store(), &state)?;
@@ -289,6 +307,7 @@ pub fn colored(repo: &Repo, id: &CommitId, spec: Option<&ColorSpec>) -> Result<C
             Ok(Colored {
                 mesh: traced.result,
                 colors: Some(m.colors),
+                faces: m.faces,
                 legend: Some(m.legend),
                 axes,
                 notes: m.notes,
@@ -302,6 +321,8 @@ pub fn colored(repo: &Repo, id: &CommitId, spec: Option<&ColorSpec>) -> Result<C
 pub struct ResultColors {
     /// One colour per vertex of the result.
     pub colors: Vec<Rgb>,
+    /// Triangles in a colour of their own ([`Colored::faces`]).
+    pub faces: Vec<(u32, Rgb)>,
     /// What the colours mean.
     pub legend: Legend,
     /// What a user should know about the map (e.g. vertices it does not cover).
@@ -325,6 +346,14 @@ pub fn result_colors(
                 counts[*p as usize] += 1;
             }
             let colors = prov.iter().map(|&p| provenance_color(p)).collect();
+            // An infill's triangles join original vertices: they are gray as triangles.
+            let gray = provenance_color(Provenance::Reconstructed);
+            let faces: Vec<(u32, Rgb)> = traced.new_triangles().into_iter().map(|t| (t, gray)).collect();
+            let new_triangles = if faces.is_empty() {
+                String::new()
+            } else {
+                format!(", and {} new triangles", faces.len())
+            };
             let legend = Legend {
                 title: "provenance (vertices)".into(),
                 body: LegendBody::Swatches(vec![
@@ -338,11 +367,11 @@ pub fn result_colors(
                     ),
                     (
                         provenance_color(Provenance::Reconstructed),
-                        format!("reconstructed ({})", counts[Provenance::Reconstructed as usize]),
+                        format!("reconstructed ({}{new_triangles})", counts[Provenance::Reconstructed as usize]),
                     ),
                 ]),
             };
-            Ok(ResultColors { colors, legend, notes: Vec::new() })
+            Ok(ResultColors { colors, faces, legend, notes: Vec::new() })
         }
         ColorSpec::Tension => {
             let (per_vertex, st) = traced.tension();
@@ -358,7 +387,7 @@ pub fn result_colors(
                 ));
                 legend.title = format!("{}\ngray: no original edge ({uncovered})", legend.title);
             }
-            Ok(ResultColors { colors, legend, notes })
+            Ok(ResultColors { colors, faces: Vec::new(), legend, notes })
         }
         ColorSpec::Weights(seg) => {
             let arm = crate::ops::retro::armature(store, state)
@@ -390,7 +419,7 @@ pub fn result_colors(
                     labels: vec![(0.0, "0".into()), (0.5, "0.5".into()), (1.0, "1".into())],
                 },
             };
-            Ok(ResultColors { colors, legend, notes: Vec::new() })
+            Ok(ResultColors { colors, faces: Vec::new(), legend, notes: Vec::new() })
         }
         ColorSpec::Blame | ColorSpec::Diff(_) => Err(ColorError::Input(
             "this colour map is of the history (blame) or of another revision (diff:REV); use tension, provenance \

@@ -605,6 +605,28 @@ pub fn describe_frame(axes: Option<&Axes>) -> String {
     }
 }
 
+/// A mesh to draw with per-vertex colours in which each of `faces`' triangles shows its own
+/// colour: those triangles get corners of their own (the same positions), so no colour bleeds
+/// across their edges. For drawing only; the result itself keeps its vertices.
+pub fn with_face_colors(mesh: &Mesh, colors: &[Rgb], faces: &[(u32, Rgb)]) -> (Mesh, Vec<Rgb>) {
+    let mut positions = mesh.positions().to_vec();
+    let mut triangles = mesh.triangles().to_vec();
+    let mut colors = colors.to_vec();
+    colors.resize(positions.len(), [0, 0, 0]);
+    for &(t, c) in faces {
+        let Some(tri) = triangles.get_mut(t as usize) else { continue };
+        for v in tri.iter_mut() {
+            positions.push(positions[*v as usize]);
+            colors.push(c);
+            *v = (positions.len() - 1) as u32;
+        }
+    }
+    match Mesh::new(positions, triangles) {
+        Ok(m) => (m, colors),
+        Err(_) => (mesh.clone(), colors[..mesh.vertex_count()].to_vec()),
+    }
+}
+
 /// Renders commit `id` as `req` asks: evaluated, coloured, framed in the view named by the
 /// state's `relic axes` (or [`ARMATURE_AXES`]), with a caption (specimen, commit, view), a scale
 /// bar and the colour map's legend.
@@ -638,18 +660,25 @@ pub fn render_commit(
         caption: Some(caption),
         ..Default::default()
     };
-    let colors = c.colors.as_deref();
+    let (mesh, colors) = match (&c.colors, c.faces.is_empty()) {
+        (Some(v), false) => {
+            let (m, v) = with_face_colors(&c.mesh, v, &c.faces);
+            (std::borrow::Cow::Owned(m), Some(std::borrow::Cow::Owned(v)))
+        }
+        (v, _) => (std::borrow::Cow::Borrowed(&c.mesh), v.as_deref().map(std::borrow::Cow::Borrowed)),
+    };
+    let (mesh, colors) = (mesh.as_ref(), colors.as_deref());
     let (images, framing) = match req.turntable {
         None => {
-            let f = fit(&c.mesh, &opts);
+            let f = fit(mesh, &opts);
             let o = RenderOptions { framing: Some(f), ..opts.clone() };
-            (vec![render(&c.mesh, colors, &o)], f)
+            (vec![render(mesh, colors, &o)], f)
         }
         Some(n) => {
             let turns: Vec<f64> = (0..n).map(|i| 360.0 * f64::from(i) / f64::from(n)).collect();
-            let f = fit_all(&[&c.mesh], &opts, &turns);
+            let f = fit_all(&[mesh], &opts, &turns);
             let o = RenderOptions { framing: Some(f), ..opts.clone() };
-            (render_turntable(&c.mesh, colors, &o, n), f)
+            (render_turntable(mesh, colors, &o, n), f)
         }
     };
     Ok(Pictures {

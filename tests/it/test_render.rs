@@ -412,3 +412,59 @@ fn the_tension_map_of_an_unchanged_mesh_shows_its_shading() {
     }
     assert!(frame_grays > 1000, "the frame shows no cube");
 }
+
+/// Closing the molar's open base adds triangles between original vertices only: the provenance
+/// picture still shows them gray, as reconstructed bone, seen from below.
+#[test]
+fn an_infill_between_original_vertices_is_gray_in_the_provenance_picture() {
+    let env = TestEnv::new();
+    env.run(&["init", &fixture("real/pongo_molar_enamel_surface.ply").display().to_string()]).ok();
+    env.run(&["fill-holes", "--max-edges", "728"]).ok();
+    let show: serde_json::Value = serde_json::from_str(env.run(&["show", "--json"]).ok()).expect("json");
+    assert_eq!(show["provenance"]["reconstructed"], 0, "no vertex is new or displaced");
+    env.run(&["render", "-o", "p.png", "--color", "provenance", "--view", "ventral", "--size", "400,300"])
+        .ok();
+    let img = decode(&std::fs::read(env.path().join("p.png")).expect("p.png"));
+    // Neutral gray, shaded, in the drawing (left of the legend column): the infill.
+    let legend_x = img.width - render::legend_column_width(img.width);
+    let (mut gray, mut drawn) = (0usize, 0usize);
+    for y in 0..img.height {
+        for x in 0..legend_x {
+            let p = img.get(x, y);
+            if p != render::BACKGROUND && p != [0, 0, 0] {
+                drawn += 1;
+                if p[0] == p[1] && p[1] == p[2] {
+                    gray += 1;
+                }
+            }
+        }
+    }
+    assert!(drawn > 10_000, "{drawn} pixels drawn");
+    assert!(
+        gray * 2 > drawn,
+        "{gray} of {drawn} drawn pixels gray: the infill is not shown as reconstructed"
+    );
+    // The PLY export gives every face a colour: the 726 new triangles gray, and the mesh (and
+    // so its hash) is the result's.
+    env.run(&["export", "-o", "p.ply", "--color", "provenance"]).ok();
+    assert_eq!(
+        env.run(&["hash", "p.ply"]).ok().split_whitespace().next(),
+        show["result"].as_str(),
+        "the coloured PLY is the result"
+    );
+    let ply = std::fs::read(env.path().join("p.ply")).expect("p.ply");
+    let end = ply.windows(11).position(|w| w == b"end_header\n").expect("header") + 11;
+    let header = std::str::from_utf8(&ply[..end]).expect("ascii header");
+    assert!(
+        header.contains("vertex_indices\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n")
+    );
+    let count = |el: &str| -> usize {
+        let line = header.lines().find(|l| l.starts_with(&format!("element {el} "))).expect("element");
+        line.rsplit(' ').next().expect("count").parse().expect("number")
+    };
+    let (nv, nf) = (count("vertex"), count("face"));
+    let faces = &ply[end + nv * 15..];
+    assert_eq!(faces.len(), nf * 16);
+    let gray_faces = faces.chunks(16).filter(|f| f[13..16] == [128, 128, 128]).count();
+    assert_eq!(gray_faces, 726);
+}

@@ -102,7 +102,9 @@ pub fn export(env: &Env, args: ExportArgs) -> CliResult<ExitCode> {
         env.note(format!("warning: {w}"));
     }
     bar.phase("writing", || {
-        relic::io::atomic_write(&out, |w| relic::io::write_mesh(w, mesh, format, colors.as_deref()))
+        relic::io::atomic_write(&out, |w| {
+            relic::io::write_mesh_with_faces(w, mesh, format, colors.as_deref(), &colored.faces)
+        })
     })
     .map_err(|e| CliError::input(anyhow::anyhow!("{}: cannot write: {e}", out.display())))?;
     env.note(format!(
