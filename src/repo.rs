@@ -474,53 +474,63 @@ impl Repo {
         message: &str,
     ) -> RepoResult<(Repo, CommitId)> {
         check_new_repository(dir)?;
-        let Some(factor) = ops::units_in_mm(&op.units) else {
-            return Err(RepoError::BadInput(format!(
-                "--units {:?}: not a unit relic knows (mm, um or µm, cm, m)",
-                op.units
-            )));
-        };
-        let scaled;
-        let mesh = if factor == 1.0 {
-            mesh
-        } else {
-            scaled = ops::to_millimetres(mesh, factor).map_err(|e| out_of_range(mesh, &op, factor, e))?;
-            &scaled
-        };
+        let mesh = in_millimetres(mesh, &op)?;
         let repo = Repo::stage(dir, INIT_PREFIX)?;
-        let result = (|| {
-            let base = store::write_mesh(&repo.store, mesh)?;
-            let state = State::of_base(base);
-            let state_id = store::write_state(&repo.store, &state)?;
-            let commit = Commit {
-                version: FORMAT_VERSION,
-                parents: vec![],
-                op: Operation::Delineation(op),
-                state: state_id,
-                result: result_hash(mesh),
-                author: ctx.author.clone(),
-                time: ctx.time,
-                message: message.to_string(),
-                relic_version: crate::VERSION.to_string(),
-            };
-            let id = store::write_commit(&repo.store, &commit)?;
-            let main = format!("{HEADS}main");
-            repo.transact(
-                &[
-                    RefChange { name: main.clone(), expected: None, new: Some(RefTarget::Commit(id)) },
-                    RefChange { name: HEAD.into(), expected: None, new: Some(RefTarget::Symbolic(main)) },
-                ],
-                ctx,
-            )?;
-            Ok(id)
-        })();
-        match result.and_then(|id| Ok((repo.publish()?, id))) {
+        match repo.first_commit(&mesh, op, ctx, message).and_then(|id| Ok((repo.publish()?, id))) {
             Ok(done) => Ok(done),
             Err(e) => {
                 repo.discard();
                 Err(e)
             }
         }
+    }
+
+    /// Records the first commit of an empty repository that [`Repo::init_staged_demo`] staged:
+    /// `mesh` (in `op.units`) imported with `op`, `main` made and `HEAD` naming it, as
+    /// [`Repo::init`] does in place.
+    pub fn delineate(
+        &self,
+        mesh: &Mesh,
+        op: ops::Delineation,
+        ctx: &CommandContext,
+        message: &str,
+    ) -> RepoResult<CommitId> {
+        let mesh = in_millimetres(mesh, &op)?;
+        self.first_commit(&mesh, op, ctx, message)
+    }
+
+    /// The first commit of an empty repository: `mesh` (in millimetres) imported with `op`.
+    fn first_commit(
+        &self,
+        mesh: &Mesh,
+        op: ops::Delineation,
+        ctx: &CommandContext,
+        message: &str,
+    ) -> RepoResult<CommitId> {
+        let base = store::write_mesh(&self.store, mesh)?;
+        let state = State::of_base(base);
+        let state_id = store::write_state(&self.store, &state)?;
+        let commit = Commit {
+            version: FORMAT_VERSION,
+            parents: vec![],
+            op: Operation::Delineation(op),
+            state: state_id,
+            result: result_hash(mesh),
+            author: ctx.author.clone(),
+            time: ctx.time,
+            message: message.to_string(),
+            relic_version: crate::VERSION.to_string(),
+        };
+        let id = store::write_commit(&self.store, &commit)?;
+        let main = format!("{HEADS}main");
+        self.transact(
+            &[
+                RefChange { name: main.clone(), expected: None, new: Some(RefTarget::Commit(id)) },
+                RefChange { name: HEAD.into(), expected: None, new: Some(RefTarget::Symbolic(main)) },
+            ],
+            ctx,
+        )?;
+        Ok(id)
     }
 
     /// An empty repository for `dir` in a temporary folder `PREFIX`PID-… beside where `.relic`
@@ -554,20 +564,64 @@ impl Repo {
         Ok(repo)
     }
 
-    /// Renames a repository [`Repo::init_staged`] made into place as `.relic`, and returns it
-    /// there (on failure, the staged folder is left for [`Repo::discard`]).
+    /// Creates an empty repository (no commit, no `HEAD`; [`Repo::delineate`] records its first
+    /// commit) for `relic demo` to fill, staged as [`Repo::init_staged`] stages a clone's: an
+    /// interrupted demo leaves no `.relic`, and its folder is removed by the next demo, clone
+    /// or init into `dir`, or by `relic fsck --repair`, once its process is gone. The files
+    /// the demo writes beside the repository go to [`Repo::staged_files`] meanwhile, so an
+    /// interrupted demo leaves none of them either.
+    pub fn init_staged_demo(dir: &Path) -> RepoResult<Repo> {
+        Repo::stage(dir, DEMO_PREFIX)
+    }
+
+    /// The folder, inside a staged repository, of the files that go beside `.relic`:
+    /// [`Repo::publish`] moves each into the repository's folder (replacing a file of its
+    /// name) before the repository itself. Made if missing; refused for a repository in place.
+    pub fn staged_files(&self) -> RepoResult<PathBuf> {
+        if self.dot == self.root.join(DOT_DIR) {
+            return Err(RepoError::BadInput(format!(
+                "{}: the repository is in place; it has no staged files",
+                self.dot.display()
+            )));
+        }
+        let dir = self.dot.join(STAGED_FILES);
+        std::fs::create_dir_all(&dir).map_err(io_err("create", &dir))?;
+        Ok(dir)
+    }
+
+    /// Renames a repository [`Repo::init_staged`] or [`Repo::init_staged_demo`] made into place
+    /// as `.relic`, and returns it there (on failure, the staged folder is left for
+    /// [`Repo::discard`]). The files of [`Repo::staged_files`] go first, each renamed beside
+    /// where `.relic` goes: a crash between leaves whole files and no repository, which the
+    /// next demo makes again.
     pub fn publish(&self) -> RepoResult<Repo> {
         let dot = self.root.join(DOT_DIR);
         if dot.exists() {
             return Err(RepoError::AlreadyExists(self.root.clone()));
+        }
+        let files = self.dot.join(STAGED_FILES);
+        if self.dot != dot && files.is_dir() {
+            let mut names: Vec<_> = std::fs::read_dir(&files)
+                .map_err(io_err("read", &files))?
+                .map(|e| e.map(|e| e.file_name()))
+                .collect::<Result<_, _>>()
+                .map_err(io_err("read", &files))?;
+            names.sort();
+            for name in names {
+                let to = self.root.join(&name);
+                std::fs::rename(files.join(&name), &to).map_err(io_err("write", &to))?;
+            }
+            crate::io::sync_dir(&self.root);
+            std::fs::remove_dir(&files).map_err(io_err("remove", &files))?;
         }
         std::fs::rename(&self.dot, &dot).map_err(io_err("create", &dot))?;
         crate::io::sync_dir(&self.root);
         Repo::at(self.root.clone(), dot)
     }
 
-    /// Removes a repository [`Repo::init_staged`] made that is not to be published (a clone
-    /// that failed); a repository in place as `.relic` is never removed.
+    /// Removes a repository [`Repo::init_staged`] or [`Repo::init_staged_demo`] made that is not
+    /// to be published (a clone or demo that failed); a repository in place as `.relic` is
+    /// never removed.
     pub fn discard(self) {
         if self.dot != self.root.join(DOT_DIR) {
             let _ = std::fs::remove_dir_all(&self.dot);
@@ -1352,6 +1406,23 @@ impl Repo {
     }
 }
 
+/// `mesh` in millimetres: itself when `op.units` is mm, else scaled; bad input for a unit
+/// relic does not know or a coordinate out of range once scaled.
+fn in_millimetres<'m>(mesh: &'m Mesh, op: &ops::Delineation) -> RepoResult<std::borrow::Cow<'m, Mesh>> {
+    let Some(factor) = ops::units_in_mm(&op.units) else {
+        return Err(RepoError::BadInput(format!(
+            "--units {:?}: not a unit relic knows (mm, um or µm, cm, m)",
+            op.units
+        )));
+    };
+    if factor == 1.0 {
+        return Ok(std::borrow::Cow::Borrowed(mesh));
+    }
+    ops::to_millimetres(mesh, factor)
+        .map(std::borrow::Cow::Owned)
+        .map_err(|e| out_of_range(mesh, op, factor, e))
+}
+
 /// The error of a delineation whose coordinate leaves the float32 range once in millimetres
 /// (`relic init --units m` of a coordinate above 3.4e35): bad input naming the file, the
 /// coordinate and its value in both units.
@@ -1376,15 +1447,22 @@ fn out_of_range(mesh: &Mesh, op: &ops::Delineation, factor: f64, e: MeshError) -
 const CLONE_PREFIX: &str = ".relic.clone-";
 /// The prefix of the folder `relic init` fills before it becomes `.relic`.
 const INIT_PREFIX: &str = ".relic.init-";
+/// The prefix of the folder `relic demo` fills before it becomes `.relic`
+/// ([`Repo::init_staged_demo`]).
+const DEMO_PREFIX: &str = ".relic.demo-";
+/// The folder of a staged repository whose files [`Repo::publish`] moves beside `.relic`.
+const STAGED_FILES: &str = "beside";
 
-/// The folders interrupted `relic init`s and clones left in `dir` (their processes gone), each
+/// The folders interrupted `relic init`s, clones and demos left in `dir` (their processes gone), each
 /// with the sentence fsck reports.
 fn staging_leftovers(dir: &Path) -> Vec<(PathBuf, String)> {
     let mut out = Vec::new();
     let Ok(rd) = std::fs::read_dir(dir) else { return out };
     for e in rd.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
-        for (prefix, what) in [(INIT_PREFIX, "relic init"), (CLONE_PREFIX, "relic clone")] {
+        for (prefix, what) in
+            [(INIT_PREFIX, "relic init"), (CLONE_PREFIX, "relic clone"), (DEMO_PREFIX, "relic demo")]
+        {
             if name.starts_with(prefix) && crate::txn::named_process_gone(&name, prefix) {
                 out.push((
                     e.path(),

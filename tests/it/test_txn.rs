@@ -303,6 +303,56 @@ fn a_clone_killed_at_any_point_leaves_no_repository_behind() {
     refused(&env, &repo, &["-C", ".relic/objects", "init", &cube], "is inside a .relic folder");
 }
 
+/// The names in a folder, sorted.
+fn names_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .expect("dir")
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// A demo aborted at any of its write points leaves no `.relic` and none of the files it
+/// writes beside it (a `rib.stl` or `truth.json` of a demo that never finished): only its
+/// staged folder, which the next demo into that folder removes as it runs again, as an init
+/// there does.
+#[test]
+fn a_demo_killed_at_any_point_leaves_no_repository_and_no_files_behind() {
+    let env = TestEnv::new();
+    let target = env.path().join("demo");
+    let demo = ["demo", "demo", "--vertices", "500"];
+    for spec in ["object:1", "ref:1", "journal:4", "entry:3", "oplog:6", "done:11", "done:12"] {
+        let out = env.run_with(env.path(), &demo, &[("RELIC_FAILPOINT", spec)]);
+        assert_eq!(out.code, -1, "demo with {spec}: expected an abort:\n{}", out.stderr);
+        let left = names_in(&target);
+        assert!(
+            left.len() == 1 && left[0].starts_with(".relic.demo-"),
+            "demo with {spec} left {left:?}, not only its staged folder"
+        );
+        env.run(&demo).ok();
+        let after = names_in(&target);
+        assert!(!after.iter().any(|n| n.starts_with(".relic.")), "after {spec}: {after:?} left");
+        for f in [".relic", "rib.stl", "rib_truth.ply", "truth.json", "rig.json", "sculpted.ply"] {
+            assert!(after.iter().any(|n| n == f), "after {spec}: {f} missing from {after:?}");
+        }
+        env.run_in(&target, &["fsck"]).ok();
+        std::fs::remove_dir_all(&target).expect("rm");
+    }
+    // An init into the folder removes what an aborted demo left too.
+    let out = env.run_with(env.path(), &demo, &[("RELIC_FAILPOINT", "done:2")]);
+    assert_eq!(out.code, -1, "{}", out.stderr);
+    let cube = fixture("small/cube_binary.stl").display().to_string();
+    env.run_in(&target, &["init", &cube]).ok();
+    assert_eq!(names_in(&target), [".relic"]);
+    // A file it would write that is a folder there is refused before anything is written.
+    let blocked = env.path().join("blocked");
+    std::fs::create_dir_all(blocked.join("truth.json/x")).expect("mkdir");
+    env.run(&["demo", "blocked", "--vertices", "500"]).fails(2, "truth.json");
+    assert_eq!(names_in(&blocked), ["truth.json"]);
+}
+
 /// `ROOT/base/repo`: the rib rigged and weighted, a branch `team-b` one pose step ahead, a pose
 /// step that was undone and a tag after it (garbage for `gc --keep-ops 1`), and `ROOT/base/remote.git`
 /// holding main and a branch `elsewhere` another clone pushed.
@@ -587,6 +637,7 @@ fn fsck_reports_every_damage_and_repair_removes_the_garbage() {
     std::fs::write(dot.join("objects/tmp/abcd-4000000000-1"), b"x").expect("w");
     std::fs::write(dot.join(".HEAD.tmp-4000000000-7"), b"x").expect("w");
     std::fs::create_dir_all(repo.join(".relic.init-4000000000-3/refs")).expect("mkdir");
+    std::fs::create_dir_all(repo.join(".relic.demo-4000000000-4/beside")).expect("mkdir");
     let out = env.run_in(&repo, &["fsck"]);
     assert_eq!(out.code, 1, "{}{}", out.stdout, out.stderr);
     for needle in [
@@ -599,6 +650,7 @@ fn fsck_reports_every_damage_and_repair_removes_the_garbage() {
         "abcd-4000000000-1 is a leftover temporary file",
         ".HEAD.tmp-4000000000-7 is a leftover temporary file",
         ".relic.init-4000000000-3 is the leftover folder of an interrupted relic init",
+        ".relic.demo-4000000000-4 is the leftover folder of an interrupted relic demo",
     ] {
         assert!(out.stdout.contains(needle), "fsck lacks {needle:?}:\n{}", out.stdout);
     }
@@ -606,6 +658,7 @@ fn fsck_reports_every_damage_and_repair_removes_the_garbage() {
     env.run_in(&repo, &["fsck", "--repair"]).fails(1, "problem(s)");
     assert!(!dot.join("lock").exists() && !dot.join("objects/tmp/abcd-4000000000-1").exists());
     assert!(!repo.join(".relic.init-4000000000-3").exists() && !dot.join(".HEAD.tmp-4000000000-7").exists());
+    assert!(!repo.join(".relic.demo-4000000000-4").exists());
     assert!(dot.join("refs/heads/truncated").exists() && dot.join("refs/other/x").exists());
     for f in ["refs/heads/truncated", "refs/other/x", "refs/heads/state", "refs/tags/moved"] {
         std::fs::remove_file(dot.join(f)).expect("rm");

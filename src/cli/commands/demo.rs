@@ -42,7 +42,22 @@ struct Row {
     score: Score,
 }
 
+/// The files the demo writes beside its repository.
+const FILES: [&str; 7] = [
+    "rib.stl",
+    "rib_truth.ply",
+    "rib_truth_complete.ply",
+    "truth.json",
+    "rig.json",
+    "sculpted.ply",
+    "patch_region.txt",
+];
+
 /// Runs `relic demo`.
+///
+/// The repository is built staged ([`Repo::init_staged_demo`]) and the files beside it go in
+/// its staged folder, so an interrupted demo leaves no `.relic` and none of them: the next
+/// demo into `DIR` simply runs again (and removes the folder that one left).
 pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
     if !(500..=20_000_000).contains(&args.vertices) {
         return Err(CliError::usage(format!("--vertices {} is outside 500..=20000000", args.vertices)));
@@ -56,12 +71,48 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
             dir.display()
         )));
     }
+    for name in FILES {
+        let path = dir.join(name);
+        if path.is_dir() {
+            return Err(CliError::usage(format!(
+                "{}: is a folder; the demo writes its {name} there",
+                path.display()
+            )));
+        }
+    }
+    let created = !dir.exists();
     std::fs::create_dir_all(&dir)
         .map_err(|e| CliError::input(anyhow::anyhow!("{}: cannot create: {e}", dir.display())))?;
+    let staged = match Repo::init_staged_demo(&dir) {
+        Ok(r) => r.with_hooks(env.hooks()),
+        Err(e) => {
+            if created {
+                let _ = std::fs::remove_dir(&dir);
+            }
+            return Err(e.into());
+        }
+    };
+    let rows = match record(env, &args, &staged).and_then(|rows| Ok((staged.publish()?, rows))) {
+        Ok((_, rows)) => rows,
+        Err(e) => {
+            staged.discard();
+            if created {
+                let _ = std::fs::remove_dir(&dir);
+            }
+            return Err(e);
+        }
+    };
+    print(env, &dir, &rows)
+}
+
+/// Builds the rib, writes its files into the staged repository's [`Repo::staged_files`] and
+/// records the rib workflow in `repo`; returns each step's score.
+fn record(env: &Env, args: &DemoArgs, repo: &Repo) -> CliResult<Vec<Row>> {
+    let files = repo.staged_files()?;
     let r = rib(RibParams { seed: args.seed, vertices: args.vertices })
         .map_err(|e| CliError::internal(e.into()))?;
     let write = |name: &str, mesh: &relic::mesh::Mesh| -> CliResult<()> {
-        let path = dir.join(name);
+        let path = files.join(name);
         let format = Format::from_path(&path).ok_or_else(|| CliError::usage("bad demo file name"))?;
         atomic_write(&path, |w| write_mesh(w, mesh, format, None))?;
         Ok(())
@@ -80,7 +131,7 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
         .copied()
         .collect();
     let truth_json = serde_json::to_vec_pretty(&r.ground_truth).map_err(|e| CliError::internal(e.into()))?;
-    atomic_write(&dir.join("truth.json"), |w| w.write_all(&truth_json))?;
+    atomic_write(&files.join("truth.json"), |w| w.write_all(&truth_json))?;
     env.note(format!(
         "Built a synthetic rib of {} vertices and {} triangles in {} fragments (seed {}), {} pieces missing",
         r.fragmented.vertex_count(),
@@ -90,7 +141,7 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
         r.ground_truth.missing_pieces
     ));
     let sub = Env {
-        cwd: dir.clone(),
+        cwd: files.clone(),
         json: false,
         quiet: env.quiet,
         command_line: env.command_line.clone(),
@@ -109,7 +160,9 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
     let relic::demo::Rib { fragmented, truth, complete, missing, ground_truth } = r;
     drop((fragmented, complete));
     let truth_positions = truth.into_positions();
-    let (repo, id) = super::init::init_repo(&sub, &dir, &init)?;
+    let (mesh, op) = super::init::delineation(&sub, &init)?;
+    let id = repo.delineate(&mesh, op, &sub.context()?, &init.message)?;
+    drop(mesh);
     let truth = &ground_truth;
     let score = |repo: &Repo, id: &CommitId| -> CliResult<Score> {
         let c = repo.commit(id)?;
@@ -126,7 +179,7 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
         Ok(Score { rms, max, mean_surface, max_surface })
     };
     let mut rows: Vec<Row> = Vec::new();
-    let delineated = score(&repo, &id)?;
+    let delineated = score(repo, &id)?;
     rows.push(Row { step: "delineation".into(), id, score: delineated });
 
     // The armature: one segment per fragment, written as a relic rig file and imported.
@@ -138,21 +191,21 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
         mesh_matrix: None,
     };
     let rig_text = serde_json::to_vec_pretty(&rig_file).map_err(|e| CliError::internal(e.into()))?;
-    atomic_write(&dir.join("rig.json"), |w| w.write_all(&rig_text))?;
+    atomic_write(&files.join("rig.json"), |w| w.write_all(&rig_text))?;
     let quiet = Env {
-        cwd: dir.clone(),
+        cwd: files.clone(),
         json: true,
         quiet: true,
         command_line: env.command_line.clone(),
         writes: env.writes,
         failpoints: env.failpoints.clone(),
     };
-    let (_, state) = super::retro::head_state(&repo)?;
+    let (_, state) = super::retro::head_state(repo)?;
     let (id, state) = super::retro::import_rig(
         &quiet,
-        &repo,
+        repo,
         &state,
-        &dir.join("rig.json"),
+        &files.join("rig.json"),
         super::retro::FileFormat::Relic,
         Some("armature: one segment per fragment".into()),
     )?;
@@ -161,7 +214,7 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
         relic::ops::retro::auto_weights(repo.store(), &state, 2.0).map_err(super::retro::step_err)?;
     let id = super::retro::record(
         &quiet,
-        &repo,
+        repo,
         relic::ops::Operation::WeightsAuto(op),
         &next,
         "automatic fragment weights (blend 2 mm)",
@@ -187,8 +240,8 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
             relic::ops::retro::set_channels(repo.store(), &state, std::slice::from_ref(&change.channel))
                 .map_err(super::retro::step_err)?;
         let op = relic::ops::Operation::Pose(relic::ops::retro::PoseStep { changes: vec![change] });
-        let id = super::retro::record(&quiet, &repo, op, &next, &step.message)?;
-        rows.push(Row { step: step.message.clone(), id, score: score(&repo, &id)? });
+        let id = super::retro::record(&quiet, repo, op, &next, &step.message)?;
+        rows.push(Row { step: step.message.clone(), id, score: score(repo, &id)? });
         state = next;
     }
 
@@ -197,9 +250,9 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
     // reference), then smooth the rebuilt patches.
     let fill =
         super::recon::FillArgs { max_edges: 16, message: Some("infill the missing edge pieces".into()) };
-    let (id, filled, fill_op) = super::recon::fill_step(&quiet, &repo, &state, &fill)?
+    let (id, filled, fill_op) = super::recon::fill_step(&quiet, repo, &state, &fill)?
         .ok_or_else(|| CliError::internal(anyhow::anyhow!("the demo rib has no hole to fill")))?;
-    rows.push(Row { step: "infill (fill-holes)".into(), id, score: score(&repo, &id)? });
+    rows.push(Row { step: "infill (fill-holes)".into(), id, score: score(repo, &id)? });
     let restored = repo.evaluate(&repo.commit(&id)?.state)?;
     // The infilled result becomes the sculpted mesh in place: the fill's triangles give way to
     // the missing pieces' (the lists grown once, to exactly their new size).
@@ -219,17 +272,17 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
     drop(sculpted);
     let (id, sculpted_state) = super::recon::commit_mesh(
         &quiet,
-        &repo,
+        repo,
         &filled,
-        &dir.join("sculpted.ply"),
+        &files.join("sculpted.ply"),
         super::recon::KindArg::Sculpt,
         "sculpt the missing edges",
     )?
     .ok_or_else(|| CliError::internal(anyhow::anyhow!("the sculpted mesh equals the filled result")))?;
-    rows.push(Row { step: "sculpt (commit --mesh)".into(), id, score: score(&repo, &id)? });
+    rows.push(Row { step: "sculpt (commit --mesh)".into(), id, score: score(repo, &id)? });
     // The smoothing region: the rebuilt vertices (their neighbours hold them in place).
     let text: String = (before..sculpted_vertices).map(|v| format!("{v}\n")).collect();
-    atomic_write(&dir.join("patch_region.txt"), |w| w.write_all(text.as_bytes()))?;
+    atomic_write(&files.join("patch_region.txt"), |w| w.write_all(text.as_bytes()))?;
     let smooth = super::recon::SmoothArgs {
         method: super::recon::MethodArg::Taubin,
         iterations: 2,
@@ -238,9 +291,13 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
         move_boundary: false,
         message: Some("smooth the rebuilt patches".into()),
     };
-    let (id, _) = super::recon::smooth_step(&quiet, &repo, &sculpted_state, &smooth)?;
-    rows.push(Row { step: "smooth (Taubin, patches)".into(), id, score: score(&repo, &id)? });
+    let (id, _) = super::recon::smooth_step(&quiet, repo, &sculpted_state, &smooth)?;
+    rows.push(Row { step: "smooth (Taubin, patches)".into(), id, score: score(repo, &id)? });
+    Ok(rows)
+}
 
+/// Prints the steps and their scores (`--json`: [`relic::json::DemoOutput`]).
+fn print(env: &Env, dir: &std::path::Path, rows: &[Row]) -> CliResult<ExitCode> {
     if env.json {
         let commits = rows
             .iter()
@@ -268,7 +325,7 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
         "surf max"
     );
     let mm = |x: f64| if x != 0.0 && x < 1e-3 { format!("{x:.1e}") } else { format!("{x:.4}") };
-    for r in &rows {
+    for r in rows {
         let s = &r.score;
         out!(
             "{:<42} {:<13} {:>9} {:>9} {:>10} {:>10}",

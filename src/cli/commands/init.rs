@@ -27,6 +27,13 @@ pub struct InitArgs {
 
 /// Imports `mesh` into a new repository in `dir`; returns it and the first commit.
 pub fn init_repo(env: &Env, dir: &Path, args: &InitArgs) -> CliResult<(Repo, relic::store::CommitId)> {
+    let (mesh, op) = delineation(env, args)?;
+    let ctx = env.context()?;
+    Ok(Repo::init(dir, &mesh, op, &ctx, &args.message)?)
+}
+
+/// Reads the mesh `args` names and the delineation step that imports it.
+pub fn delineation(env: &Env, args: &InitArgs) -> CliResult<(relic::mesh::Mesh, Delineation)> {
     let Some(units) = relic::ops::parse_units(&args.units) else {
         return Err(CliError::usage(format!(
             "--units {:?}: not a unit relic knows; give mm, um (or µm), cm or m",
@@ -48,8 +55,7 @@ pub fn init_repo(env: &Env, dir: &Path, args: &InitArgs) -> CliResult<(Repo, rel
         triangles: mesh.triangle_count() as u64,
         welded_corners: info.corners_welded,
     };
-    let ctx = env.context()?;
-    Ok(Repo::init(dir, &mesh, op, &ctx, &args.message)?)
+    Ok((mesh, op))
 }
 
 /// Runs `relic init`.
