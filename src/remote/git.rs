@@ -42,6 +42,10 @@ pub enum RemoteError {
     /// A value the caller gave that cannot be used (a depth of 0, a revision the remote lacks).
     #[error("{0}")]
     BadValue(String),
+    /// A ref of the remote that names no object it holds, or an object that is not a commit;
+    /// the message names the ref and the remote. Nothing was fetched.
+    #[error("{0}")]
+    BadRemoteRef(String),
 }
 
 impl From<git2::Error> for RemoteError {
@@ -598,6 +602,9 @@ pub struct Fetched {
     /// Every commit the repository lacks on purpose after this fetch: what
     /// [`Repo::land_fetch`] records with the refs.
     pub shallow_after: std::collections::BTreeSet<CommitId>,
+    /// Refs of the remote left out because git refuses their names (`refs/tags/a..b`, or a
+    /// name that is not UTF-8), as the remote spells them; the caller warns of each.
+    pub skipped: Vec<String>,
 }
 
 /// What a fetch asks for: everything (the default), or one branch or tag, and how deep.
@@ -1283,9 +1290,10 @@ fn fetch_into_mapping(
         Transport::Local(path) => Some(path),
         Transport::Network => None,
     };
+    let skipped = std::cell::RefCell::new(std::collections::BTreeSet::new());
     let transfer = |remote: &mut git2::Remote<'_>, specs: &[String], depth: Option<u32>| {
         if let Some(path) = &local {
-            return local_transfer(git, path, specs);
+            return local_transfer(git, path, url, specs, &mut skipped.borrow_mut());
         }
         let mut opts = git2::FetchOptions::new();
         opts.remote_callbacks(callbacks(progress));
@@ -1352,8 +1360,9 @@ fn fetch_into_mapping(
     }
     drop(remote);
     repo.hooks().failpoints.hit("fetch");
-    let result = verify_fetched(repo, git, no_verify, first_parent.then_some(&chains)).map(|mut f| {
+    let result = verify_fetched(repo, git, url, no_verify, first_parent.then_some(&chains)).map(|mut f| {
         f.bytes = bytes;
+        f.skipped = skipped.take().into_iter().collect();
         f
     });
     if result.is_ok() {
@@ -1380,33 +1389,51 @@ fn fetch_into_mapping(
 /// repository's config laid over the remote's ([`DELTA_SEARCH_LIMIT`]), and indexed into the
 /// mapping repository (checking every object's id) as a fetched pack is; then the refs `specs`
 /// map (`+SRC:DST`, a trailing `*` a glob, a SRC of 40 hex digits an object id) are set.
-/// A ref a spec names that the remote lacks is left unset, for the caller to refuse. Returns
-/// the bytes of the pack.
-fn local_transfer(git: &git2::Repository, path: &Path, specs: &[String]) -> RemoteResult<u64> {
+/// A ref a spec names that the remote lacks is left unset, for the caller to refuse; a ref a
+/// glob meets whose name git refuses (`refs/tags/a..b`), or a symbolic one that leads nowhere,
+/// is left out and its name added to `skipped`, as a fetch from a git server leaves it out;
+/// a ref that names an object the remote lacks, or one that is no commit (nor a tag of one,
+/// nor a tree), is a [`RemoteError::BadRemoteRef`] naming it and `url`. Returns the bytes of
+/// the pack.
+fn local_transfer(
+    git: &git2::Repository,
+    path: &Path,
+    url: &str,
+    specs: &[String],
+    skipped: &mut std::collections::BTreeSet<String>,
+) -> RemoteResult<u64> {
     let src =
         git2::Repository::open_ext(path, git2::RepositoryOpenFlags::NO_SEARCH, std::iter::empty::<&str>())?;
-    src.config()?.add_file(&git.path().join("config"), git2::ConfigLevel::App, false)?;
-    let mut updates: Vec<(String, git2::Oid)> = Vec::new();
+    // (the ref as the remote names it, where it goes here, its object)
+    let mut updates: Vec<(String, String, git2::Oid)> = Vec::new();
     for spec in specs {
         let Some((from, to)) = spec.trim_start_matches('+').split_once(':') else { continue };
         if let Some(prefix) = from.strip_suffix('*') {
             let to_prefix = to.strip_suffix('*').unwrap_or(to);
             for r in src.references_glob(&format!("{prefix}*"))? {
                 let r = r?;
-                let (Some(name), Ok(resolved)) = (r.name(), r.resolve()) else { continue };
+                let shown = String::from_utf8_lossy(r.name_bytes()).into_owned();
+                let Some(name) = r.name().filter(|n| git2::Reference::is_valid_name(n)) else {
+                    skipped.insert(shown);
+                    continue;
+                };
+                let Ok(resolved) = r.resolve() else {
+                    skipped.insert(shown);
+                    continue;
+                };
                 if let (Some(rest), Some(oid)) = (name.strip_prefix(prefix), resolved.target()) {
-                    updates.push((format!("{to_prefix}{rest}"), oid));
+                    updates.push((name.to_string(), format!("{to_prefix}{rest}"), oid));
                 }
             }
         } else if from.len() == 40 && from.bytes().all(|b| b.is_ascii_hexdigit()) {
             let oid = git2::Oid::from_str(from)?;
             if src.odb()?.exists(oid) {
-                updates.push((to.to_string(), oid));
+                updates.push((from.to_string(), to.to_string(), oid));
             }
         } else if let Ok(r) = src.find_reference(from)
             && let Some(oid) = r.resolve()?.target()
         {
-            updates.push((to.to_string(), oid));
+            updates.push((from.to_string(), to.to_string(), oid));
         }
     }
     // Every object the wanted refs reach that the mapping repository lacks: the new commits,
@@ -1426,7 +1453,14 @@ fn local_transfer(git: &git2::Repository, path: &Path, specs: &[String]) -> Remo
         }
         Ok(())
     };
-    let mut pack = src.packbuilder()?;
+    // The pack is built by a second handle on the mapping repository, which reads the remote's
+    // objects through an alternate (in memory only): libgit2 orders a pack by the tags of the
+    // repository that builds it, looking each up by name, so a pack built by the remote itself
+    // fails on a tag name git refuses that the remote holds (`refs/tags/a..b`). The mapping
+    // repository's own config (`DELTA_SEARCH_LIMIT`) applies, and `have` sees none of this.
+    let packer = git2::Repository::open_bare(git.path())?;
+    packer.odb()?.add_disk_alternate(&src.path().join("objects").display().to_string())?;
+    let mut pack = packer.packbuilder()?;
     let mut seen = std::collections::HashSet::new();
     let mut commits: Vec<git2::Oid> = Vec::new();
     let mut trees: Vec<git2::Oid> = Vec::new();
@@ -1441,18 +1475,33 @@ fn local_transfer(git: &git2::Repository, path: &Path, specs: &[String]) -> Remo
             }
             Ok(true)
         };
-    for (_, oid) in &updates {
-        bounded(*oid)?;
+    for (name, _, oid) in &updates {
+        let missing = |oid: git2::Oid| {
+            RemoteError::BadRemoteRef(format!(
+                "{url}: {name} points at git object {oid}, which that repository does not hold; nothing was fetched"
+            ))
+        };
+        let present = |oid: git2::Oid| -> RemoteResult<()> {
+            if theirs.exists(oid) { bounded(oid) } else { Err(missing(oid)) }
+        };
+        present(*oid)?;
         let mut object = src.find_object(*oid, None)?;
         // An annotated tag, and any tag it names in turn.
         while let Some(tag) = object.as_tag() {
             add(&mut pack, tag.id(), None)?;
-            bounded(tag.target_id())?;
+            present(tag.target_id())?;
             object = tag.target()?;
         }
-        match object.peel(git2::ObjectType::Commit) {
-            Ok(c) => commits.push(c.id()),
-            Err(_) => trees.push(object.peel(git2::ObjectType::Tree)?.id()),
+        match object.kind() {
+            Some(git2::ObjectType::Commit) => commits.push(object.id()),
+            Some(git2::ObjectType::Tree) => trees.push(object.id()),
+            kind => {
+                let kind = kind.map_or("object of an unknown kind".to_string(), |k| format!("{k}"));
+                return Err(RemoteError::BadRemoteRef(format!(
+                    "{url}: {name} points at a git {kind} ({}), not a commit; nothing was fetched",
+                    object.id()
+                )));
+            }
         }
     }
     // The commits the wanted refs reach and the mapping repository's refs do not: those
@@ -1494,8 +1543,8 @@ fn local_transfer(git: &git2::Repository, path: &Path, specs: &[String]) -> Remo
     let bytes = write_pack(&mut pack, &have)?.map_err(|e| {
         RemoteError::Refused(format!("the pack from {} could not be indexed: {e}", path.display()))
     })?;
-    for (name, oid) in updates {
-        git.reference(&name, oid, true, "relic fetch")?;
+    for (_, to, oid) in updates {
+        git.reference(&to, oid, true, "relic fetch")?;
     }
     Ok(bytes)
 }
@@ -1505,6 +1554,7 @@ fn local_transfer(git: &git2::Repository, path: &Path, specs: &[String]) -> Remo
 fn verify_fetched(
     repo: &Repo,
     git: &git2::Repository,
+    url: &str,
     no_verify: bool,
     chains: Option<&BTreeMap<String, Vec<git2::Oid>>>,
 ) -> RemoteResult<Fetched> {
@@ -1552,10 +1602,13 @@ fn verify_fetched(
     };
     let mut refs = Vec::new();
     for (name, tip) in tips {
-        let commit = git
-            .find_object(tip, None)?
-            .peel_to_commit()
-            .map_err(|_| RemoteError::Refused(format!("refs/{name} does not point at a commit")))?;
+        let object = git.find_object(tip, None)?;
+        let commit = object.peel_to_commit().map_err(|_| {
+            let kind = object.kind().map_or("object of an unknown kind".to_string(), |k| format!("{k}"));
+            RemoteError::BadRemoteRef(format!(
+                "{url}: refs/{name} points at a git {kind} ({tip}), not a commit; nothing was fetched"
+            ))
+        })?;
         match chains {
             Some(chains) => {
                 // Oldest first: each commit's first parent is checked before it.
@@ -1615,6 +1668,7 @@ fn verify_fetched(
         bytes: 0,
         shallow: v.boundary.into_iter().filter(|c| !repo.store().contains(&c.0)).collect(),
         shallow_after: shallow,
+        skipped: Vec::new(),
     })
 }
 

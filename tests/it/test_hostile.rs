@@ -468,3 +468,82 @@ fn a_server_that_never_answers_times_out() {
     assert!(!env.path().join("c").exists());
     env.run_in(&dir, &["fetch", "slow", "--timeout", "0"]).fails(2, "--timeout 0");
 }
+
+/// The names in a folder, sorted.
+fn names_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .expect("dir")
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// A folder remote's ref whose name git refuses (`refs/tags/a..b`, packed or loose) is left
+/// out of a clone as of a fetch, with a warning naming it; a ref to an object the remote
+/// lacks, or to a blob, is refused naming the ref and the remote (exit 2): a fetch changes
+/// nothing, and a clone leaves no repository, no staged folder, and no folder it made.
+#[test]
+fn bad_refs_of_a_folder_remote_are_left_out_or_refused_naming_them() {
+    let env = TestEnv::new();
+    let dir = tet_repo(&env);
+    let bare = env.path().join("bare.git");
+    let url = bare.to_str().expect("p");
+    git(&["init", "-q", "--bare", url]);
+    env.run_in(&dir, &["remote", "add", "origin", url]).ok();
+    env.run_in(&dir, &["tag", "v1"]).ok();
+    env.run_in(&dir, &["push", "--tags"]).ok();
+    let tip = git(&["-C", url, "rev-parse", "refs/heads/main"]).trim().to_string();
+
+    // 1. An invalid name, packed, then loose: left out with a warning.
+    for (name, file, text) in [
+        ("refs/tags/a..b", bare.join("packed-refs"), format!("{tip} refs/tags/a..b\n")),
+        ("refs/tags/c..d", bare.join("refs/tags/c..d"), format!("{tip}\n")),
+    ] {
+        let mut all = std::fs::read_to_string(&file).unwrap_or_default();
+        all.push_str(&text);
+        std::fs::write(&file, all).expect("write");
+        let out = env.run(&["clone", url, "c"]);
+        out.ok();
+        assert!(out.stderr.contains(&format!("warning: {url} offers \"{name}\"")), "{}", out.stderr);
+        let tags = env.run_in(&env.path().join("c"), &["tag"]).ok().to_string();
+        assert!(tags.contains("v1") && !tags.contains(".."), "{tags}");
+        std::fs::remove_dir_all(env.path().join("c")).expect("rm");
+        let out = env.run_in(&dir, &["fetch"]);
+        out.ok();
+        assert!(out.stderr.contains(&format!("\"{name}\"")), "{}", out.stderr);
+    }
+
+    // 2. A branch naming an object the remote lacks, a tag naming a blob.
+    let blob = {
+        let repo = git2::Repository::open_bare(&bare).expect("bare");
+        repo.blob(b"not a commit").expect("blob").to_string()
+    };
+    let missing = "1".repeat(40);
+    for (name, target, needle) in [
+        (
+            "refs/heads/gone",
+            missing.clone(),
+            format!("points at git object {missing}, which that repository does not hold"),
+        ),
+        ("refs/tags/blob", blob.clone(), format!("points at a git blob ({blob}), not a commit")),
+    ] {
+        std::fs::write(bare.join(name), format!("{target}\n")).expect("write");
+        let before = snapshot(&dir);
+        let out = env.run_in(&dir, &["fetch"]);
+        out.fails(2, &format!("{url}: {name} {needle}"));
+        assert_unchanged(&before, &dir);
+        // A clone into a folder it makes leaves no folder; into an empty one, an empty one.
+        let out = env.run(&["clone", url, "fresh"]);
+        out.fails(2, &format!("{url}: {name} {needle}"));
+        assert!(!env.path().join("fresh").exists(), "a refused clone left its folder");
+        let empty = env.path().join("empty");
+        std::fs::create_dir_all(&empty).expect("mkdir");
+        env.run(&["clone", url, "empty"]).fails(2, name);
+        assert!(names_in(&empty).is_empty(), "a refused clone left {:?}", names_in(&empty));
+        std::fs::remove_file(bare.join(name)).expect("rm");
+    }
+    env.run(&["clone", url, "good"]).ok();
+    env.run_in(&env.path().join("good"), &["verify", "--all"]).ok();
+}

@@ -127,7 +127,7 @@ fn set_timeout(seconds: u64) -> CliResult<()> {
 fn remote_err(e: RemoteError) -> CliError {
     match e {
         RemoteError::Refused(_) | RemoteError::Rejected(_) => CliError::check(e.to_string()),
-        RemoteError::BadValue(m) => CliError::usage(m),
+        RemoteError::BadValue(m) | RemoteError::BadRemoteRef(m) => CliError::usage(m),
         RemoteError::Repo(r) => CliError::from(r),
         other => CliError::internal(other.into()),
     }
@@ -229,6 +229,13 @@ fn fetch_into(
 ) -> CliResult<Vec<(String, relic::store::CommitId)>> {
     let bar = crate::cli::progress::Bar::new(env.quiet);
     let f = git::fetch_scoped(repo, url, scope, no_verify, &bar).map_err(remote_err)?;
+    for r in &f.skipped {
+        let w = format!("{url} offers {r:?}, a ref name git refuses (or a ref that leads nowhere); left out");
+        let _ = std::io::Write::write_fmt(
+            &mut std::io::stderr(),
+            format_args!("warning: {}\n", crate::cli::printable(&w)),
+        );
+    }
     let mut changes = Vec::new();
     let mut heads = Vec::new();
     let mut tags = Vec::new();
