@@ -46,6 +46,10 @@ pub enum RemoteError {
     /// the message names the ref and the remote. Nothing was fetched.
     #[error("{0}")]
     BadRemoteRef(String),
+    /// A ref name of the remote that relic refuses (outside its namespaces, or a name it does
+    /// not write); nothing moved.
+    #[error("{0}")]
+    RefusedRef(String),
 }
 
 impl From<git2::Error> for RemoteError {

@@ -3,4 +3,5 @@
 //!
 //! **Boundary:** the only module that knows git2.
 
+pub mod clone;
 pub mod git;

@@ -3,11 +3,10 @@
 use crate::cli::Env;
 use crate::cli::error::{CliError, CliResult};
 use clap::{Args, Subcommand};
-use relic::history::refs::{RefName, RefNameError, check_component};
+use relic::history::refs::{RefName, check_component};
+use relic::remote::clone::{ClonedHead, FetchSummary};
 use relic::remote::git::{self, RemoteError};
-use relic::repo::{Head, RefChange, Repo};
-use relic::store::RefTarget;
-use std::collections::BTreeMap;
+use relic::repo::{Head, Repo};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -126,7 +125,9 @@ fn set_timeout(seconds: u64) -> CliResult<()> {
 
 fn remote_err(e: RemoteError) -> CliError {
     match e {
-        RemoteError::Refused(_) | RemoteError::Rejected(_) => CliError::check(e.to_string()),
+        RemoteError::Refused(_) | RemoteError::Rejected(_) | RemoteError::RefusedRef(_) => {
+            CliError::check(e.to_string())
+        }
         RemoteError::BadValue(m) | RemoteError::BadRemoteRef(m) => CliError::usage(m),
         RemoteError::Repo(r) => CliError::from(r),
         other => CliError::internal(other.into()),
@@ -228,48 +229,23 @@ fn fetch_into(
     no_verify: bool,
 ) -> CliResult<Vec<(String, relic::store::CommitId)>> {
     let bar = crate::cli::progress::Bar::new(env.quiet);
-    let f = git::fetch_scoped(repo, url, scope, no_verify, &bar).map_err(remote_err)?;
+    let s = relic::remote::clone::fetch_remote(repo, name, url, scope, no_verify, &bar, &env.context()?)
+        .map_err(remote_err)?;
+    report_fetch(env, name, url, &s, no_verify);
+    let mut heads = s.heads;
+    heads.extend(s.tags);
+    Ok(heads)
+}
+
+/// The warnings and notes of a fetch: the refs left out, what came, a partial history.
+fn report_fetch(env: &Env, name: &str, url: &str, s: &FetchSummary, no_verify: bool) {
+    let f = &s.fetched;
     for r in &f.skipped {
         let w = format!("{url} offers {r:?}, a ref name git refuses (or a ref that leads nowhere); left out");
         let _ = std::io::Write::write_fmt(
             &mut std::io::stderr(),
             format_args!("warning: {}\n", crate::cli::printable(&w)),
         );
-    }
-    let mut changes = Vec::new();
-    let mut heads = Vec::new();
-    let mut tags = Vec::new();
-    let refused = |e: RefNameError| CliError::check(format!("{url} offers a ref relic refuses: {e}"));
-    for (who, _) in &f.oplogs {
-        check_component("operation-log", who).map_err(refused)?;
-    }
-    for (r, id) in &f.refs {
-        let full = if let Some(b) = r.strip_prefix("heads/") {
-            let full = RefName::remote_branch(name, b).map_err(refused)?.to_string();
-            heads.push((b.to_string(), *id));
-            full
-        } else if let Some(t) = r.strip_prefix("tags/") {
-            let local = RefName::tag(t).map_err(refused)?.to_string();
-            tags.push((format!("tags/{t}"), *id));
-            if repo.read_ref(&local)?.is_some() {
-                continue;
-            }
-            local
-        } else {
-            continue;
-        };
-        let old = repo.read_ref(&full)?;
-        if old != Some(RefTarget::Commit(*id)) {
-            changes.push(RefChange { name: full, expected: old, new: Some(RefTarget::Commit(*id)) });
-        }
-    }
-    repo.land_fetch(&changes, &f.shallow_after, &env.context()?)?;
-    // The remote's operation logs, checked, kept readable beside the repository.
-    for (who, entries) in &f.oplogs {
-        let dir = repo.dot_dir().join("remote-oplogs").join(name);
-        std::fs::create_dir_all(&dir)?;
-        let text = serde_json::to_vec_pretty(entries).map_err(|e| CliError::internal(e.into()))?;
-        relic::io::atomic_write(&dir.join(format!("{who}.json")), |w| w.write_all(&text))?;
     }
     let received = if f.bytes == 0 && f.objects > 0 {
         // Nothing travelled this time: an earlier transfer had brought these objects.
@@ -290,8 +266,6 @@ fn fetch_into(
             f.shallow.len()
         ));
     }
-    heads.extend(tags);
-    Ok(heads)
 }
 
 /// Runs `relic fetch`.
@@ -335,108 +309,30 @@ pub fn pull(env: &Env, args: PullArgs) -> CliResult<ExitCode> {
 /// Runs `relic clone`.
 pub fn clone(env: &Env, args: CloneArgs) -> CliResult<ExitCode> {
     set_timeout(args.timeout)?;
-    let dir = match &args.dir {
-        Some(d) => d.clone(),
-        None => {
-            let last = args.url.trim_end_matches('/').rsplit(['/', ':']).next().unwrap_or("relic");
-            PathBuf::from(last.trim_end_matches(".git"))
-        }
-    };
+    let dir = args.dir.clone().unwrap_or_else(|| relic::remote::clone::default_dir(&args.url));
     let dir = env.output_path(&dir, "the clone's folder")?;
-    if dir.join(relic::repo::DOT_DIR).exists() {
-        return Err(CliError::from(relic::repo::RepoError::AlreadyExists(dir)));
-    }
-    let scope = git::FetchScope {
-        only: args.revision.iter().cloned().collect(),
-        depth: args.depth,
-        deepen: None,
-        first_parent: args.revision.is_some(),
+    let options = relic::remote::clone::CloneOptions {
+        scope: git::FetchScope {
+            only: args.revision.iter().cloned().collect(),
+            depth: args.depth,
+            deepen: None,
+            first_parent: args.revision.is_some(),
+        },
+        no_verify: args.no_verify,
+        hooks: env.hooks(),
     };
-    scope.check().map_err(remote_err)?;
-    git::check_remote(&args.url).map_err(remote_err)?;
-    if dir.exists() && !dir.is_dir() {
-        return Err(CliError::usage(format!("{}: not a folder", dir.display())));
-    }
-    let created = !dir.exists();
-    std::fs::create_dir_all(&dir)
-        .map_err(|e| CliError::input(anyhow::anyhow!("{}: cannot create: {e}", dir.display())))?;
-    let url = if std::path::Path::new(&args.url).exists() {
-        std::path::absolute(&args.url)?.display().to_string()
-    } else {
-        args.url.clone()
-    };
-    // The repository is filled in a folder of its own and becomes `.relic` only once complete;
-    // on failure that folder goes, and the clone's folder if this clone made it.
-    let staged = match Repo::init_staged(&dir) {
-        Ok(r) => r.with_hooks(env.hooks()),
-        Err(e) => {
-            if created {
-                let _ = std::fs::remove_dir(&dir);
-            }
-            return Err(e.into());
+    let bar = crate::cli::progress::Bar::new(env.quiet);
+    let report = |s: &FetchSummary| report_fetch(env, "origin", &s.url, s, args.no_verify);
+    let cloned = relic::remote::clone::clone(&args.url, &dir, options, &bar, &env.context()?, &report)
+        .map_err(remote_err)?;
+    let url = &cloned.url;
+    match &cloned.head {
+        ClonedHead::Detached(tag, id) => {
+            out!("cloned {url} into {} ({tag} at {}, HEAD detached)", dir.display(), id.0.short(12))
         }
-    };
-    let result = (|| -> CliResult<String> {
-        let repo = &staged;
-        let mut r = BTreeMap::new();
-        r.insert("origin".to_string(), url.clone());
-        repo.set_remotes(&r, &env.context()?)?;
-        let fetched = fetch_into(env, repo, "origin", &url, &scope, args.no_verify)?;
-        let (tags, heads): (Vec<_>, Vec<_>) = fetched.into_iter().partition(|(r, _)| r.starts_with("tags/"));
-        if heads.is_empty() {
-            // A tag alone: HEAD detached at it, as a reviewer reads a published revision.
-            let (tag, id) = tags
-                .first()
-                .cloned()
-                .ok_or_else(|| CliError::usage(format!("{url} holds no relic branch")))?;
-            repo.transact(
-                &[RefChange {
-                    name: "HEAD".into(),
-                    expected: Some(RefTarget::Symbolic("refs/heads/main".into())),
-                    new: Some(RefTarget::Commit(id)),
-                }],
-                &env.context()?,
-            )?;
-            return Ok(format!(
-                "cloned {url} into {} ({tag} at {}, HEAD detached)",
-                dir.display(),
-                id.0.short(12)
-            ));
-        }
-        let (branch, id) = heads
-            .iter()
-            .find(|(b, _)| b == "main")
-            .or_else(|| heads.first())
-            .cloned()
-            .ok_or_else(|| CliError::usage(format!("{url} holds no relic branch")))?;
-        repo.transact(
-            &[
-                RefChange {
-                    name: format!("refs/heads/{branch}"),
-                    expected: None,
-                    new: Some(RefTarget::Commit(id)),
-                },
-                RefChange {
-                    name: "HEAD".into(),
-                    expected: Some(RefTarget::Symbolic("refs/heads/main".into())),
-                    new: Some(RefTarget::Symbolic(format!("refs/heads/{branch}"))),
-                },
-            ],
-            &env.context()?,
-        )?;
-        Ok(format!("cloned {url} into {} (branch {branch} at {})", dir.display(), id.0.short(12)))
-    })();
-    match result.and_then(|said| Ok((staged.publish()?, said))) {
-        Ok((_, said)) => {
-            out!("{said}");
-            Ok(ExitCode::SUCCESS)
-        }
-        Err(e) => {
-            staged.discard();
-            if created {
-                let _ = std::fs::remove_dir(&dir);
-            }
-            Err(e)
+        ClonedHead::Branch(branch, id) => {
+            out!("cloned {url} into {} (branch {branch} at {})", dir.display(), id.0.short(12))
         }
     }
+    Ok(ExitCode::SUCCESS)
 }
