@@ -122,6 +122,22 @@ pub fn order_segments(segments: Vec<Segment>) -> Result<Vec<Segment>, RigError> 
             }
         }
     }
+    // A connected segment starts where its parent ends, as Blender keeps it: Blender moves such
+    // a head onto the parent's tail, so any other head would deform differently there.
+    let tails: std::collections::BTreeMap<&str, [f32; 3]> =
+        segments.iter().map(|s| (s.name.as_str(), s.tail)).collect();
+    for s in &segments {
+        if let (true, Some(p)) = (s.connect, s.parent.as_deref()) {
+            let tail = tails[p];
+            if s.head != tail {
+                return Err(RigError::Invalid(format!(
+                    "segment {:?} is connected to {p:?}, so its head must be {p:?}'s tail {tail:?} (where \
+                     Blender puts it), not {:?}; give that head, or do not connect it",
+                    s.name, s.head
+                )));
+            }
+        }
+    }
     // Children of each segment (and of the root, index `n`), in their given order; then a
     // depth-first walk with an explicit stack, so any depth of parenting is fine and the
     // work is linear in the number of segments.

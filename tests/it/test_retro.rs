@@ -382,3 +382,28 @@ fn bad_rigs_poses_and_weights_are_refused() {
     }
     env.run(&["fsck"]).ok();
 }
+
+/// A connected segment starts at its parent's tail, where Blender puts it; a head elsewhere would
+/// deform differently from Blender's result, so it is refused, by `rig add` and by `rig import`.
+#[test]
+fn a_connected_segment_away_from_its_parents_tail_is_refused() {
+    let env = TestEnv::new();
+    env.run(&["init", &crate::common::fixture("small/cube_ascii.stl").display().to_string()]).ok();
+    env.run(&["rig", "add", "a", "--head", "0,0,0", "--tail", "10,0,0"]).ok();
+    let head = env.run(&["rev-parse", "HEAD"]).ok().trim().to_string();
+    env.run(&["rig", "add", "b", "--head", "5,17,21", "--tail", "5,25,21", "--parent", "a", "--connect"])
+        .fails(2, "so its head must be \"a\"'s tail [10.0, 0.0, 0.0]");
+    let rig = serde_json::json!({
+        "format": "relic-rig",
+        "version": 1,
+        "segments": [
+            {"name": "a", "head": [0, 0, 0], "tail": [10, 0, 0]},
+            {"name": "b", "head": [10, 0, 1], "tail": [20, 0, 0], "parent": "a", "connect": true}
+        ]
+    });
+    std::fs::write(env.path().join("rig.json"), rig.to_string()).expect("write");
+    env.run(&["rig", "import", "rig.json"]).fails(2, "is connected to \"a\"");
+    assert_eq!(env.run(&["rev-parse", "HEAD"]).ok().trim(), head, "nothing recorded");
+    // At the parent's tail, it is taken.
+    env.run(&["rig", "add", "b", "--head", "10,0,0", "--tail", "20,0,0", "--parent", "a", "--connect"]).ok();
+}
