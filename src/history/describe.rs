@@ -104,3 +104,98 @@ pub fn describe(store: &dyn ObjectStore, c: &Commit, parent: &Parent) -> Result<
     let tension = (state.weights.is_some() || !state.recon.is_empty()).then(|| traced.tension().1);
     Ok(StepFacts { state, traced, armature, measurements, unmeasured, provenance, tension })
 }
+
+/// A number with `decimals` decimals, as `relic show` prints it; a value that rounds to zero
+/// is written without a minus sign (`0.0000`, never `-0.0000`).
+fn fixed(x: f64, decimals: usize) -> String {
+    let s = format!("{x:.decimals$}");
+    match s.strip_prefix('-') {
+        Some(rest) if rest.bytes().all(|b| b == b'0' || b == b'.') => rest.to_string(),
+        _ => s,
+    }
+}
+
+/// An angle in degrees as `relic show`, `relic diff` and `relic report` print it: three
+/// decimals, no unit (`8.000`).
+pub fn degrees(x: f64) -> String {
+    fixed(x, 3)
+}
+
+/// A length in millimetres as they print it: four decimals, no unit (`0.5000`).
+pub fn millimetres(x: f64) -> String {
+    fixed(x, 4)
+}
+
+/// A scale factor as they print it: five decimals (`0.98000`).
+pub fn scale_factor(x: f64) -> String {
+    fixed(x, 5)
+}
+
+/// An area in mm² as they print it: three decimals, no unit.
+pub fn square_millimetres(x: f64) -> String {
+    fixed(x, 3)
+}
+
+/// A measurement's rotation, when it rotates: `8.000° about (0.0000, 0.0000, 1.0000)` (the
+/// unit axis in armature space).
+pub fn rotation_text(m: &Measurement) -> Option<String> {
+    (m.angle_deg > 0.0).then(|| {
+        format!(
+            "{}° about ({}, {}, {})",
+            degrees(m.angle_deg),
+            fixed(m.axis[0], 4),
+            fixed(m.axis[1], 4),
+            fixed(m.axis[2], 4)
+        )
+    })
+}
+
+/// A measurement's translation of the segment's head: `(0.5000, 0.0000, 0.0000) mm, distance
+/// 0.5000 mm` (armature space).
+pub fn translation_text(m: &Measurement) -> String {
+    format!(
+        "({}, {}, {}) mm, distance {} mm",
+        millimetres(m.translation[0]),
+        millimetres(m.translation[1]),
+        millimetres(m.translation[2]),
+        millimetres(m.distance_mm)
+    )
+}
+
+/// A measurement's scale, when it is not 1 on every axis: `0.98000, 0.98000, 0.98000`.
+pub fn scale_text(m: &Measurement) -> Option<String> {
+    m.scale.iter().any(|s| (s - 1.0).abs() > 1e-9).then(|| {
+        format!("{}, {}, {}", scale_factor(m.scale[0]), scale_factor(m.scale[1]), scale_factor(m.scale[2]))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_are_written_as_show_prints_them() {
+        assert_eq!(degrees(8.0), "8.000");
+        assert_eq!(degrees(2.00049), "2.000");
+        assert_eq!(millimetres(0.5), "0.5000");
+        assert_eq!(millimetres(-0.00001), "0.0000");
+        assert_eq!(millimetres(-0.25), "-0.2500");
+        assert_eq!(scale_factor(0.98), "0.98000");
+        assert_eq!(square_millimetres(3289.75821), "3289.758");
+        let m = Measurement {
+            segment: "seg4".into(),
+            angle_deg: 8.0,
+            axis: [0.0, -0.0, 1.0],
+            translation: [0.5, 0.0, -0.0],
+            distance_mm: 0.5,
+            scale: [1.0; 3],
+            anatomical: None,
+        };
+        assert_eq!(rotation_text(&m).as_deref(), Some("8.000° about (0.0000, 0.0000, 1.0000)"));
+        assert_eq!(translation_text(&m), "(0.5000, 0.0000, 0.0000) mm, distance 0.5000 mm");
+        assert_eq!(scale_text(&m), None);
+        let s = Measurement { angle_deg: 0.0, scale: [0.98, 0.98, 1.0], ..m };
+        assert_eq!(rotation_text(&s), None);
+        assert_eq!(scale_text(&s).as_deref(), Some("0.98000, 0.98000, 1.00000"));
+    }
+}

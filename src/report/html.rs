@@ -2,8 +2,9 @@
 //! three.js viewer and the retroanimation inlined), so it opens from a file with no network.
 
 use super::{
-    Comparison, History, Picture, Step, measurement_lines, mm, percent, tension_line, verify_commands,
+    Comparison, History, Picture, Step, area, measurement_lines, mm, percent, tension_line, verify_commands,
 };
+use crate::history::describe::{degrees, scale_factor};
 use std::fmt::Write as _;
 
 /// The bundled three.js viewer (`assets/viewer/build.sh` regenerates it).
@@ -105,7 +106,7 @@ fn step_article(out: &mut String, s: &Step, pictures: &[Picture]) {
         s.provenance.moved,
         s.provenance.reconstructed,
         s.triangles,
-        mm(s.area),
+        area(s.area),
         percent(s.reconstructed_share),
         if s.changes_result || s.index == 0 { "" } else { " (unchanged by this step)" }
     );
@@ -155,7 +156,7 @@ fn comparison(out: &mut String, c: &Comparison, pictures: &[Picture]) {
             mm(v.mean_mm),
             mm(v.rms_mm),
             v.over_threshold,
-            mm(v.threshold_mm)
+            v.threshold_mm
         );
     }
     let step = |s: &crate::history::diff::StepName| {
@@ -183,11 +184,11 @@ fn comparison(out: &mut String, c: &Comparison, pictures: &[Picture]) {
         for s in &d.segments {
             let _ = write!(
                 out,
-                "<tr><td>{}</td><td>{:.3}</td><td>{:.4}</td><td>{:.5}</td></tr>",
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
                 esc(&s.segment),
-                s.angle_deg,
-                s.distance_mm,
-                s.scale_ratio
+                degrees(s.angle_deg),
+                mm(s.distance_mm),
+                scale_factor(s.scale_ratio)
             );
         }
         out.push_str("</tbody></table>");
@@ -274,7 +275,7 @@ pub fn page(h: &History, pictures: &[Picture], animation: Result<Animation<'_>, 
             l.provenance.moved,
             l.provenance.reconstructed,
             l.triangles,
-            mm(l.area),
+            area(l.area),
             percent(l.reconstructed_share)
         );
         if let Some(t) = &l.tension {

@@ -1,7 +1,8 @@
 //! The Markdown report: the HTML report's text and tables as `README.md`, with the pictures
 //! as PNG files beside it (for a publication's supplement).
 
-use super::{History, Picture, measurement_lines, mm, percent, tension_line, verify_commands};
+use super::{History, Picture, area, measurement_lines, mm, percent, tension_line, verify_commands};
+use crate::history::describe::{degrees, scale_factor};
 use std::fmt::Write as _;
 
 /// Escapes text for a Markdown table cell or paragraph.
@@ -56,7 +57,7 @@ pub fn page(h: &History, pictures: &[Picture]) -> String {
             l.provenance.moved,
             l.provenance.reconstructed,
             l.triangles,
-            mm(l.area),
+            area(l.area),
             percent(l.reconstructed_share)
         );
         if let Some(t) = &l.tension {
@@ -110,7 +111,7 @@ pub fn page(h: &History, pictures: &[Picture]) -> String {
             s.provenance.moved,
             s.provenance.reconstructed,
             s.triangles,
-            mm(s.area),
+            area(s.area),
             percent(s.reconstructed_share),
             if s.changes_result || s.index == 0 { "" } else { " (unchanged by this step)" }
         );
@@ -151,7 +152,7 @@ pub fn page(h: &History, pictures: &[Picture]) -> String {
                     mm(v.mean_mm),
                     mm(v.rms_mm),
                     v.over_threshold,
-                    mm(v.threshold_mm)
+                    v.threshold_mm
                 );
             }
             let step = |s: &crate::history::diff::StepName| {
@@ -175,11 +176,11 @@ pub fn page(h: &History, pictures: &[Picture]) -> String {
                 for s in &d.segments {
                     let _ = writeln!(
                         out,
-                        "| {} | {:.3} | {:.4} | {:.5} |",
+                        "| {} | {} | {} | {} |",
                         md(&s.segment),
-                        s.angle_deg,
-                        s.distance_mm,
-                        s.scale_ratio
+                        degrees(s.angle_deg),
+                        mm(s.distance_mm),
+                        scale_factor(s.scale_ratio)
                     );
                 }
                 out.push('\n');

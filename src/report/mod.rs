@@ -486,14 +486,16 @@ pub fn verify_commands(h: &History) -> Vec<String> {
     ]
 }
 
-/// Formats a number of millimetres for text (up to 4 decimals, trailing zeros dropped).
+/// A length in millimetres, as `relic show` and `relic diff` print it (four decimals).
 fn mm(x: f64) -> String {
-    let s = format!("{x:.4}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" { "0".into() } else { s.to_string() }
+    crate::history::describe::millimetres(x)
 }
 
-/// Percent with two decimals.
+/// An area in mm², as `relic show` prints it (three decimals).
+fn area(x: f64) -> String {
+    crate::history::describe::square_millimetres(x)
+}
+
 /// How much of the history the report covers, as a sentence: every step from the delineated
 /// mesh, or in a partial clone the newest ones and what is missing.
 fn scope_sentence(h: &History) -> String {
@@ -503,7 +505,9 @@ fn scope_sentence(h: &History) -> String {
             h.steps.len().saturating_sub(1)
         ),
         Some(p) => format!(
-            "The newest {} of its steps along first parents: this clone did not fetch commit {} or the history              before it (`relic fetch --deepen N` brings N more commits), so the delineation and the steps up to              there are not in this report.",
+            "The newest {} of its steps along first parents: this clone did not fetch commit {} or the history \
+             before it (`relic fetch --deepen N` brings N more commits), so the delineation and the steps up to \
+             there are not in this report.",
             h.steps.len(),
             p.0.short(12)
         ),
@@ -512,11 +516,12 @@ fn scope_sentence(h: &History) -> String {
 
 /// The delineated mesh in words: its source file when the delineation is here, and its size.
 fn delineated_sentence(h: &History) -> String {
-    let (v, t, area) = h.delineated;
+    let (v, t, a) = h.delineated;
     if h.not_fetched.is_some() {
         format!(
-            "Delineated mesh: {v} vertices, {t} triangles, area {} mm² (its source file, blake3 and the specimen's              name are recorded by the delineation, which this clone did not fetch).",
-            mm(area)
+            "Delineated mesh: {v} vertices, {t} triangles, area {} mm² (its source file, blake3 and the specimen's \
+             name are recorded by the delineation, which this clone did not fetch).",
+            area(a)
         )
     } else {
         format!(
@@ -524,11 +529,12 @@ fn delineated_sentence(h: &History) -> String {
             h.source.0,
             h.source.2,
             h.source.1,
-            mm(area)
+            area(a)
         )
     }
 }
 
+/// Percent with two decimals.
 fn percent(x: f64) -> String {
     format!("{:.2} %", x * 100.0)
 }
@@ -537,27 +543,16 @@ fn percent(x: f64) -> String {
 fn measurement_lines(s: &Step) -> Vec<String> {
     let unmeasured = s.unmeasured.as_ref().map(crate::history::describe::unmeasured_note);
     let lines = s.measurements.iter().map(|m| {
+        use crate::history::describe::{rotation_text, scale_text, translation_text};
         let mut parts = Vec::new();
-        if m.angle_deg > 0.0 {
-            parts.push(format!(
-                "rotated {}° about ({:.4}, {:.4}, {:.4})",
-                mm(m.angle_deg),
-                m.axis[0],
-                m.axis[1],
-                m.axis[2]
-            ));
+        if let Some(r) = rotation_text(m) {
+            parts.push(format!("rotated {r}"));
         }
         if m.distance_mm > 0.0 {
-            parts.push(format!(
-                "head moved ({}, {}, {}) mm, {} mm",
-                mm(m.translation[0]),
-                mm(m.translation[1]),
-                mm(m.translation[2]),
-                mm(m.distance_mm)
-            ));
+            parts.push(format!("head moved {}", translation_text(m)));
         }
-        if m.scale.iter().any(|x| (x - 1.0).abs() > 1e-9) {
-            parts.push(format!("scaled {:.5}, {:.5}, {:.5}", m.scale[0], m.scale[1], m.scale[2]));
+        if let Some(sc) = scale_text(m) {
+            parts.push(format!("scaled {sc}"));
         }
         if parts.is_empty() {
             parts.push("back to rest".into());

@@ -193,7 +193,7 @@ fn fill_holes_closes_the_craniums_small_loops_and_leaves_the_molars_big_one() {
     let md = std::fs::read_to_string(env.path().join("md/README.md")).expect("report");
     let want = format!("reconstructed share of the surface **{:.2} %**", (after - before) / after * 100.0);
     assert!(md.contains(&want), "lacks {want:?}");
-    let none = format!("area {before:.4} mm²; reconstructed share of the surface 0.00 %");
+    let none = format!("area {before:.3} mm²; reconstructed share of the surface 0.00 %");
     assert!(md.contains(&none), "the delineation has none: lacks {none:?}");
 }
 

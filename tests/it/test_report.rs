@@ -102,7 +102,7 @@ fn html_report_lists_every_step_with_its_hashes_and_is_deterministic() {
     let show: Value = serde_json::from_str(env.run(&["show", "main~2", "--json"]).ok()).expect("json");
     let words = show["measurements"][0]["anatomical"].as_str().expect("words");
     assert!(html.contains(&words.replace('<', "&lt;")), "lacks {words:?}");
-    assert!(html.contains("rotated 8°"));
+    assert!(html.contains("rotated 8.000° about"));
     // Tension of the smoothing step and the reconstructed share.
     assert!(html.contains("stretched and") && html.contains("reconstructed share of the surface"));
     // The specimen's name is escaped; the comparison is there with its distances.
@@ -174,6 +174,39 @@ fn html_report_lists_every_step_with_its_hashes_and_is_deterministic() {
     // The same history and options give the same bytes.
     env.run(&["report", "-o", "again", "--compare", "team-b"]).ok();
     assert_eq!(html, read(&env.path().join("again/index.html")));
+}
+
+/// The text after `label` on the line of `relic show` that starts with it, without `suffix`.
+fn show_line(show: &str, label: &str, suffix: &str) -> String {
+    let line =
+        show.lines().find(|l| l.starts_with(label)).unwrap_or_else(|| panic!("no {label:?} in {show}"));
+    line[label.len()..].trim_end_matches(suffix).to_string()
+}
+
+/// The report writes angles, distances, scales and areas exactly as `relic show` prints them.
+#[test]
+fn report_numbers_are_written_as_show_prints_them() {
+    let env = TestEnv::new();
+    restored(&env);
+    env.run(&["pose", "seg3", "--scale", "0.98", "-m", "shrink fragment 3"]).ok();
+    let rotate = env.run(&["show", "main~3"]).ok().to_string();
+    let rotation = show_line(&rotate, "  rotation     ", " (armature axes)");
+    assert!(rotation.starts_with("8.000° about ("), "{rotation}");
+    let moved = env.run(&["show", "main~2"]).ok().to_string();
+    let translation = show_line(&moved, "  translation  ", " (head, armature axes)");
+    let scaled = env.run(&["show", "main"]).ok().to_string();
+    let scale = show_line(&scaled, "  scale        ", "");
+    let area = show_line(&scaled, "area    ", "");
+    env.run(&["report", "-o", "html"]).ok();
+    env.run(&["report", "-o", "md", "--format", "md"]).ok();
+    let html = read(&env.path().join("html/index.html"));
+    let md = read(&env.path().join("md/README.md"));
+    for (what, page) in [("html", &html), ("md", &md)] {
+        assert!(page.contains(&format!("rotated {rotation}")), "{what} lacks the rotation {rotation:?}");
+        assert!(page.contains(&format!("head moved {translation}")), "{what} lacks {translation:?}");
+        assert!(page.contains(&format!("scaled {scale}")), "{what} lacks the scale {scale:?}");
+        assert!(page.contains(&format!("area {area} mm²")), "{what} lacks the area {area:?}");
+    }
 }
 
 #[test]

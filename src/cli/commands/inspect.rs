@@ -266,7 +266,7 @@ pub fn show(env: &Env, args: ShowArgs) -> CliResult<ExitCode> {
         s.bbox[1][1] - s.bbox[0][1],
         s.bbox[1][2] - s.bbox[0][2]
     );
-    out!("area    {:.3}", s.area);
+    out!("area    {}", relic::history::describe::square_millimetres(s.area));
     match s.volume {
         Some(v) => out!("volume  {v:.3} (closed)"),
         None => out!(
@@ -289,24 +289,13 @@ pub fn show(env: &Env, args: ShowArgs) -> CliResult<ExitCode> {
     for m in &out.measurements {
         out!();
         out!("segment {}", m.segment);
-        if m.angle_deg > 0.0 {
-            out!(
-                "  rotation     {:.3}° about ({:.4}, {:.4}, {:.4}) (armature axes)",
-                m.angle_deg,
-                m.axis[0],
-                m.axis[1],
-                m.axis[2]
-            );
+        use relic::history::describe::{rotation_text, scale_text, translation_text};
+        if let Some(r) = rotation_text(m) {
+            out!("  rotation     {r} (armature axes)");
         }
-        out!(
-            "  translation  ({:.4}, {:.4}, {:.4}) mm, distance {:.4} mm (head, armature axes)",
-            m.translation[0],
-            m.translation[1],
-            m.translation[2],
-            m.distance_mm
-        );
-        if m.scale.iter().any(|s| (s - 1.0).abs() > 1e-9) {
-            out!("  scale        {:.5}, {:.5}, {:.5}", m.scale[0], m.scale[1], m.scale[2]);
+        out!("  translation  {} (head, armature axes)", translation_text(m));
+        if let Some(s) = scale_text(m) {
+            out!("  scale        {s}");
         }
         if let Some(w) = &m.anatomical {
             out!("  in words     {w}");
