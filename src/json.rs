@@ -525,5 +525,6 @@ pub fn schemas() -> Vec<(&'static str, schemars::Schema)> {
         ("gc.schema.json", schemars::schema_for!(GcOutput)),
         ("remote.schema.json", schemars::schema_for!(Vec<RemoteEntry>)),
         ("demo.schema.json", schemars::schema_for!(DemoOutput)),
+        ("report.schema.json", schemars::schema_for!(crate::report::ReportOutput)),
     ]
 }

@@ -447,7 +447,6 @@ fn refuses_json(command: &Command) -> Option<&'static str> {
         Command::Fetch(_) => Some("fetch"),
         Command::Pull(_) => Some("pull"),
         Command::Clone(_) => Some("clone"),
-        Command::Report(_) => Some("report"),
         Command::Animate(_) => Some("animate"),
         Command::Blender(commands::blender::BlenderCommand::Import { .. }) => None,
         Command::Blender(commands::blender::BlenderCommand::Export { .. }) => Some("blender export"),
@@ -481,6 +480,7 @@ fn refuses_json(command: &Command) -> Option<&'static str> {
         | Command::Remote(_)
         | Command::Render(_)
         | Command::Fragments(_)
+        | Command::Report(_)
         | Command::Demo(_) => None,
     }
 }

@@ -2,7 +2,8 @@
 //! three.js viewer and the retroanimation inlined), so it opens from a file with no network.
 
 use super::{
-    Comparison, History, Picture, Step, area, measurement_lines, mm, percent, tension_line, verify_commands,
+    Animation, Comparison, History, Picture, Step, area, measurement_lines, mm, percent, tension_line,
+    verify_commands,
 };
 use crate::history::describe::{degrees, scale_factor};
 use std::fmt::Write as _;
@@ -29,6 +30,14 @@ pub(super) fn esc(s: &str) -> String {
         }
     }
     out
+}
+
+/// Escapes `text` and writes its `backquoted` spans as `<code>`.
+fn code_spans(text: &str) -> String {
+    text.split('`')
+        .enumerate()
+        .map(|(k, part)| if k % 2 == 1 { format!("<code>{}</code>", esc(part)) } else { esc(part) })
+        .collect()
 }
 
 /// Makes text safe inside a `<script>` element: no `</script`, no `<!--`.
@@ -205,18 +214,8 @@ fn comparison(out: &mut String, c: &Comparison, pictures: &[Picture]) {
     out.push_str("</article>\n");
 }
 
-/// The retroanimation to embed: the .glb bytes and the seconds between two steps.
-pub struct Animation<'a> {
-    /// The .glb file.
-    pub glb: &'a [u8],
-    /// Seconds per step (commit k at t = k · S).
-    pub seconds_per_step: f64,
-    /// What the reader should know about it (e.g. that it is a reduced preview).
-    pub note: Option<String>,
-}
-
 /// Writes the page. `animation` is the retroanimation to play, or why there is none.
-pub fn page(h: &History, pictures: &[Picture], animation: Result<Animation<'_>, String>) -> String {
+pub fn page(h: &History, pictures: &[Picture], animation: Result<&Animation, &String>) -> String {
     let mut out = String::new();
     let last = h.steps.last();
     let title = format!("Restoration of {}", h.specimen);
@@ -245,6 +244,7 @@ pub fn page(h: &History, pictures: &[Picture], animation: Result<Animation<'_>, 
             esc(&h.relic_version)
         );
     }
+    let _ = write!(out, "<p class=\"license\">{}</p>", code_spans(&super::license_sentence(h)));
     out.push_str(
         "<pre id=\"relic-errors\" hidden></pre></header>\n<nav><a href=\"#specimen\">specimen</a> · ",
     );
@@ -386,7 +386,7 @@ pub fn page(h: &History, pictures: &[Picture], animation: Result<Animation<'_>, 
              label: document.getElementById('relic-step'), steps: {}, secondsPerStep: {}, glb: \"{}\"}});</script>",
             script_safe(&names),
             a.seconds_per_step,
-            base64(a.glb)
+            base64(&a.glb)
         );
     }
     out.push_str("</body></html>\n");

@@ -1,7 +1,9 @@
 //! The Markdown report: the HTML report's text and tables as `README.md`, with the pictures
 //! as PNG files beside it (for a publication's supplement).
 
-use super::{History, Picture, area, measurement_lines, mm, percent, tension_line, verify_commands};
+use super::{
+    Animation, History, Picture, area, measurement_lines, mm, percent, tension_line, verify_commands,
+};
 use crate::history::describe::{degrees, scale_factor};
 use std::fmt::Write as _;
 
@@ -28,7 +30,7 @@ fn image(out: &mut String, pictures: &[Picture], file: &str) {
 }
 
 /// Writes `README.md`.
-pub fn page(h: &History, pictures: &[Picture]) -> String {
+pub fn page(h: &History, pictures: &[Picture], animation: Result<&Animation, &String>) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "# Restoration of {}\n", md(&h.specimen));
     if let Some(l) = h.steps.last() {
@@ -43,6 +45,7 @@ pub fn page(h: &History, pictures: &[Picture]) -> String {
             h.relic_version
         );
     }
+    let _ = writeln!(out, "{}\n", super::license_sentence(h));
     out.push_str("## Specimen\n\n");
     if !h.steps.is_empty() {
         let _ = writeln!(out, "**{}**. {}\n", md(&h.specimen), md(&super::delineated_sentence(h)));
@@ -66,6 +69,27 @@ pub fn page(h: &History, pictures: &[Picture]) -> String {
     }
     image(&mut out, pictures, "img/tension.png");
     image(&mut out, pictures, "img/provenance.png");
+
+    out.push_str("## Retroanimation\n\n");
+    match animation {
+        Ok(a) => {
+            let _ = writeln!(
+                out,
+                "[{file}]({file}) plays the restoration from the delineated fossil to the restored bone, one step \
+                 every {} s (glTF 2.0 binary: Blender, three.js or any glTF viewer opens it). `{}` writes it \
+                 anew, at full resolution.\n",
+                a.seconds_per_step,
+                super::animate_command(h),
+                file = super::ANIMATION_FILE
+            );
+            if let Some(n) = &a.note {
+                let _ = writeln!(out, "{}\n", md(n));
+            }
+        }
+        Err(why) => {
+            let _ = writeln!(out, "No retroanimation: {}\n", md(why));
+        }
+    }
 
     out.push_str(
         "## Steps\n\n| # | step | kind | author | time | commit | result |\n|---|---|---|---|---|---|---|\n",

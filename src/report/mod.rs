@@ -13,9 +13,13 @@
 //! machine name, no temporary path. The only times in it are the commits' own.
 
 mod html;
+mod license;
 mod markdown;
 mod prov;
 mod rocrate;
+pub mod sha256;
+
+pub use license::License;
 
 use crate::history::diff::Diff;
 use crate::json::{Measurement, Provenance, format_time};
@@ -44,6 +48,8 @@ pub struct ReportOptions {
     pub format: ReportFormat,
     /// Other lines of restoration to compare the reported one with (revisions, usually branches).
     pub compare: Vec<String>,
+    /// The license the report is published under, when the user states one.
+    pub license: Option<License>,
 }
 
 /// Errors of the report.
@@ -158,6 +164,8 @@ pub struct History {
     pub comparisons: Vec<Comparison>,
     /// The relic that wrote the report.
     pub relic_version: String,
+    /// The license the report is published under, when stated ([`ReportOptions::license`]).
+    pub license: Option<License>,
 }
 
 /// A picture the report shows.
@@ -420,52 +428,173 @@ fn gather(
         steps,
         comparisons,
         relic_version: crate::VERSION.to_string(),
+        license: None,
     };
     Ok((history, pics))
 }
 
-/// Builds the report of `rev` in memory: the files to write into the output folder.
-pub fn build(repo: &Repo, rev: &str, opts: &ReportOptions) -> ReportResult<Vec<OutputFile>> {
-    let (history, pictures) = gather(repo, rev, &opts.compare, true)?;
-    Ok(match opts.format {
-        ReportFormat::Html => {
-            let opts = crate::animate::AnimateOptions {
-                preview_vertices: Some(PREVIEW_VERTICES),
-                ..Default::default()
-            };
-            let built = match crate::animate::build(repo.store(), history.head, &opts) {
-                Ok(a) => a.to_glb().map(|glb| (glb, a.summary)).map_err(|e| e.to_string()),
-                Err(crate::animate::AnimateError::Store(e)) => return Err(e.into()),
-                Err(e) => Err(e.to_string()),
-            };
-            let last = history.steps.last().map(|s| s.result.to_string()).unwrap_or_default();
-            let animation = built.as_ref().map(|(glb, summary)| html::Animation {
-                glb,
-                seconds_per_step: f64::from(opts.seconds_per_step),
-                note: summary.preview_vertices.map(|kept| {
-                    format!(
-                        "A preview: {kept} of the restored mesh's {} vertices (each moves exactly as in the full \
-                         animation; the triangles are re-formed over them), so that the page stays small. The \
-                         full-resolution result has the hash {last}; relic animate writes the full animation.",
-                        summary.vertices
-                    )
-                }),
-            });
-            vec![OutputFile {
-                path: "index.html".into(),
-                bytes: html::page(&history, &pictures, animation.map_err(Clone::clone)).into_bytes(),
-            }]
+/// The retroanimation the report carries: the `.glb` of `relic animate` from the first commit
+/// to the reported one, reduced to a preview of [`PREVIEW_VERTICES`] when the result is larger.
+pub struct Animation {
+    /// The `.glb` file.
+    pub glb: Vec<u8>,
+    /// Seconds per step (commit k at t = k · S).
+    pub seconds_per_step: f64,
+    /// What the reader should know about it (that it is a reduced preview), if anything.
+    pub note: Option<String>,
+}
+
+/// The file of the retroanimation in the Markdown report and the RO-Crate.
+pub const ANIMATION_FILE: &str = "retroanimation.glb";
+
+/// Builds the report's retroanimation, or says why there is none (e.g. a partial clone).
+fn animation(repo: &Repo, h: &History) -> ReportResult<Result<Animation, String>> {
+    let opts =
+        crate::animate::AnimateOptions { preview_vertices: Some(PREVIEW_VERTICES), ..Default::default() };
+    let built = match crate::animate::build(repo.store(), h.head, &opts) {
+        Ok(a) => a.to_glb().map(|glb| (glb, a.summary)).map_err(|e| e.to_string()),
+        Err(crate::animate::AnimateError::Store(e)) => return Err(e.into()),
+        Err(e) => Err(e.to_string()),
+    };
+    let last = h.steps.last().map(|s| s.result.to_string()).unwrap_or_default();
+    Ok(built.map(|(glb, summary)| Animation {
+        glb,
+        seconds_per_step: f64::from(opts.seconds_per_step),
+        note: summary.preview_vertices.map(|kept| {
+            format!(
+                "A preview: {kept} of the restored mesh's {} vertices (each moves exactly as in the full animation; \
+                 the triangles are re-formed over them), so that the report stays small. The full-resolution result \
+                 has the hash {last}; relic animate writes the full animation.",
+                summary.vertices
+            )
+        }),
+    }))
+}
+
+/// The command that writes the full retroanimation of the report's revision.
+pub fn animate_command(h: &History) -> String {
+    format!("relic animate {} -o retroanimation.glb", h.head.0.short(12))
+}
+
+/// A report built in memory: its files, in the order to list them (the main file first).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Report {
+    /// The format.
+    pub format: ReportFormat,
+    /// The reported commit.
+    pub commit: CommitId,
+    /// Its result hash (none for an empty history).
+    pub result: Option<ResultHash>,
+    /// The license stated.
+    pub license: Option<License>,
+    /// The files to write into the output folder.
+    pub files: Vec<OutputFile>,
+}
+
+/// What `relic report --json` writes: the report's commit and the files written.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct ReportOutput {
+    /// `html`, `md` or `ro-crate`.
+    pub format: String,
+    /// The output folder, as given.
+    pub dir: String,
+    /// The main file (`index.html`, `README.md` or `ro-crate-metadata.json`), relative to `dir`.
+    pub main: String,
+    /// The reported commit.
+    pub commit: CommitId,
+    /// Its result hash.
+    pub result: Option<ResultHash>,
+    /// The license's URL (an SPDX identifier's is `http://spdx.org/licenses/ID`), if stated.
+    pub license: Option<String>,
+    /// Every file written, in the order written.
+    pub files: Vec<ReportFile>,
+}
+
+/// One file of `relic report --json`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct ReportFile {
+    /// Its path relative to the output folder, `/`-separated.
+    pub path: String,
+    /// Its size in bytes.
+    pub bytes: u64,
+    /// The SHA-256 of its bytes (64 lowercase hexadecimal digits).
+    pub sha256: String,
+}
+
+impl ReportFormat {
+    /// The format's name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            ReportFormat::Html => "html",
+            ReportFormat::Markdown => "md",
+            ReportFormat::RoCrate => "ro-crate",
         }
+    }
+}
+
+impl Report {
+    /// The JSON summary of the report written into `dir`.
+    pub fn summary(&self, dir: &str) -> ReportOutput {
+        ReportOutput {
+            format: self.format.name().into(),
+            dir: dir.into(),
+            main: self.files.first().map(|f| f.path.clone()).unwrap_or_default(),
+            commit: self.commit,
+            result: self.result,
+            license: self.license.as_ref().map(License::url),
+            files: self
+                .files
+                .iter()
+                .map(|f| ReportFile {
+                    path: f.path.clone(),
+                    bytes: f.bytes.len() as u64,
+                    sha256: sha256::hex(&f.bytes),
+                })
+                .collect(),
+        }
+    }
+}
+
+/// Builds the report of `rev` in memory: the files to write into the output folder.
+pub fn build(repo: &Repo, rev: &str, opts: &ReportOptions) -> ReportResult<Report> {
+    let (mut history, pictures) = gather(repo, rev, &opts.compare, true)?;
+    history.license = opts.license.clone();
+    let animation = animation(repo, &history)?;
+    let files = match opts.format {
+        ReportFormat::Html => vec![OutputFile {
+            path: "index.html".into(),
+            bytes: html::page(&history, &pictures, animation.as_ref()).into_bytes(),
+        }],
         ReportFormat::Markdown => {
             let mut files = vec![OutputFile {
                 path: "README.md".into(),
-                bytes: markdown::page(&history, &pictures).into_bytes(),
+                bytes: markdown::page(&history, &pictures, animation.as_ref()).into_bytes(),
             }];
             files.extend(pictures.iter().map(|p| OutputFile { path: p.file.clone(), bytes: p.png.clone() }));
+            if let Ok(a) = animation {
+                files.push(OutputFile { path: ANIMATION_FILE.into(), bytes: a.glb });
+            }
             files
         }
-        ReportFormat::RoCrate => rocrate::files(repo, &history, &pictures)?,
+        ReportFormat::RoCrate => rocrate::files(repo, &history, &pictures, animation)?,
+    };
+    Ok(Report {
+        format: opts.format,
+        commit: history.head,
+        result: history.steps.last().map(|s| s.result),
+        license: history.license,
+        files,
     })
+}
+
+/// The license sentence of the html and md reports.
+fn license_sentence(h: &History) -> String {
+    match &h.license {
+        Some(l) => format!("License: {}.", l.text()),
+        None => "License: none was stated for this report (`relic report --license ID-OR-URL` states one: an SPDX \
+                 identifier such as CC-BY-4.0, or a URL)."
+            .into(),
+    }
 }
 
 /// The commands that let a reader check the reported history.

@@ -9,7 +9,7 @@
 //! `ms:` namespace, declared in the crate's `@context`); every restored mesh names the
 //! delineated mesh as its `mediaParentID`.
 
-use super::{History, OutputFile, Picture, ReportError, ReportResult, mesh_file, prov};
+use super::{Animation, History, OutputFile, Picture, ReportError, ReportResult, mesh_file, prov, sha256};
 use crate::repo::Repo;
 use serde_json::{Value, json};
 use std::collections::BTreeSet;
@@ -24,7 +24,8 @@ fn context() -> Value {
             "processingActivityType": "ms:processingActivityType",
             "processingActivityDescription": "ms:processingActivityDescription",
             "processingActivitySoftware": "ms:processingActivitySoftware",
-            "mediaParentID": {"@id": "ms:mediaParentID", "@type": "@id"}
+            "mediaParentID": {"@id": "ms:mediaParentID", "@type": "@id"},
+            "sha256": "https://w3id.org/ro/terms/workflow-run#sha256"
         }
     ])
 }
@@ -38,8 +39,26 @@ fn person_id(name: &str, email: Option<&str>) -> String {
     }
 }
 
-/// Writes the crate's files: the metadata, `prov.json`, the meshes and the pictures.
-pub fn files(repo: &Repo, h: &History, pictures: &[Picture]) -> ReportResult<Vec<OutputFile>> {
+/// A data entity of a file of the crate: its `@id`, `File` type, size and SHA-256 from the
+/// bytes written, and `fields`.
+fn file_entity(path: &str, bytes: &[u8], fields: Value) -> Value {
+    let mut e = json!({
+        "@id": path, "@type": "File", "contentSize": bytes.len().to_string(), "sha256": sha256::hex(bytes),
+    });
+    if let (Some(e), Value::Object(f)) = (e.as_object_mut(), fields) {
+        e.extend(f);
+    }
+    e
+}
+
+/// Writes the crate's files: the metadata, `prov.json`, the meshes, the pictures and the
+/// retroanimation (or, without one, the root's description says why and how to write it).
+pub fn files(
+    repo: &Repo,
+    h: &History,
+    pictures: &[Picture],
+    animation: Result<Animation, String>,
+) -> ReportResult<Vec<OutputFile>> {
     let store = repo.store();
     let mut out = Vec::new();
     let mut graph: Vec<Value> = Vec::new();
@@ -59,19 +78,20 @@ pub fn files(repo: &Repo, h: &History, pictures: &[Picture]) -> ReportResult<Vec
         let mut bytes = Vec::new();
         crate::io::write_mesh(&mut bytes, &mesh, crate::io::Format::Ply, None)
             .map_err(|e| ReportError::Encode(file.clone(), e.to_string()))?;
-        let mut entity = json!({
-            "@id": file,
-            "@type": "File",
-            "name": format!("result of step {}: {}", s.index, s.message.lines().next().unwrap_or("")),
-            "encodingFormat": "application/ply",
-            "contentSize": bytes.len().to_string(),
-            "identifier": s.result.to_hex(),
-            "description": format!(
-                "The evaluated mesh ({} vertices, {} triangles, millimetres), binary little-endian PLY. Its relic \
-                 result hash (identifier; `relic hash` of this file recomputes it) is {}.",
-                s.vertices, s.triangles, s.result
-            ),
-        });
+        let mut entity = file_entity(
+            &file,
+            &bytes,
+            json!({
+                "name": format!("result of step {}: {}", s.index, s.message.lines().next().unwrap_or("")),
+                "encodingFormat": "application/ply",
+                "identifier": s.result.to_hex(),
+                "description": format!(
+                    "The evaluated mesh ({} vertices, {} triangles, millimetres), binary little-endian PLY. Its relic \
+                     result hash (identifier; `relic hash` of this file recomputes it) is {}.",
+                    s.vertices, s.triangles, s.result
+                ),
+            }),
+        );
         if let Some(d) = &delineated {
             if *d != file {
                 entity["mediaParentID"] = json!(d);
@@ -83,20 +103,20 @@ pub fn files(repo: &Repo, h: &History, pictures: &[Picture]) -> ReportResult<Vec
     }
     for p in pictures {
         has_part.push(json!({"@id": p.file}));
-        graph.push(json!({
-            "@id": p.file, "@type": "File", "name": p.caption, "encodingFormat": "image/png",
-            "contentSize": p.png.len().to_string(),
-        }));
+        graph.push(file_entity(&p.file, &p.png, json!({"name": p.caption, "encodingFormat": "image/png"})));
         out.push(OutputFile { path: p.file.clone(), bytes: p.png.clone() });
     }
     let prov_bytes = serde_json::to_vec_pretty(&prov::document(h))
         .map_err(|e| ReportError::Encode("prov.json".into(), e.to_string()))?;
     has_part.push(json!({"@id": "prov.json"}));
-    graph.push(json!({
-        "@id": "prov.json", "@type": "File", "name": "W3C PROV of the restoration history (PROV-JSON)",
-        "encodingFormat": "application/json", "contentSize": prov_bytes.len().to_string(),
-        "conformsTo": {"@id": "https://www.w3.org/submissions/prov-json/"},
-    }));
+    graph.push(file_entity(
+        "prov.json",
+        &prov_bytes,
+        json!({
+            "name": "W3C PROV of the restoration history (PROV-JSON)", "encodingFormat": "application/json",
+            "conformsTo": {"@id": "https://www.w3.org/submissions/prov-json/"},
+        }),
+    ));
     out.push(OutputFile { path: "prov.json".into(), bytes: prov_bytes });
 
     graph.push(json!({
@@ -195,17 +215,71 @@ pub fn files(repo: &Repo, h: &History, pictures: &[Picture]) -> ReportResult<Vec
             }));
         }
     }
+    // The retroanimation: a file made from every step's state, by an action of its own.
+    let animation_words = match animation {
+        Ok(a) => {
+            let file = super::ANIMATION_FILE;
+            let mut description = format!(
+                "The retroanimation (glTF 2.0 binary): the restoration from the delineated fossil to the restored \
+                 bone, one step every {} s. `{}` writes it anew, at full resolution.",
+                a.seconds_per_step,
+                super::animate_command(h)
+            );
+            if let Some(n) = &a.note {
+                description = format!("{description} {n}");
+            }
+            graph.push(file_entity(
+                file,
+                &a.glb,
+                json!({"name": "Retroanimation", "encodingFormat": "model/gltf-binary", "description": description}),
+            ));
+            has_part.push(json!({"@id": file}));
+            let mut seen = BTreeSet::new();
+            let states: Vec<Value> = h
+                .steps
+                .iter()
+                .filter(|s| seen.insert(s.state))
+                .map(|s| json!({"@id": format!("#state-{}", s.state)}))
+                .collect();
+            graph.push(json!({
+                "@id": "#retroanimation",
+                "@type": "CreateAction",
+                "name": "Retroanimation of the restoration",
+                "description": format!("relic animate: one keyframe per step, from step {} to step {}",
+                    h.steps.first().map_or(0, |s| s.index), h.steps.last().map_or(0, |s| s.index)),
+                "instrument": {"@id": "#relic"},
+                "object": states,
+                "result": [{"@id": file}],
+                "actionStatus": {"@id": "http://schema.org/CompletedActionStatus"},
+            }));
+            actions.push(json!({"@id": "#retroanimation"}));
+            out.push(OutputFile { path: file.into(), bytes: a.glb });
+            format!("The retroanimation is {file}.")
+        }
+        Err(why) => format!(
+            "No retroanimation: {why}. `relic animate REV -o retroanimation.glb` writes one in a repository that \
+             holds the history."
+        ),
+    };
+    let license = h.license.as_ref().map(|l| {
+        let mut e = json!({"@id": l.url(), "@type": "CreativeWork", "name": l.spdx().unwrap_or(&l.url())});
+        if let Some(id) = l.spdx() {
+            e["identifier"] = json!(id);
+        }
+        graph.push(e);
+        json!({"@id": l.url()})
+    });
     graph.push(json!({
         "@id": PROCESS_RUN_CRATE, "@type": "CreativeWork", "name": "Process Run Crate", "version": "0.5",
     }));
     let last = h.steps.last();
-    let root = json!({
+    let mut root = json!({
         "@id": "./",
         "@type": "Dataset",
         "name": format!("Restoration of {}", h.specimen),
         "description": format!(
             "The restoration history of {} at revision {} (commit {}), recorded with relic. {} Each step is a \
-             CreateAction with its input and output states; W3C PROV in prov.json.",
+             CreateAction with its input and output states; W3C PROV in prov.json. {animation_words}",
             h.specimen, h.rev, h.head, super::scope_sentence(h)
         ),
         "datePublished": last.map(|s| s.time.clone()).unwrap_or_default(),
@@ -214,6 +288,9 @@ pub fn files(repo: &Repo, h: &History, pictures: &[Picture]) -> ReportResult<Vec
         "hasPart": has_part,
         "mentions": actions.into_iter().chain(events).collect::<Vec<_>>(),
     });
+    if let Some(l) = license {
+        root["license"] = l;
+    }
     let descriptor = json!({
         "@id": "ro-crate-metadata.json",
         "@type": "CreativeWork",

@@ -309,7 +309,10 @@ fn a_merge_step_uses_both_lines_in_the_crate_and_prov() {
     let dir = env.path().join("crate");
     let meta: Value = serde_json::from_str(&read(&dir.join("ro-crate-metadata.json"))).expect("json");
     let graph = meta["@graph"].as_array().expect("graph");
-    let merge = graph.iter().rfind(|e| e["@type"] == "CreateAction").expect("the merge's action");
+    let merge = graph
+        .iter()
+        .rfind(|e| e["@type"] == "CreateAction" && e["@id"].as_str().is_some_and(|i| i.starts_with("#step-")))
+        .expect("the merge's action");
     let objects: Vec<&str> =
         merge["object"].as_array().expect("object").iter().map(|o| o["@id"].as_str().expect("id")).collect();
     let theirs_id = format!("#state-{their_state}");
@@ -330,9 +333,10 @@ fn a_merge_step_uses_both_lines_in_the_crate_and_prov() {
     // The packages read it: one action per first-parent step, and the merged-in commit is an
     // activity of its own.
     if let Some(got) = parsed_by_python(&dir) {
-        // The log holds team-b's one commit besides the first-parent steps.
+        // The log holds team-b's one commit besides the first-parent steps; the retroanimation
+        // is an action of its own.
         let first_parent = steps(&env).len() - 1;
-        assert_eq!(got["actions"], first_parent);
+        assert_eq!(got["actions"], first_parent + 1);
         assert_eq!(got["activities"], first_parent + 1);
     }
 }
@@ -346,7 +350,12 @@ fn ro_crate_parses_with_rocrate_and_prov() {
     let meta: Value = serde_json::from_str(&read(&dir.join("ro-crate-metadata.json"))).expect("json");
     let graph = meta["@graph"].as_array().expect("graph");
     let log = steps(&env);
-    let actions: Vec<&Value> = graph.iter().filter(|e| e["@type"] == "CreateAction").collect();
+    let actions: Vec<&Value> = graph
+        .iter()
+        .filter(|e| {
+            e["@type"] == "CreateAction" && e["@id"].as_str().is_some_and(|i| i.starts_with("#step-"))
+        })
+        .collect();
     assert_eq!(actions.len(), log.len());
     for (a, s) in actions.iter().zip(&log) {
         assert_eq!(a["identifier"], s["id"]);
@@ -382,10 +391,185 @@ fn ro_crate_parses_with_rocrate_and_prov() {
         .collect();
     assert_eq!(kinds, ["TransformRotation", "TransformTranslation", "SmoothingNoiseReduction"]);
     let Some(got) = parsed_by_python(&dir) else { return };
-    assert_eq!(got["actions"], log.len());
+    assert_eq!(got["actions"], log.len() + 1, "the steps and the retroanimation");
     assert_eq!(got["instrument"], serde_json::json!(["#relic"]));
     assert_eq!(got["activities"], log.len());
     assert_eq!(got["generations"], log.len());
+}
+
+/// The crate's root dataset and its entities by `@id`.
+fn crate_graph(dir: &Path) -> Vec<Value> {
+    let meta: Value = serde_json::from_str(&read(&dir.join("ro-crate-metadata.json"))).expect("json");
+    meta["@graph"].as_array().expect("graph").clone()
+}
+
+fn entity<'a>(graph: &'a [Value], id: &str) -> &'a Value {
+    graph.iter().find(|e| e["@id"] == id).unwrap_or_else(|| panic!("no entity {id}"))
+}
+
+/// Every file of the crate (but its metadata) is a File entity whose `sha256` and `contentSize`
+/// are those of the bytes on disk, as `sha256sum` computes them.
+#[test]
+fn every_file_of_the_crate_has_its_sha256() {
+    let env = TestEnv::new();
+    restored(&env);
+    env.run(&["report", "-o", "crate", "--format", "ro-crate", "--compare", "team-b"]).ok();
+    let dir = env.path().join("crate");
+    let meta = read(&dir.join("ro-crate-metadata.json"));
+    assert!(meta.contains("\"sha256\": \"https://w3id.org/ro/terms/workflow-run#sha256\""), "no sha256 term");
+    let graph = crate_graph(&dir);
+    let mut on_disk = Vec::new();
+    let mut stack = vec![dir.clone()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).expect("dir") {
+            let p = e.expect("entry").path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                on_disk.push(p.strip_prefix(&dir).expect("inside").to_string_lossy().into_owned());
+            }
+        }
+    }
+    on_disk.retain(|f| f != "ro-crate-metadata.json");
+    on_disk.sort();
+    let mut files: Vec<String> = graph
+        .iter()
+        .filter(|e| e["@type"] == "File")
+        .map(|e| e["@id"].as_str().expect("id").to_string())
+        .collect();
+    files.sort();
+    assert_eq!(files, on_disk, "the File entities are the files of the crate");
+    assert!(files.iter().any(|f| f.ends_with(".ply")) && files.iter().any(|f| f.ends_with(".glb")));
+    let sums = Command::new("sha256sum").args(&files).current_dir(&dir).output().expect("sha256sum");
+    assert!(sums.status.success(), "{}", String::from_utf8_lossy(&sums.stderr));
+    let sums = String::from_utf8(sums.stdout).expect("utf-8");
+    for line in sums.lines() {
+        let (sum, file) = line.split_once("  ").expect("sum  file");
+        let e = entity(&graph, file);
+        assert_eq!(e["sha256"], sum, "{file}");
+        let bytes = std::fs::metadata(dir.join(file)).expect("file").len();
+        assert_eq!(e["contentSize"], bytes.to_string(), "{file}");
+    }
+    assert_eq!(sums.lines().count(), files.len());
+}
+
+/// `--license` names the license in the crate's root (an SPDX identifier as its SPDX URL
+/// entity, a URL as it is) and in the pages; without it the crate has none and the pages say
+/// that none was stated; a value that is neither is refused, naming it, and nothing is written.
+#[test]
+fn license_is_stated_in_the_crate_and_the_pages() {
+    let env = TestEnv::new();
+    restored(&env);
+    env.run(&["report", "-o", "c1", "--format", "ro-crate", "--license", "cc-by-4.0"]).ok();
+    let graph = crate_graph(&env.path().join("c1"));
+    let spdx = "http://spdx.org/licenses/CC-BY-4.0";
+    assert_eq!(entity(&graph, "./")["license"], serde_json::json!({"@id": spdx}));
+    let l = entity(&graph, spdx);
+    assert_eq!((&l["@type"], &l["identifier"]), (&Value::from("CreativeWork"), &Value::from("CC-BY-4.0")));
+    let url = "https://creativecommons.org/licenses/by-nc/4.0/";
+    env.run(&["report", "-o", "c2", "--format", "ro-crate", "--license", url]).ok();
+    let graph = crate_graph(&env.path().join("c2"));
+    assert_eq!(entity(&graph, "./")["license"], serde_json::json!({"@id": url}));
+    assert_eq!(entity(&graph, url)["@type"], "CreativeWork");
+    env.run(&["report", "-o", "c3", "--format", "ro-crate"]).ok();
+    let graph = crate_graph(&env.path().join("c3"));
+    assert!(entity(&graph, "./").get("license").is_none());
+    for (format, file) in [("md", "README.md"), ("html", "index.html")] {
+        let with = format!("{format}-with");
+        env.run(&["report", "-o", &with, "--format", format, "--license", "CC0-1.0"]).ok();
+        let page = read(&env.path().join(&with).join(file));
+        assert!(page.contains("License: CC0-1.0 (http://spdx.org/licenses/CC0-1.0)."), "{format}");
+        env.run(&["report", "-o", format, "--format", format]).ok();
+        let page = read(&env.path().join(format).join(file));
+        assert!(page.contains("License: none was stated for this report"), "{format}");
+    }
+    for bad in ["CC-BY-9.9", "MIT OR Apache-2.0", "www.example.org/license"] {
+        env.run(&["report", "-o", "bad", "--format", "ro-crate", "--license", bad]).fails(2, bad);
+        assert!(!env.path().join("bad").exists(), "{bad}: something was written");
+    }
+}
+
+/// The Markdown report and the crate carry the retroanimation the HTML page plays: the .glb
+/// beside README.md, linked from it, and in the crate a `model/gltf-binary` File made by an
+/// action of its own from every step's state.
+#[test]
+fn markdown_and_crate_carry_the_retroanimation() {
+    let env = TestEnv::new();
+    restored(&env);
+    env.run(&["report", "-o", "md", "--format", "md"]).ok();
+    let md = read(&env.path().join("md/README.md"));
+    assert!(md.contains("## Retroanimation") && md.contains("[retroanimation.glb](retroanimation.glb)"));
+    assert!(md.contains("`relic animate ") && md.contains(" -o retroanimation.glb`"));
+    let glb = std::fs::read(env.path().join("md/retroanimation.glb")).expect("glb");
+    assert_eq!(&glb[..4], b"glTF");
+    env.run(&["report", "-o", "crate", "--format", "ro-crate"]).ok();
+    let dir = env.path().join("crate");
+    let graph = crate_graph(&dir);
+    let file = entity(&graph, "retroanimation.glb");
+    assert_eq!(
+        (&file["@type"], &file["encodingFormat"]),
+        (&Value::from("File"), &Value::from("model/gltf-binary"))
+    );
+    assert_eq!(std::fs::read(dir.join("retroanimation.glb")).expect("glb"), glb, "the same animation");
+    let parts = &entity(&graph, "./")["hasPart"];
+    assert!(parts.as_array().expect("parts").contains(&serde_json::json!({"@id": "retroanimation.glb"})));
+    let action = graph
+        .iter()
+        .find(|e| {
+            e["@type"] == "CreateAction"
+                && e["result"]
+                    .as_array()
+                    .is_some_and(|r| r.contains(&serde_json::json!({"@id": "retroanimation.glb"})))
+        })
+        .expect("an action makes the retroanimation");
+    assert_eq!(action["instrument"]["@id"], "#relic");
+    let states: Vec<String> = steps(&env)
+        .iter()
+        .map(|s| {
+            let shown: Value =
+                serde_json::from_str(env.run(&["show", "--json", s["id"].as_str().expect("id")]).ok())
+                    .expect("json");
+            format!("#state-{}", shown["state"].as_str().expect("state"))
+        })
+        .collect();
+    let object = action["object"].as_array().expect("object");
+    for s in &states {
+        assert!(object.contains(&serde_json::json!({"@id": s})), "{s} is not an input of the retroanimation");
+    }
+    let mentions = entity(&graph, "./")["mentions"].as_array().expect("mentions").clone();
+    assert!(mentions.contains(&serde_json::json!({"@id": action["@id"]})));
+}
+
+/// `relic report --json` prints what it wrote, as `schema/report.schema.json` says: every file
+/// with its size and SHA-256, the reported commit and result, and the license.
+#[test]
+fn report_json_lists_the_files_written() {
+    let env = TestEnv::new();
+    restored(&env);
+    let help = env.run(&["report", "--help"]).ok().to_string();
+    assert!(help.contains("--json") && help.contains("--license <ID-OR-URL>"), "{help}");
+    let out = env.run(&["--json", "report", "-o", "md", "--format", "md", "--license", "CC-BY-4.0"]);
+    let v: relic::report::ReportOutput = serde_json::from_str(out.ok()).expect("a report.schema.json value");
+    assert!(relic::json::schemas().iter().any(|(n, _)| *n == "report.schema.json"));
+    let head = steps(&env).last().cloned().expect("head");
+    assert_eq!(v.commit.to_string(), head["id"].as_str().expect("id"));
+    assert_eq!(v.result.map(|r| r.to_string()).as_deref(), head["result"].as_str());
+    assert_eq!((v.format.as_str(), v.main.as_str(), v.dir.as_str()), ("md", "README.md", "md"));
+    assert_eq!(v.license.as_deref(), Some("http://spdx.org/licenses/CC-BY-4.0"));
+    let mut listed: Vec<&str> = v.files.iter().map(|f| f.path.as_str()).collect();
+    listed.sort();
+    let mut written: Vec<String> = std::fs::read_dir(env.path().join("md/img"))
+        .expect("img")
+        .map(|e| format!("img/{}", e.expect("entry").file_name().to_string_lossy()))
+        .chain(["README.md".to_string(), "retroanimation.glb".to_string()])
+        .collect();
+    written.sort();
+    assert_eq!(listed, written);
+    for f in &v.files {
+        let bytes = std::fs::read(env.path().join("md").join(&f.path)).expect("file");
+        assert_eq!(f.bytes, bytes.len() as u64, "{}", f.path);
+        assert_eq!(f.sha256, relic::report::sha256::hex(&bytes), "{}", f.path);
+    }
 }
 
 /// Opens `page` in headless Chromium with no network; returns the DOM after `ms` of virtual

@@ -3,7 +3,7 @@
 use crate::cli::Env;
 use crate::cli::error::{CliError, CliResult};
 use clap::{Args, ValueEnum};
-use relic::report::{ReportError, ReportFormat, ReportOptions};
+use relic::report::{License, ReportError, ReportFormat, ReportOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -32,6 +32,10 @@ pub struct ReportArgs {
     /// Compare with other lines of restoration (branches or any revisions)
     #[arg(long, value_name = "BRANCH", num_args = 1..)]
     pub compare: Vec<String>,
+    /// The license the report is published under: an SPDX identifier (CC-BY-4.0, CC0-1.0, …)
+    /// or a license's URL; the RO-Crate's root names it, the page states it
+    #[arg(long, value_name = "ID-OR-URL", value_parser = License::parse)]
+    pub license: Option<License>,
 }
 
 fn report_err(e: ReportError) -> CliError {
@@ -64,16 +68,17 @@ pub fn run(env: &Env, args: ReportArgs) -> CliResult<ExitCode> {
         FormatArg::Md => ReportFormat::Markdown,
         FormatArg::RoCrate => ReportFormat::RoCrate,
     };
-    let opts = ReportOptions { format, compare: args.compare.clone() };
+    let opts = ReportOptions { format, compare: args.compare.clone(), license: args.license.clone() };
     let bar = crate::cli::progress::Bar::new(env.quiet || env.json);
-    let files = bar
+    let report = bar
         .phase("building the report", || {
             relic::report::build(&repo, args.rev.as_deref().unwrap_or("HEAD"), &opts)
         })
         .map_err(report_err)?;
     // Everything is computed; now write.
+    let files = &report.files;
     let mut total = 0usize;
-    for f in &files {
+    for f in files {
         let path = f.path.split('/').fold(dir.clone(), |p, part| p.join(part));
         if let Some(parent) = path.parent() {
             std::fs::create_dir_all(parent)
@@ -83,6 +88,11 @@ pub fn run(env: &Env, args: ReportArgs) -> CliResult<ExitCode> {
         total += f.bytes.len();
     }
     let main = files.first().map(|f| dir.join(&f.path)).unwrap_or_else(|| dir.clone());
+    if env.json {
+        return env
+            .print_json(&report.summary(&args.output.display().to_string()))
+            .map(|_| ExitCode::SUCCESS);
+    }
     env.note(format!("wrote {} file(s), {} bytes, into {}", files.len(), total, dir.display()));
     out!("{}", main.display());
     Ok(ExitCode::SUCCESS)
