@@ -188,7 +188,7 @@ fn comparison(out: &mut String, c: &Comparison, pictures: &[Picture]) {
     }
     if !d.segments.is_empty() {
         out.push_str(
-            "<table><thead><tr><th>segment</th><th>angle (°)</th><th>distance (mm)</th><th>scale ratio</th></tr></thead><tbody>",
+            "<div class=\"table\"><table><thead><tr><th>segment</th><th>angle (°)</th><th>distance (mm)</th><th>scale ratio</th></tr></thead><tbody>",
         );
         for s in &d.segments {
             let _ = write!(
@@ -200,7 +200,7 @@ fn comparison(out: &mut String, c: &Comparison, pictures: &[Picture]) {
                 scale_factor(s.scale_ratio)
             );
         }
-        out.push_str("</tbody></table>");
+        out.push_str("</tbody></table></div>");
     }
     for s in &d.segments_only_a {
         let _ = write!(out, "<p>Segment only here: {}</p>", esc(s));
@@ -320,7 +320,7 @@ pub fn page(h: &History, pictures: &[Picture], animation: Result<&Animation, &St
 
     // The steps.
     out.push_str(
-        "<section id=\"steps\"><h2>Steps</h2><table class=\"steps\"><thead><tr><th>#</th><th>step</th><th>kind</th>\
+        "<section id=\"steps\"><h2>Steps</h2><div class=\"table\"><table class=\"steps\"><thead><tr><th>#</th><th>step</th><th>kind</th>\
          <th>author</th><th>time</th><th>commit</th><th>result</th></tr></thead><tbody>",
     );
     for s in &h.steps {
@@ -338,7 +338,7 @@ pub fn page(h: &History, pictures: &[Picture], animation: Result<&Animation, &St
             &s.result.to_hex()[..16]
         );
     }
-    out.push_str("</tbody></table>\n");
+    out.push_str("</tbody></table></div>\n");
     for s in &h.steps {
         step_article(&mut out, s, pictures);
     }
@@ -362,7 +362,7 @@ pub fn page(h: &History, pictures: &[Picture], animation: Result<&Animation, &St
     }
     out.push_str("</pre><p>The result hash of an exported mesh: <code>relic export REV -o result.ply</code> then \
                   <code>relic hash result.ply</code> (the canonical hash is specified in relic's \
-                  <code>schema/objects.md</code>).</p><table class=\"hashes\"><thead><tr><th>#</th><th>commit</th>\
+                  <code>schema/objects.md</code>).</p><div class=\"table\"><table class=\"hashes\"><thead><tr><th>#</th><th>commit</th>\
                   <th>result hash</th></tr></thead><tbody>");
     for s in &h.steps {
         let _ = write!(
@@ -371,7 +371,7 @@ pub fn page(h: &History, pictures: &[Picture], animation: Result<&Animation, &St
             s.index, s.id, s.result
         );
     }
-    out.push_str("</tbody></table></section>\n");
+    out.push_str("</tbody></table></div></section>\n");
     let _ = writeln!(out, "<footer>relic {} · commit {}</footer>", esc(&h.relic_version), h.head);
 
     if let Ok(a) = animation {

@@ -649,6 +649,59 @@ fn html_report_loads_in_chromium_without_errors() {
     );
 }
 
+/// At 420 px the page does not scroll sideways (tables scroll in their own box) and no id in a
+/// table wraps: a copy of the page, with a probe script appended, measured in Chromium.
+#[test]
+fn html_report_fits_a_narrow_window() {
+    let Some(browser) = chromium() else {
+        available("chromium", false, "apt-get install -y chromium");
+        return;
+    };
+    let env = TestEnv::new();
+    restored(&env);
+    env.run(&["report", "-o", "report", "--compare", "team-b"]).ok();
+    let html = read(&env.path().join("report/index.html"));
+    let probe = "<script>window.addEventListener('load', function () { var d = document.documentElement; \
+                 var wrapped = Array.prototype.filter.call(document.querySelectorAll('td code'), \
+                 function (c) { return c.getClientRects().length > 1; }).length; \
+                 var wide = Array.prototype.filter.call(document.querySelectorAll('img'), \
+                 function (i) { return i.getBoundingClientRect().right > d.clientWidth + 1; }).length; \
+                 d.setAttribute('data-probe', d.scrollWidth + ' ' + d.clientWidth + ' ' + wrapped + ' ' + wide + ' ' + \
+                 document.querySelectorAll('td code').length); });</script></body>";
+    let page = env.path().join("narrow.html");
+    std::fs::write(&page, html.replace("</body>", probe)).expect("page");
+    let out = Command::new(&browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--enable-unsafe-swiftshader",
+            "--no-first-run",
+            "--disable-extensions",
+            "--host-resolver-rules=MAP * ~NOTFOUND",
+            "--window-size=420,900",
+            "--virtual-time-budget=3000",
+            "--dump-dom",
+        ])
+        .arg(format!("--user-data-dir={}", env.path().join("profile").display()))
+        .arg(format!("file://{}", page.display()))
+        .stdin(std::process::Stdio::null())
+        .output()
+        .expect("chromium");
+    assert!(out.status.success(), "chromium failed: {}", String::from_utf8_lossy(&out.stderr));
+    let dom = String::from_utf8_lossy(&out.stdout);
+    let at = dom.find("data-probe=\"").expect("the probe did not run") + "data-probe=\"".len();
+    let probe: Vec<u64> = dom[at..at + dom[at..].find('"').expect("end")]
+        .split(' ')
+        .map(|n| n.parse().expect("number"))
+        .collect();
+    let [scroll, client, wrapped, wide, codes] = probe[..] else { panic!("{probe:?}") };
+    // Chromium keeps a window at least about 480 px wide; the page is laid out at that width.
+    assert!(client <= 520 && codes > 20, "{probe:?}");
+    assert!(scroll <= client, "the page scrolls sideways: {scroll} px wide in a {client} px window");
+    assert_eq!(wrapped, 0, "{wrapped} ids in tables wrap");
+    assert_eq!(wide, 0, "{wide} pictures are wider than the window");
+}
+
 fn viewer_state(dom: &str) -> &str {
     dom.find("data-viewer=\"").map_or("(no data-viewer)", |i| &dom[i..dom.len().min(i + 300)])
 }
