@@ -2,8 +2,10 @@
 //! three.js viewer and the retroanimation inlined), so it opens from a file with no network.
 
 use super::{
-    Comparison, History, Picture, Step, measurement_lines, mm, percent, tension_line, verify_commands,
+    Animation, Comparison, History, Picture, Step, area, measurement_lines, mm, percent, tension_line,
+    verify_commands,
 };
+use crate::history::describe::{degrees, scale_factor};
 use std::fmt::Write as _;
 
 /// The bundled three.js viewer (`assets/viewer/build.sh` regenerates it).
@@ -28,6 +30,14 @@ pub(super) fn esc(s: &str) -> String {
         }
     }
     out
+}
+
+/// Escapes `text` and writes its `backquoted` spans as `<code>`.
+fn code_spans(text: &str) -> String {
+    text.split('`')
+        .enumerate()
+        .map(|(k, part)| if k % 2 == 1 { format!("<code>{}</code>", esc(part)) } else { esc(part) })
+        .collect()
 }
 
 /// Makes text safe inside a `<script>` element: no `</script`, no `<!--`.
@@ -105,7 +115,7 @@ fn step_article(out: &mut String, s: &Step, pictures: &[Picture]) {
         s.provenance.moved,
         s.provenance.reconstructed,
         s.triangles,
-        mm(s.area),
+        area(s.area),
         percent(s.reconstructed_share),
         if s.changes_result || s.index == 0 { "" } else { " (unchanged by this step)" }
     );
@@ -155,7 +165,7 @@ fn comparison(out: &mut String, c: &Comparison, pictures: &[Picture]) {
             mm(v.mean_mm),
             mm(v.rms_mm),
             v.over_threshold,
-            mm(v.threshold_mm)
+            v.threshold_mm
         );
     }
     let step = |s: &crate::history::diff::StepName| {
@@ -178,19 +188,19 @@ fn comparison(out: &mut String, c: &Comparison, pictures: &[Picture]) {
     }
     if !d.segments.is_empty() {
         out.push_str(
-            "<table><thead><tr><th>segment</th><th>angle (°)</th><th>distance (mm)</th><th>scale ratio</th></tr></thead><tbody>",
+            "<div class=\"table\"><table><thead><tr><th>segment</th><th>angle (°)</th><th>distance (mm)</th><th>scale ratio</th></tr></thead><tbody>",
         );
         for s in &d.segments {
             let _ = write!(
                 out,
-                "<tr><td>{}</td><td>{:.3}</td><td>{:.4}</td><td>{:.5}</td></tr>",
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
                 esc(&s.segment),
-                s.angle_deg,
-                s.distance_mm,
-                s.scale_ratio
+                degrees(s.angle_deg),
+                mm(s.distance_mm),
+                scale_factor(s.scale_ratio)
             );
         }
-        out.push_str("</tbody></table>");
+        out.push_str("</tbody></table></div>");
     }
     for s in &d.segments_only_a {
         let _ = write!(out, "<p>Segment only here: {}</p>", esc(s));
@@ -204,18 +214,8 @@ fn comparison(out: &mut String, c: &Comparison, pictures: &[Picture]) {
     out.push_str("</article>\n");
 }
 
-/// The retroanimation to embed: the .glb bytes and the seconds between two steps.
-pub struct Animation<'a> {
-    /// The .glb file.
-    pub glb: &'a [u8],
-    /// Seconds per step (commit k at t = k · S).
-    pub seconds_per_step: f64,
-    /// What the reader should know about it (e.g. that it is a reduced preview).
-    pub note: Option<String>,
-}
-
 /// Writes the page. `animation` is the retroanimation to play, or why there is none.
-pub fn page(h: &History, pictures: &[Picture], animation: Result<Animation<'_>, String>) -> String {
+pub fn page(h: &History, pictures: &[Picture], animation: Result<&Animation, &String>) -> String {
     let mut out = String::new();
     let last = h.steps.last();
     let title = format!("Restoration of {}", h.specimen);
@@ -244,6 +244,7 @@ pub fn page(h: &History, pictures: &[Picture], animation: Result<Animation<'_>, 
             esc(&h.relic_version)
         );
     }
+    let _ = write!(out, "<p class=\"license\">{}</p>", code_spans(&super::license_sentence(h)));
     out.push_str(
         "<pre id=\"relic-errors\" hidden></pre></header>\n<nav><a href=\"#specimen\">specimen</a> · ",
     );
@@ -274,7 +275,7 @@ pub fn page(h: &History, pictures: &[Picture], animation: Result<Animation<'_>, 
             l.provenance.moved,
             l.provenance.reconstructed,
             l.triangles,
-            mm(l.area),
+            area(l.area),
             percent(l.reconstructed_share)
         );
         if let Some(t) = &l.tension {
@@ -319,7 +320,7 @@ pub fn page(h: &History, pictures: &[Picture], animation: Result<Animation<'_>, 
 
     // The steps.
     out.push_str(
-        "<section id=\"steps\"><h2>Steps</h2><table class=\"steps\"><thead><tr><th>#</th><th>step</th><th>kind</th>\
+        "<section id=\"steps\"><h2>Steps</h2><div class=\"table\"><table class=\"steps\"><thead><tr><th>#</th><th>step</th><th>kind</th>\
          <th>author</th><th>time</th><th>commit</th><th>result</th></tr></thead><tbody>",
     );
     for s in &h.steps {
@@ -337,7 +338,7 @@ pub fn page(h: &History, pictures: &[Picture], animation: Result<Animation<'_>, 
             &s.result.to_hex()[..16]
         );
     }
-    out.push_str("</tbody></table>\n");
+    out.push_str("</tbody></table></div>\n");
     for s in &h.steps {
         step_article(&mut out, s, pictures);
     }
@@ -361,7 +362,7 @@ pub fn page(h: &History, pictures: &[Picture], animation: Result<Animation<'_>, 
     }
     out.push_str("</pre><p>The result hash of an exported mesh: <code>relic export REV -o result.ply</code> then \
                   <code>relic hash result.ply</code> (the canonical hash is specified in relic's \
-                  <code>schema/objects.md</code>).</p><table class=\"hashes\"><thead><tr><th>#</th><th>commit</th>\
+                  <code>schema/objects.md</code>).</p><div class=\"table\"><table class=\"hashes\"><thead><tr><th>#</th><th>commit</th>\
                   <th>result hash</th></tr></thead><tbody>");
     for s in &h.steps {
         let _ = write!(
@@ -370,7 +371,7 @@ pub fn page(h: &History, pictures: &[Picture], animation: Result<Animation<'_>, 
             s.index, s.id, s.result
         );
     }
-    out.push_str("</tbody></table></section>\n");
+    out.push_str("</tbody></table></div></section>\n");
     let _ = writeln!(out, "<footer>relic {} · commit {}</footer>", esc(&h.relic_version), h.head);
 
     if let Ok(a) = animation {
@@ -385,7 +386,7 @@ pub fn page(h: &History, pictures: &[Picture], animation: Result<Animation<'_>, 
              label: document.getElementById('relic-step'), steps: {}, secondsPerStep: {}, glb: \"{}\"}});</script>",
             script_safe(&names),
             a.seconds_per_step,
-            base64(a.glb)
+            base64(&a.glb)
         );
     }
     out.push_str("</body></html>\n");

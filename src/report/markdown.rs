@@ -1,7 +1,10 @@
 //! The Markdown report: the HTML report's text and tables as `README.md`, with the pictures
 //! as PNG files beside it (for a publication's supplement).
 
-use super::{History, Picture, measurement_lines, mm, percent, tension_line, verify_commands};
+use super::{
+    Animation, History, Picture, area, measurement_lines, mm, percent, tension_line, verify_commands,
+};
+use crate::history::describe::{degrees, scale_factor};
 use std::fmt::Write as _;
 
 /// Escapes text for a Markdown table cell or paragraph.
@@ -27,7 +30,7 @@ fn image(out: &mut String, pictures: &[Picture], file: &str) {
 }
 
 /// Writes `README.md`.
-pub fn page(h: &History, pictures: &[Picture]) -> String {
+pub fn page(h: &History, pictures: &[Picture], animation: Result<&Animation, &String>) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "# Restoration of {}\n", md(&h.specimen));
     if let Some(l) = h.steps.last() {
@@ -42,6 +45,7 @@ pub fn page(h: &History, pictures: &[Picture]) -> String {
             h.relic_version
         );
     }
+    let _ = writeln!(out, "{}\n", super::license_sentence(h));
     out.push_str("## Specimen\n\n");
     if !h.steps.is_empty() {
         let _ = writeln!(out, "**{}**. {}\n", md(&h.specimen), md(&super::delineated_sentence(h)));
@@ -56,7 +60,7 @@ pub fn page(h: &History, pictures: &[Picture]) -> String {
             l.provenance.moved,
             l.provenance.reconstructed,
             l.triangles,
-            mm(l.area),
+            area(l.area),
             percent(l.reconstructed_share)
         );
         if let Some(t) = &l.tension {
@@ -65,6 +69,27 @@ pub fn page(h: &History, pictures: &[Picture]) -> String {
     }
     image(&mut out, pictures, "img/tension.png");
     image(&mut out, pictures, "img/provenance.png");
+
+    out.push_str("## Retroanimation\n\n");
+    match animation {
+        Ok(a) => {
+            let _ = writeln!(
+                out,
+                "[{file}]({file}) plays the restoration from the delineated fossil to the restored bone, one step \
+                 every {} s (glTF 2.0 binary: Blender, three.js or any glTF viewer opens it). `{}` writes it \
+                 anew, at full resolution.\n",
+                a.seconds_per_step,
+                super::animate_command(h),
+                file = super::ANIMATION_FILE
+            );
+            if let Some(n) = &a.note {
+                let _ = writeln!(out, "{}\n", md(n));
+            }
+        }
+        Err(why) => {
+            let _ = writeln!(out, "No retroanimation: {}\n", md(why));
+        }
+    }
 
     out.push_str(
         "## Steps\n\n| # | step | kind | author | time | commit | result |\n|---|---|---|---|---|---|---|\n",
@@ -110,7 +135,7 @@ pub fn page(h: &History, pictures: &[Picture]) -> String {
             s.provenance.moved,
             s.provenance.reconstructed,
             s.triangles,
-            mm(s.area),
+            area(s.area),
             percent(s.reconstructed_share),
             if s.changes_result || s.index == 0 { "" } else { " (unchanged by this step)" }
         );
@@ -151,7 +176,7 @@ pub fn page(h: &History, pictures: &[Picture]) -> String {
                     mm(v.mean_mm),
                     mm(v.rms_mm),
                     v.over_threshold,
-                    mm(v.threshold_mm)
+                    v.threshold_mm
                 );
             }
             let step = |s: &crate::history::diff::StepName| {
@@ -175,11 +200,11 @@ pub fn page(h: &History, pictures: &[Picture]) -> String {
                 for s in &d.segments {
                     let _ = writeln!(
                         out,
-                        "| {} | {:.3} | {:.4} | {:.5} |",
+                        "| {} | {} | {} | {} |",
                         md(&s.segment),
-                        s.angle_deg,
-                        s.distance_mm,
-                        s.scale_ratio
+                        degrees(s.angle_deg),
+                        mm(s.distance_mm),
+                        scale_factor(s.scale_ratio)
                     );
                 }
                 out.push('\n');
