@@ -2,7 +2,7 @@
 //! holds, rigs deep or wide enough to break recursive or quadratic code, and remotes that lie.
 //! Every refusal is checked for its exit code, its message and that nothing changed.
 
-use crate::common::{TestEnv, fixture};
+use crate::common::{TestEnv, fixture, names_in};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -467,17 +467,6 @@ fn a_server_that_never_answers_times_out() {
     assert!(out.stderr.contains("timed out"), "{}", out.stderr);
     assert!(!env.path().join("c").exists());
     env.run_in(&dir, &["fetch", "slow", "--timeout", "0"]).fails(2, "--timeout 0");
-}
-
-/// The names in a folder, sorted.
-fn names_in(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .expect("dir")
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 /// A folder remote's ref whose name git refuses (`refs/tags/a..b`, packed or loose) is left

@@ -1,7 +1,7 @@
 //! Transactions, names and crash safety: hostile ref names never reach outside their namespace,
 //! a refused command changes nothing inside or outside `.relic/`.
 
-use crate::common::{TestEnv, fixture};
+use crate::common::{TestEnv, fixture, names_in};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -301,17 +301,6 @@ fn a_clone_killed_at_any_point_leaves_no_repository_behind() {
     refused(&env, &repo, &["clone", url, ".relic/objects/zz"], "is inside a .relic folder");
     let cube = fixture("small/cube_binary.stl").display().to_string();
     refused(&env, &repo, &["-C", ".relic/objects", "init", &cube], "is inside a .relic folder");
-}
-
-/// The names in a folder, sorted.
-fn names_in(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .expect("dir")
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 /// A demo aborted at any of its write points leaves no `.relic` and none of the files it
