@@ -574,6 +574,39 @@ impl Repo {
         Repo::stage(dir, DEMO_PREFIX)
     }
 
+    /// Builds a repository in `dir` staged: `stage` makes it ([`Repo::init_staged`] or
+    /// [`Repo::init_staged_demo`]), with `hooks`; `fill` fills it; then it is published as
+    /// `.relic`. On any failure the staged folder goes, and `dir` too when `made_dir` says the
+    /// caller created it for this repository, so nothing is left.
+    pub fn build_staged<T, E: From<RepoError>>(
+        dir: &Path,
+        made_dir: bool,
+        stage: fn(&Path) -> RepoResult<Repo>,
+        hooks: Hooks,
+        fill: impl FnOnce(&Repo) -> Result<T, E>,
+    ) -> Result<(Repo, T), E> {
+        let remove_made = || {
+            if made_dir {
+                let _ = std::fs::remove_dir(dir);
+            }
+        };
+        let staged = match stage(dir) {
+            Ok(r) => r.with_hooks(hooks),
+            Err(e) => {
+                remove_made();
+                return Err(e.into());
+            }
+        };
+        match fill(&staged).and_then(|t| Ok((staged.publish()?, t))) {
+            Ok(done) => Ok(done),
+            Err(e) => {
+                staged.discard();
+                remove_made();
+                Err(e)
+            }
+        }
+    }
+
     /// The folder, inside a staged repository, of the files that go beside `.relic`:
     /// [`Repo::publish`] moves each into the repository's folder (replacing a file of its
     /// name) before the repository itself. Made if missing; refused for a repository in place.

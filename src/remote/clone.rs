@@ -147,29 +147,12 @@ pub fn clone(
     } else {
         url.to_string()
     };
-    let remove_made = || {
-        if created {
-            let _ = std::fs::remove_dir(dir);
-        }
-    };
     // The repository is filled in a folder of its own and becomes `.relic` only once complete;
     // on failure that folder goes, and the clone's folder if this clone made it.
-    let staged = match Repo::init_staged(dir) {
-        Ok(r) => r.with_hooks(hooks),
-        Err(e) => {
-            remove_made();
-            return Err(e.into());
-        }
-    };
-    let result = fill(&staged, &url, &scope, no_verify, progress, ctx, report);
-    match result.and_then(|head| Ok((staged.publish()?, head))) {
-        Ok((repo, head)) => Ok(Cloned { repo, url, head }),
-        Err(e) => {
-            staged.discard();
-            remove_made();
-            Err(e)
-        }
-    }
+    let (repo, head) = Repo::build_staged(dir, created, Repo::init_staged, hooks, |staged| {
+        fill(staged, &url, &scope, no_verify, progress, ctx, report)
+    })?;
+    Ok(Cloned { repo, url, head })
 }
 
 /// Fills a staged clone: `origin`, the fetch, the branch and `HEAD`.

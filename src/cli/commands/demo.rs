@@ -83,25 +83,9 @@ pub fn run(env: &Env, args: DemoArgs) -> CliResult<ExitCode> {
     let created = !dir.exists();
     std::fs::create_dir_all(&dir)
         .map_err(|e| CliError::input(anyhow::anyhow!("{}: cannot create: {e}", dir.display())))?;
-    let staged = match Repo::init_staged_demo(&dir) {
-        Ok(r) => r.with_hooks(env.hooks()),
-        Err(e) => {
-            if created {
-                let _ = std::fs::remove_dir(&dir);
-            }
-            return Err(e.into());
-        }
-    };
-    let rows = match record(env, &args, &staged).and_then(|rows| Ok((staged.publish()?, rows))) {
-        Ok((_, rows)) => rows,
-        Err(e) => {
-            staged.discard();
-            if created {
-                let _ = std::fs::remove_dir(&dir);
-            }
-            return Err(e);
-        }
-    };
+    let (_, rows) = Repo::build_staged(&dir, created, Repo::init_staged_demo, env.hooks(), |repo| {
+        record(env, &args, repo)
+    })?;
     print(env, &dir, &rows)
 }
 
