@@ -445,3 +445,58 @@ pub fn blame_legend(b: &Blame) -> Legend {
         .collect();
     Legend { title: "blame: the step that last moved each vertex".into(), body: LegendBody::Swatches(items) }
 }
+
+/// The colour a report's before and after pictures give what a step changes.
+pub const CHANGED: Rgb = [200, 40, 60];
+
+/// What one step changes, seen on one of its two meshes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepChange {
+    /// A colour per vertex of the mesh: [`CHANGED`] where the other mesh has no vertex there,
+    /// `bone` elsewhere.
+    pub colors: Vec<Rgb>,
+    /// Triangles between unchanged vertices that the other mesh does not have (e.g. an infill
+    /// across a fracture's rim), in [`CHANGED`].
+    pub faces: Vec<(u32, Rgb)>,
+    /// How many vertices are in [`CHANGED`].
+    pub vertices: usize,
+}
+
+/// Marks what differs between `mesh` and `other`, the two sides of one step. When the two share
+/// their vertices and triangles (a pose step), a vertex is changed when it moved by more than
+/// [`crate::mesh::MOVED_TOLERANCE_MM`]; otherwise (a reconstruction) when `other` has no vertex at
+/// its exact position, and a triangle of unchanged vertices is changed when `other` has no
+/// triangle on the same three positions.
+pub fn step_change(mesh: &Mesh, other: &Mesh, bone: Rgb) -> StepChange {
+    use rustc_hash::FxHashSet;
+    let key = |p: &[f32; 3]| p.map(f32::to_bits);
+    let tol2 = crate::mesh::MOVED_TOLERANCE_MM * crate::mesh::MOVED_TOLERANCE_MM;
+    let same_topology = mesh.vertex_count() == other.vertex_count() && mesh.triangles() == other.triangles();
+    let changed: Vec<bool> = if same_topology {
+        mesh.positions()
+            .iter()
+            .zip(other.positions())
+            .map(|(a, b)| (0..3).map(|k| (f64::from(a[k]) - f64::from(b[k])).powi(2)).sum::<f64>() > tol2)
+            .collect()
+    } else {
+        let there: FxHashSet<[u32; 3]> = other.positions().iter().map(key).collect();
+        mesh.positions().iter().map(|p| !there.contains(&key(p))).collect()
+    };
+    let mut faces = Vec::new();
+    if !same_topology {
+        let corners = |m: &Mesh, t: &[u32; 3]| {
+            let mut c = t.map(|v| key(&m.positions()[v as usize]));
+            c.sort_unstable();
+            c
+        };
+        let there: FxHashSet<[[u32; 3]; 3]> = other.triangles().iter().map(|t| corners(other, t)).collect();
+        for (i, t) in mesh.triangles().iter().enumerate() {
+            if t.iter().all(|&v| !changed[v as usize]) && !there.contains(&corners(mesh, t)) {
+                faces.push((i as u32, CHANGED));
+            }
+        }
+    }
+    let vertices = changed.iter().filter(|&&c| c).count();
+    let colors = changed.iter().map(|&c| if c { CHANGED } else { bone }).collect();
+    StepChange { colors, faces, vertices }
+}

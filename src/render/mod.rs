@@ -392,18 +392,48 @@ const FILL: f64 = 0.95;
 /// The framing that fits `mesh` tightly into the drawing area of `opts`.
 pub fn fit(mesh: &Mesh, opts: &RenderOptions) -> Framing {
     let cam = opts.camera();
-    let draw = layout(opts).draw;
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in mesh.positions() {
-        let p = p.map(f64::from);
-        let (u, v) = (dot(p, cam.right), dot(p, cam.up));
-        lo = [lo[0].min(u), lo[1].min(v)];
-        hi = [hi[0].max(u), hi[1].max(v)];
+    let mut e = Extent::default();
+    e.add(mesh, &cam);
+    e.framing(&cam, opts)
+}
+
+/// The extent of meshes as one camera sees them (along its right and up axes), gathered one
+/// mesh at a time: one framing for pictures of several meshes without holding them together.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Extent {
+    lo: [f64; 2],
+    hi: [f64; 2],
+}
+
+impl Default for Extent {
+    fn default() -> Extent {
+        Extent { lo: [f64::INFINITY; 2], hi: [f64::NEG_INFINITY; 2] }
     }
-    let (cu, cv) = ((lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0);
-    let center = add(mul(cam.right, cu), mul(cam.up, cv));
-    let scale = scale_for(hi[0] - lo[0], hi[1] - lo[1], draw);
-    Framing { center, scale }
+}
+
+impl Extent {
+    /// Widens the extent to hold `mesh` as `cam` sees it.
+    pub fn add(&mut self, mesh: &Mesh, cam: &Camera) {
+        for p in mesh.positions() {
+            let p = p.map(f64::from);
+            let (u, v) = (dot(p, cam.right), dot(p, cam.up));
+            self.lo = [self.lo[0].min(u), self.lo[1].min(v)];
+            self.hi = [self.hi[0].max(u), self.hi[1].max(v)];
+        }
+    }
+
+    /// The framing that fits everything added, seen by `cam`, tightly into the drawing area of
+    /// `opts` (whose camera `cam` is).
+    pub fn framing(&self, cam: &Camera, opts: &RenderOptions) -> Framing {
+        if self.lo[0] > self.hi[0] {
+            return Framing { center: [0.0; 3], scale: 1.0 };
+        }
+        let (lo, hi) = (self.lo, self.hi);
+        let (cu, cv) = ((lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0);
+        let center = add(mul(cam.right, cu), mul(cam.up, cv));
+        let scale = scale_for(hi[0] - lo[0], hi[1] - lo[1], layout(opts).draw);
+        Framing { center, scale }
+    }
 }
 
 fn scale_for(extent_u: f64, extent_v: f64, draw: Rect) -> f64 {
@@ -635,6 +665,17 @@ pub fn render_commit(
     id: &crate::store::CommitId,
     req: &RenderRequest,
 ) -> Result<Pictures, colors::ColorError> {
+    render_commit_framed(repo, id, req, None)
+}
+
+/// [`render_commit`] in a given framing (one picture, not a turntable) instead of the one that
+/// fits the result: the report draws all its pictures at one scale.
+pub fn render_commit_framed(
+    repo: &crate::repo::Repo,
+    id: &crate::store::CommitId,
+    req: &RenderRequest,
+    framing: Option<Framing>,
+) -> Result<Pictures, colors::ColorError> {
     req.check().map_err(colors::ColorError::Input)?;
     let mut c = colors::colored(repo, id, req.color.as_ref())?;
     colors::for_picture(req.color.as_ref(), &mut c);
@@ -670,7 +711,7 @@ pub fn render_commit(
     let (mesh, colors) = (mesh.as_ref(), colors.as_deref());
     let (images, framing) = match req.turntable {
         None => {
-            let f = fit(mesh, &opts);
+            let f = framing.unwrap_or_else(|| fit(mesh, &opts));
             let o = RenderOptions { framing: Some(f), ..opts.clone() };
             (vec![render(mesh, colors, &o)], f)
         }

@@ -243,6 +243,53 @@ fn picture_options(axes: Option<crate::store::Axes>, caption: String) -> RenderO
     }
 }
 
+/// A step's picture `when` ("before" or "after") of `mesh`: what differs from `other`, the
+/// step's other side, in [`crate::render::colors::CHANGED`] with a legend that counts it.
+fn step_picture(
+    mesh: &crate::mesh::Mesh,
+    other: Option<&crate::mesh::Mesh>,
+    index: usize,
+    when: &str,
+    id: &CommitId,
+    axes: Option<crate::store::Axes>,
+    framing: crate::render::Framing,
+) -> crate::render::Image {
+    use crate::render::colors::{CHANGED, Legend, LegendBody};
+    let opts = picture_options(axes, format!("step {index} {when} - {}", id.0.short(12)));
+    let n = |k: usize| k.to_string();
+    let (colors, faces, swatches) = match other {
+        None => (
+            None,
+            Vec::new(),
+            vec![(opts.bone, format!("the delineated mesh ({} vertices)", n(mesh.vertex_count())))],
+        ),
+        Some(o) => {
+            let ch = crate::render::colors::step_change(mesh, o, opts.bone);
+            let what = if when == "before" { "moved or removed" } else { "moved or added" };
+            let triangles = if ch.faces.is_empty() {
+                String::new()
+            } else {
+                format!(", and {} new triangles", n(ch.faces.len()))
+            };
+            let label = format!(
+                "{what} by step {index}: {} of {} vertices{triangles}",
+                n(ch.vertices),
+                n(mesh.vertex_count())
+            );
+            (Some(ch.colors), ch.faces, vec![(CHANGED, label), (opts.bone, "unchanged".to_string())])
+        }
+    };
+    let legend = Legend { title: format!("step {index} {when}"), body: LegendBody::Swatches(swatches) };
+    let opts = RenderOptions { legend: Some(legend), framing: Some(framing), ..opts };
+    match colors {
+        Some(c) if !faces.is_empty() => {
+            let (m, c) = crate::render::with_face_colors(mesh, &c, &faces);
+            crate::render::render(&m, Some(&c), &opts)
+        }
+        c => crate::render::render(mesh, c.as_deref(), &opts),
+    }
+}
+
 fn png_picture(file: String, caption: String, img: &crate::render::Image) -> Picture {
     Picture { file, caption, png: crate::render::encode_png(img) }
 }
@@ -279,7 +326,20 @@ fn gather(
         None => crate::history::describe::Parent::Armature(None),
     };
     let mut pics: Vec<Picture> = Vec::new();
-    let mut previous: Option<crate::mesh::Mesh> = None;
+    // Every picture is drawn in one view and at one scale, the framing that fits every result
+    // of the history and every compared restoration, so a reader can set any two side by side.
+    // The view is the reported state's anatomical frame.
+    let head_axes = match chain.last() {
+        Some((_, c)) => crate::store::read_state(store, &c.state)?.axes,
+        None => None,
+    };
+    let framed = RenderOptions {
+        legend: Some(crate::render::colors::tension_legend()),
+        ..picture_options(head_axes, String::new())
+    };
+    let cam = framed.camera();
+    let mut extent = crate::render::Extent::default();
+    let mut drawn: Vec<usize> = Vec::new();
     let mut delineated = (0, 0, 0.0);
     for (index, (id, c)) in chain.iter().enumerate() {
         let facts = crate::history::describe::describe(store, c, &parent)?;
@@ -294,7 +354,7 @@ fn gather(
             }
         }
         let crate::history::describe::StepFacts {
-            state,
+            state: _,
             traced,
             armature,
             measurements,
@@ -331,34 +391,11 @@ fn gather(
             merged,
         });
         parent = crate::history::describe::Parent::Armature(armature.map(Box::new));
-        if pictures && changes_result {
-            let first = c.message.lines().next().unwrap_or("");
-            let opts = picture_options(state.axes, String::new());
-            let meshes: Vec<&crate::mesh::Mesh> = previous.iter().chain([&mesh]).collect();
-            let framing = crate::render::fit_all(&meshes, &opts, &[]);
-            let shot = |m: &crate::mesh::Mesh, when: &str| {
-                let o = RenderOptions {
-                    caption: Some(format!("step {index} {when} - {}", id.0.short(12))),
-                    framing: Some(framing),
-                    ..opts.clone()
-                };
-                crate::render::render(m, None, &o)
-            };
-            if let Some(p) = &previous {
-                pics.push(png_picture(
-                    step_picture_file(index, "before"),
-                    format!("Step {index} before: {first}"),
-                    &shot(p, "before"),
-                ));
-            }
-            pics.push(png_picture(
-                step_picture_file(index, "after"),
-                format!("Step {index} after: {first}"),
-                &shot(&mesh, "after"),
-            ));
-        }
         if pictures {
-            previous = Some(mesh);
+            extent.add(&mesh, &cam);
+            if changes_result {
+                drawn.push(index);
+            }
         }
     }
     let (specimen, source) = match chain.first().map(|(_, c)| &c.op) {
@@ -372,8 +409,51 @@ fn gather(
         ),
     };
     let not_fetched = steps.first().and_then(|s| s.unmeasured);
-    drop(previous);
+    let mut comparisons = Vec::new();
+    let mut heatmaps = Vec::new();
+    for (name, id) in others {
+        let crate::history::diff::Compared { diff, b_mesh: mb, b_state: _, b_to_a } =
+            crate::history::diff::compare(store, head, id, 0.1, &crate::progress::NoProgress)?;
+        if pictures {
+            extent.add(&mb, &cam);
+            heatmaps.push((name.clone(), id, mb, b_to_a));
+        }
+        comparisons.push(Comparison { name, diff });
+    }
+    let framing = extent.framing(&cam, &framed);
     if pictures {
+        let evaluate = |j: usize| -> ReportResult<crate::mesh::Mesh> {
+            let state = crate::store::read_state(store, &chain[j].1.state)?;
+            Ok(crate::ops::evaluate(store, &state)?)
+        };
+        let mut last: Option<(usize, crate::mesh::Mesh)> = None;
+        for &index in &drawn {
+            let (id, c) = &chain[index];
+            let first = c.message.lines().next().unwrap_or("");
+            let after = evaluate(index)?;
+            let before = match (index.checked_sub(1), last.take()) {
+                (None, _) => None,
+                (Some(p), Some((i, m))) if i == p => Some(m),
+                (Some(p), _) => Some(evaluate(p)?),
+            };
+            let shot = |m: &crate::mesh::Mesh, other: Option<&crate::mesh::Mesh>, when: &str| {
+                step_picture(m, other, index, when, id, head_axes, framing)
+            };
+            if let Some(b) = &before {
+                pics.push(png_picture(
+                    step_picture_file(index, "before"),
+                    format!("Step {index} before: {first}"),
+                    &shot(b, Some(&after), "before"),
+                ));
+            }
+            pics.push(png_picture(
+                step_picture_file(index, "after"),
+                format!("Step {index} after: {first}"),
+                &shot(&after, before.as_ref(), "after"),
+            ));
+            last = Some((index, after));
+        }
+        drop(last);
         let maps = [
             (ColorSpec::Tension, "img/tension.png", "Tension map of the restored mesh"),
             (ColorSpec::Provenance, "img/provenance.png", "Provenance of the restored mesh"),
@@ -386,29 +466,26 @@ fn gather(
                 height: PICTURE_SIZE.1,
                 turntable: None,
             };
-            let p = crate::render::render_commit(repo, &head, &req).map_err(|e| match e {
-                crate::render::colors::ColorError::Repo(r) => ReportError::Repo(r),
-                crate::render::colors::ColorError::Store(s) => ReportError::Store(s),
-                other => ReportError::Encode(file.into(), other.to_string()),
-            })?;
+            let p = crate::render::render_commit_framed(repo, &head, &req, Some(framing)).map_err(
+                |e| match e {
+                    crate::render::colors::ColorError::Repo(r) => ReportError::Repo(r),
+                    crate::render::colors::ColorError::Store(s) => ReportError::Store(s),
+                    other => ReportError::Encode(file.into(), other.to_string()),
+                },
+            )?;
             if let Some(img) = p.images.first() {
                 pics.push(png_picture(file.into(), caption.into(), img));
             }
         }
-    }
-    let mut comparisons = Vec::new();
-    for (name, id) in others {
-        let crate::history::diff::Compared { diff, b_mesh: mb, b_state, b_to_a } =
-            crate::history::diff::compare(store, head, id, 0.1, &crate::progress::NoProgress)?;
-        if pictures {
-            let axes = b_state.axes;
+        for (name, id, mb, b_to_a) in heatmaps {
             let (colors, legend) = crate::render::colors::distance_map(
                 &b_to_a,
                 format!("distance to {} ({})", head.0.short(12), rev),
             );
             let o = RenderOptions {
                 legend: Some(legend),
-                ..picture_options(axes, format!("{name} - {} - iso view", id.0.short(12)))
+                framing: Some(framing),
+                ..picture_options(head_axes, format!("{name} - {} - iso view", id.0.short(12)))
             };
             pics.push(png_picture(
                 heatmap_file(&name),
@@ -416,7 +493,6 @@ fn gather(
                 &crate::render::render(&mb, Some(&colors), &o),
             ));
         }
-        comparisons.push(Comparison { name, diff });
     }
     let history = History {
         specimen,

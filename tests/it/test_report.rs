@@ -242,6 +242,62 @@ fn markdown_report_has_the_steps_and_its_pictures_beside_it() {
     assert_eq!(files, named);
 }
 
+/// The pixels of a report picture inside the mesh's drawing area (below the caption, above the
+/// scale bar, left of the legend column) that are not background.
+fn silhouette(path: &Path) -> Vec<bool> {
+    let (w, h, px) = decode_png(path);
+    assert_eq!((w, h), (480, 360), "{}", path.display());
+    let mut mask = Vec::new();
+    for y in 24..h - 40 {
+        for x in 0..w * 7 / 10 - 4 {
+            mask.push(px[y * w + x] != [255, 255, 255]);
+        }
+    }
+    assert!(mask.iter().filter(|&&m| m).count() > 500, "{}: the mesh is drawn", path.display());
+    mask
+}
+
+/// Pixels of the colour that marks what a step changed (a shaded red).
+fn marked(path: &Path) -> usize {
+    let (w, _, px) = decode_png(path);
+    px.iter()
+        .enumerate()
+        .filter(|(i, c)| {
+            i % w < w * 7 / 10 - 4 && c[0] > 60 && u32::from(c[0]) > 2 * u32::from(c[1]).max(u32::from(c[2]))
+        })
+        .count()
+}
+
+#[test]
+fn a_reports_pictures_share_one_scale_and_mark_what_each_step_changed() {
+    let env = TestEnv::new();
+    restored(&env);
+    env.run(&["report", "-o", "md", "--format", "md"]).ok();
+    let img = env.path().join("md/img");
+    let steps = steps(&env);
+    let index = |msg: &str| steps.iter().position(|s| s["message"].as_str() == Some(msg)).expect(msg);
+    let last = steps.len() - 1;
+    // The reported result is drawn with the same pixels in its step picture and in both maps.
+    let after = silhouette(&img.join(format!("step-{last:02}-after.png")));
+    assert_eq!(after, silhouette(&img.join("tension.png")), "step picture and tension map differ in scale");
+    assert_eq!(after, silhouette(&img.join("provenance.png")));
+    // Every step picture is in that framing: the delineation's picture covers the same area,
+    // give or take the fragments' gaps.
+    let first = silhouette(&img.join("step-00-after.png"));
+    let overlap = first.iter().zip(&after).filter(|(a, b)| **a && **b).count();
+    assert!(overlap * 10 > after.iter().filter(|&&m| m).count() * 8, "the delineation is drawn elsewhere");
+    // The turned fragment is marked on both sides of its step; the delineation marks nothing.
+    let turned = index("rotate fragment 4");
+    let (b, a) = (
+        marked(&img.join(format!("step-{turned:02}-before.png"))),
+        marked(&img.join(format!("step-{turned:02}-after.png"))),
+    );
+    assert!(a > 200 && b > 200, "turned fragment marked: before {b} px, after {a} px");
+    assert_eq!(marked(&img.join("step-00-after.png")), 0);
+    let md = read(&env.path().join("md/README.md"));
+    assert!(md.contains(&format!("Step {turned} after: rotate fragment 4")), "{md}");
+}
+
 #[test]
 fn bad_input_writes_nothing() {
     let env = TestEnv::new();
