@@ -26,6 +26,8 @@
 //! topology) are a second primitive with their own copies of their corners, each triangle
 //! collapsed onto its first corner (zero area) until its step, when its morph target opens it.
 //! Triangles that a later step removes (specks) are not shown: the mesh is the final one.
+//! Triangles whose colour is their own (the provenance map's new triangles, which may lie
+//! between original vertices) are in the second primitive too, so their corners show it.
 //!
 //! The root node turns millimetres (the mesh data) into glTF's metres and Z-up into Y-up:
 //! scale 0.001 and −90° about X, so glTF `(x, y, z) = (x, z, −y)/1000`, which Blender's importer
@@ -401,6 +403,16 @@ fn compose(
     }
 }
 
+/// The triangles of the first primitive: those there from the first keyframe to the last,
+/// sharing the final vertices, except those with a colour of their own (`coloured`).
+fn early_tracks(tracks: &[Track], nk: usize, coloured: &dyn Fn(&Track) -> Option<u32>) -> Vec<[u32; 3]> {
+    tracks
+        .iter()
+        .filter(|t| t.b == 0 && t.d == nk - 1 && coloured(t).is_none())
+        .map(|t| t.corners.last().expect("corners").1)
+        .collect()
+}
+
 fn sorted(mut t: [u32; 3]) -> [u32; 3] {
     t.sort_unstable();
     t
@@ -728,9 +740,17 @@ pub fn build(
 
     // The final result, its colours and its rig.
     let traced = crate::ops::evaluate_traced(store, last)?;
-    let colors = match &opts.color {
-        Some(spec) => Some(colors::result_colors(store, last, &traced, spec)?.colors),
-        None => None,
+    // The colour per final vertex, then one per triangle that shows a colour of its own (the
+    // provenance map's new triangles, which may lie between original vertices): such triangles
+    // get corners of their own below, coloured `colors[nf + j]` for the `j`-th of `faces`.
+    let (colors, faces) = match &opts.color {
+        Some(spec) => {
+            let c = colors::result_colors(store, last, &traced, spec)?;
+            let mut v = c.colors;
+            v.extend(c.faces.iter().map(|f| f.1));
+            (Some(v), c.faces)
+        }
+        None => (None, Vec::new()),
     };
     let (fin, base) = (traced.result, traced.base);
     let nf = fin.vertex_count();
@@ -856,12 +876,17 @@ pub fn build(
         }
         live = still;
     }
-    let early: Vec<[u32; 3]> = tracks
+    let own_colour: rustc_hash::FxHashMap<[u32; 3], u32> = faces
         .iter()
-        .filter(|t| t.b == 0 && t.d == nk - 1)
-        .map(|t| t.corners.last().expect("corners").1)
+        .enumerate()
+        .filter_map(|(j, &(t, _))| fin.triangles().get(t as usize).map(|&c| (sorted(c), (nf + j) as u32)))
         .collect();
-    let late: Vec<&Track> = tracks.iter().filter(|t| !(t.b == 0 && t.d == nk - 1)).collect();
+    let coloured_face = |t: &Track| -> Option<u32> {
+        (t.d == nk - 1).then(|| own_colour.get(&sorted(t.at(nk - 1))).copied()).flatten()
+    };
+    let early: Vec<[u32; 3]> = early_tracks(&tracks, nk, &coloured_face);
+    let late: Vec<&Track> =
+        tracks.iter().filter(|t| !(t.b == 0 && t.d == nk - 1) || coloured_face(t).is_some()).collect();
 
     // The glTF vertices: the final ones, then three per other track (its corners, collapsed onto
     // its first corner outside its keyframes).
@@ -905,7 +930,7 @@ pub fn build(
                 Some(g as u32)
             } else {
                 let t = late[(g - nf) / 3];
-                (t.d == nk - 1).then(|| t.at(nk - 1)[(g - nf) % 3])
+                coloured_face(t).or_else(|| (t.d == nk - 1).then(|| t.at(nk - 1)[(g - nf) % 3]))
             }
         })
         .collect();
@@ -1502,7 +1527,7 @@ pub fn build(
         morph_targets: names,
         vertices: full_nf,
         triangles: tris.len(),
-        late_triangles: late.len(),
+        late_triangles: late.iter().filter(|t| !(t.b == 0 && t.d == nk - 1)).count(),
         influence_sets: if nj > 0 { sets } else { 0 },
         preview_vertices: preview,
     };

@@ -608,3 +608,52 @@ fn a_preview_keeps_some_vertices_moving_as_in_the_full_animation_and_is_valid() 
     std::fs::write(&path, &glb).expect("write");
     validate(&path);
 }
+
+/// The COLOR_0 values (RGB, linear) of each primitive of a GLB's first mesh.
+fn primitive_colours(path: &Path) -> Vec<Vec<[u8; 3]>> {
+    let b = std::fs::read(path).expect("glb");
+    let json = glb_json(path);
+    let n = u32::from_le_bytes([b[12], b[13], b[14], b[15]]) as usize;
+    let bin = &b[20 + n + 8..];
+    let prims = json["meshes"][0]["primitives"].as_array().expect("primitives");
+    prims
+        .iter()
+        .map(|p| {
+            let a = &json["accessors"][p["attributes"]["COLOR_0"].as_u64().expect("COLOR_0") as usize];
+            assert_eq!((a["type"].as_str(), a["componentType"].as_u64()), (Some("VEC4"), Some(5121)));
+            let v = &json["bufferViews"][a["bufferView"].as_u64().expect("view") as usize];
+            let at = v["byteOffset"].as_u64().unwrap_or(0) + a["byteOffset"].as_u64().unwrap_or(0);
+            let stride = v["byteStride"].as_u64().unwrap_or(4) as usize;
+            (0..a["count"].as_u64().expect("count") as usize)
+                .map(|i| {
+                    let o = at as usize + i * stride;
+                    [bin[o], bin[o + 1], bin[o + 2]]
+                })
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn an_infill_between_original_vertices_is_gray_in_the_retroanimation() {
+    let env = TestEnv::new();
+    env.run(&["init", &crate::common::fixture("real/pongo_molar_enamel_surface.ply").display().to_string()])
+        .ok();
+    env.run(&["fill-holes", "--max-edges", "728"]).ok();
+    // sRGB 128 (the provenance map's reconstructed gray) is 55 in the linear COLOR_0.
+    let gray = [55, 55, 55];
+    for from in [None, Some("HEAD")] {
+        let mut args = vec!["animate", "-o", "a.glb", "--color", "provenance"];
+        args.extend(from.map(|f| ["--from", f]).into_iter().flatten());
+        env.run(&args).ok();
+        let prims = primitive_colours(&env.path().join("a.glb"));
+        assert_eq!(prims.len(), 2, "{from:?}: the new triangles have corners of their own");
+        assert!(prims[0].iter().all(|c| *c != gray), "{from:?}: no original vertex is gray");
+        assert_eq!(prims[1].len(), 3 * 726, "{from:?}");
+        assert!(prims[1].iter().all(|c| *c == gray), "{from:?}: every corner of the infill is gray");
+    }
+    let out = env.run(&["animate", "-o", "b.glb", "--from", "HEAD"]);
+    out.ok();
+    let said = format!("{}{}", out.stdout, out.stderr);
+    assert!(said.contains("(0 appearing later)"), "{said}");
+}
