@@ -422,9 +422,10 @@ fn gather(
     }
     let framing = extent.framing(&cam, &framed);
     if pictures {
-        let evaluate = |j: usize| -> ReportResult<crate::mesh::Mesh> {
+        let mut ev = crate::ops::Evaluator::new(store);
+        let mut evaluate = |j: usize| -> ReportResult<crate::mesh::Mesh> {
             let state = crate::store::read_state(store, &chain[j].1.state)?;
-            Ok(crate::ops::evaluate(store, &state)?)
+            Ok(ev.evaluate(&state)?)
         };
         let mut last: Option<(usize, crate::mesh::Mesh)> = None;
         for &index in &drawn {
