@@ -172,7 +172,7 @@ fn pretty(v: &Value) -> Vec<u8> {
 }
 
 /// Whether channel `c` read in rotation mode `mode` rotates nothing.
-fn no_rotation(c: &Channel, mode: crate::rig::RotationMode) -> bool {
+pub(crate) fn no_rotation(c: &Channel, mode: crate::rig::RotationMode) -> bool {
     use crate::rig::RotationMode as M;
     match mode {
         M::Quaternion => c.quaternion == [1.0, 0.0, 0.0, 0.0],
@@ -401,6 +401,14 @@ pub fn open_inputs(store: &dyn ObjectStore, rev: CommitId) -> Result<OpenInputs,
     ));
     let traced = crate::ops::evaluate_traced(store, &state)?;
     let has_result = !state.recon.is_empty();
+    // What `relic blender import` needs to record the result object back: the result's hash,
+    // the hash of the posed mesh it was computed from, and what made it.
+    let posed_hash = if has_result {
+        crate::mesh::result_hash(&crate::ops::deform(store, &state, base.clone())?).to_string()
+    } else {
+        String::new()
+    };
+    let recon_kinds: Vec<Value> = state.recon.iter().map(|r| name_of(&r.kind)).collect();
     if has_result {
         let mut obj = Vec::new();
         crate::io::write_mesh(&mut obj, &traced.result, Format::Obj, None)
@@ -433,6 +441,9 @@ pub fn open_inputs(store: &dyn ObjectStore, rev: CommitId) -> Result<OpenInputs,
             "mesh": OPEN_MESH,
             "armature": OPEN_ARMATURE,
             "result": if has_result { Value::from(format!("{OPEN_MESH}_result")) } else { Value::Null },
+            "result_hash": if has_result { Value::from(c.result.to_string()) } else { Value::Null },
+            "posed_hash": if has_result { Value::from(posed_hash) } else { Value::Null },
+            "recon_kinds": recon_kinds,
             "colors_on": if has_result { format!("{OPEN_MESH}_result") } else { OPEN_MESH.to_string() },
             "color_attributes": ["relic_tension", "relic_provenance"],
             "steps": n,

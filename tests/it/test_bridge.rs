@@ -419,12 +419,22 @@ fn blender_open_evaluates_to_relic_export_bit_for_bit() {
         serde_json::json!(["relic_provenance", "relic_tension"])
     );
     // The .blend comes back in through `relic blender import` (its Pose Library) with the same
-    // results, in a folder outside this repository.
+    // results, in a folder outside this repository. Its first keyframe is the weights import's
+    // rest pose: it moves no bone, so it is said and not recorded as a pose step.
     let other = TestEnv::new();
-    blend_import(&other, other.path(), &blend, &exe, &[]).ok();
+    let out = blend_import(&other, other.path(), &blend, &exe, &[]);
+    out.ok();
+    assert!(
+        out.stderr.contains(&format!("step 1 {:?} of scene.blend moves no bone", steps[0].0)),
+        "{}",
+        out.stderr
+    );
     let back_rows = log(&other, other.path());
-    let back_steps: Vec<&str> = back_rows[3..].iter().map(|r| r.1.as_str()).collect();
-    let want: Vec<&str> = steps.iter().map(|r| r.1.as_str()).collect();
+    let kinds: Vec<&str> = back_rows.iter().map(|r| r.2.as_str()).collect();
+    assert_eq!(&kinds[..3], &["delineation", "rig-import", "weights-import"]);
+    assert!(kinds[3..].iter().all(|k| *k == "pose-import"), "{back_rows:?}");
+    let back_steps: Vec<(&str, &str)> = back_rows[3..].iter().map(|r| (r.0.as_str(), r.1.as_str())).collect();
+    let want: Vec<(&str, &str)> = steps[1..].iter().map(|r| (r.0.as_str(), r.1.as_str())).collect();
     assert_eq!(back_steps, want, "open → import round trip");
 }
 
@@ -642,11 +652,134 @@ fn importing_an_unchanged_blend_records_nothing() {
     // Back in unchanged: the rig, the weights and the pose are HEAD's.
     let out = blend_import(&env, env.path(), &blend, &exe, &[]);
     out.ok();
-    assert!(out.stderr.contains("nothing changed"), "{}", out.stderr);
+    assert!(
+        out.stderr.contains(
+            "nothing to import: the armature, weights and 8 steps of scene.blend are already recorded \
+             (the last as commit"
+        ) && out.stderr.contains("\"seg3 by 4 degrees\")"),
+        "{}",
+        out.stderr
+    );
     assert!(out.stdout.trim().is_empty(), "{}", out.stdout);
     assert_eq!(log(&env, env.path()), before, "nothing recorded");
     let out = blend_import(&env, env.path(), &blend, &exe, &["--json"]);
     assert_eq!(out.ok().trim(), "[]");
     assert_eq!(log(&env, env.path()), before);
+    // A .blend of an older revision, unchanged: its steps are all in the history already.
+    env.run(&["blender", "open", "HEAD~1", "-o", "older.blend", "--blender", exe_s]).ok();
+    let older = env.path().join("older.blend");
+    let out = blend_import(&env, env.path(), &older, &exe, &[]);
+    out.ok();
+    assert!(
+        out.stderr.contains("nothing to import") && out.stderr.contains("\"scale_root_0.98\""),
+        "{}",
+        out.stderr
+    );
+    assert_eq!(log(&env, env.path()), before);
+    let edit = |from: &Path, to: &str, mode: &str| {
+        let to = env.path().join(to);
+        run_blender_on(&exe, from, "edit_scene.py", &[to.to_str().expect("utf-8"), mode, "seg2"]);
+        to
+    };
+    // A step changed in the middle of the recorded ones cannot be appended: exit 2, nothing written.
+    let mid = edit(&blend, "mid.blend", "change-3");
+    blend_import(&env, env.path(), &mid, &exe, &[])
+        .fails(2, "step 3 \"translate_seg3\" differs from the history, but the later step 4");
+    // New steps after an older revision would undo HEAD's later steps: exit 2, nothing written.
+    let appended = edit(&older, "appended.blend", "append");
+    blend_import(&env, env.path(), &appended, &exe, &[]).fails(2, "an older pose than HEAD's");
+    assert_eq!(log(&env, env.path()), before);
+    // The last step changed in Blender: one commit, named as changed, Blender's result.
+    let changed = edit(&blend, "changed.blend", "change-last");
+    let out = blend_import(&env, env.path(), &changed, &exe, &[]);
+    out.ok();
+    assert!(out.stderr.contains("7 steps of changed.blend already recorded"), "{}", out.stderr);
+    let after = log(&env, env.path());
+    assert_eq!(after.len(), before.len() + 1, "{after:?}");
+    let last = after.last().expect("commit");
+    assert_eq!(last.0, "seg3 by 4 degrees (changed in Blender, changed.blend)");
+    assert_eq!(last.2, "pose-import");
+    assert_ne!(last.1, before.last().expect("head").1);
+    let ev = env.path().join("eval_changed");
+    evaluate(&exe, &changed, "delineation", &ev);
+    assert_eq!(hash_file(&ev.join("current.obj")), last.1, "the recorded step is Blender's mesh");
     env.run(&["fsck"]).ok();
+}
+
+#[test]
+fn a_bone_without_weights_is_named_at_import() {
+    let Some(exe) = blender() else { return };
+    let env = TestEnv::new();
+    rib_history(&env);
+    let exe_s = exe.to_str().expect("utf-8");
+    env.run(&["blender", "open", "-o", "scene.blend", "--blender", exe_s]).ok();
+    let blend = env.path().join("scene.blend");
+    let bone = env.path().join("bone.blend");
+    run_blender_on(&exe, &blend, "edit_scene.py", &[bone.to_str().expect("utf-8"), "add-bone", "jaw"]);
+    let other = TestEnv::new();
+    let out = blend_import(&other, other.path(), &bone, &exe, &[]);
+    out.ok();
+    assert!(
+        out.stderr
+            .contains("warning: bone.blend: bone(s) \"jaw\" of armature \"Armature\" have no vertex group"),
+        "{}",
+        out.stderr
+    );
+    // The bones with weights are not named.
+    let unchanged = TestEnv::new();
+    let out = blend_import(&unchanged, unchanged.path(), &blend, &exe, &[]);
+    out.ok();
+    assert!(!out.stderr.contains("no vertex group"), "{}", out.stderr);
+}
+
+#[test]
+fn demo_round_trip_through_blender_keeps_the_reconstruction() {
+    let Some(exe) = blender() else { return };
+    let env = TestEnv::new();
+    let exe_s = exe.to_str().expect("utf-8");
+    env.run(&["demo", "d", "--vertices", "3000"]).ok();
+    let d = env.path().join("d");
+    let rows = log(&env, &d);
+    let head = rows.last().expect("commits").1.clone();
+    let show: serde_json::Value =
+        serde_json::from_str(env.run_in(&d, &["show", "--json"]).ok()).expect("json");
+    let (nv, nt) = (show["mesh"]["vertices"].clone(), show["mesh"]["triangles"].clone());
+    env.run_in(&d, &["blender", "open", "-o", "../s.blend", "--blender", exe_s]).ok();
+    let blend = env.path().join("s.blend");
+    // Into a new folder: the pose steps, then the result object on the last one, with the
+    // original's result hash.
+    let n = env.path().join("n");
+    std::fs::create_dir(&n).expect("mkdir");
+    blend_import(&env, &n, &blend, &exe, &[]).ok();
+    let back = log(&env, &n);
+    let last = back.last().expect("commits");
+    assert_eq!(last.2, "commit-mesh", "{back:?}");
+    assert_eq!(last.1, head, "the imported result is the original's");
+    assert!(last.0.contains("object \"delineation_result\" of s.blend, the result of commit"), "{}", last.0);
+    let posed: Vec<&String> =
+        rows.iter().filter(|r| r.2 == "pose" || r.2 == "pose-import").map(|r| &r.1).collect();
+    let back_posed: Vec<&String> = back.iter().filter(|r| r.2 == "pose-import").map(|r| &r.1).collect();
+    assert_eq!(back_posed, posed, "the pose steps' results");
+    env.run_in(&n, &["verify", "--all"]).ok();
+    // Back into the repository it came from: nothing new.
+    let out = blend_import(&env, &d, &blend, &exe, &[]);
+    out.ok();
+    assert!(out.stderr.contains("nothing to import"), "{}", out.stderr);
+    assert_eq!(log(&env, &d), rows);
+    // --no-result: said, naming the object, its counts and the command that records it.
+    let m = env.path().join("m");
+    std::fs::create_dir(&m).expect("mkdir");
+    let out = blend_import(&env, &m, &blend, &exe, &["--no-result"]);
+    out.ok();
+    let said = format!(
+        "mesh object \"delineation_result\" ({nv} vertices, {nt} triangles) is not imported (--no-result)"
+    );
+    assert!(out.stderr.contains(&said) && out.stderr.contains("relic commit --mesh FILE"), "{}", out.stderr);
+    assert!(log(&env, &m).iter().all(|r| r.2 != "commit-mesh"));
+    // That command records it: the object as Blender holds it gives the original's result.
+    let ev = env.path().join("eval");
+    evaluate(&exe, &blend, "delineation_result", &ev);
+    env.run_in(&m, &["commit", "--mesh", ev.join("current.obj").to_str().expect("utf-8"), "-m", "result"])
+        .ok();
+    assert_eq!(log(&env, &m).last().expect("commits").1, head);
 }

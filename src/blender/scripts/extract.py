@@ -361,6 +361,41 @@ def write_base_bin(path, nv, npoly, nl, arrays):
             fh.write(a.tobytes())
 
 
+def other_meshes(out_dir, mesh_ob, dg):
+    """Every other mesh object: its name, counts and relic's tags. The result object (tagged by
+    `relic blender open`, else named after the mesh + "_result") is written to result.bin as
+    Blender evaluates it, in its own object space."""
+    out = []
+    dumped = False
+    for o in bpy.data.objects:
+        if o.type != "MESH" or o == mesh_ob:
+            continue
+        ev = o.evaluated_get(dg)
+        me = ev.to_mesh()
+        nv, nl, npoly = len(me.vertices), len(me.loops), len(me.polygons)
+        co = array.array("f", [0.0]) * (3 * nv)
+        starts = array.array("I", [0]) * npoly
+        totals = array.array("I", [0]) * npoly
+        loops = array.array("I", [0]) * nl
+        me.vertices.foreach_get("co", co)
+        me.polygons.foreach_get("loop_start", starts)
+        me.polygons.foreach_get("loop_total", totals)
+        me.loops.foreach_get("vertex_index", loops)
+        tags = {k: str(o[k]) for k in ("relic_result", "relic_posed", "relic_revision", "relic_message",
+                                       "relic_recon") if k in o}
+        rec = {"name": o.name, "vertices": nv, "triangles": int(sum(max(t - 2, 0) for t in totals)),
+               "same_matrix": m4(o.matrix_world) == m4(mesh_ob.matrix_world),
+               "modifiers": ["%s (%s)" % (m.name, m.type) for m in o.modifiers],
+               "tags": tags, "result_file": None}
+        if not dumped and ("relic_result" in tags or o.name == mesh_ob.name + "_result"):
+            write_base_bin(os.path.join(out_dir, "result.bin"), nv, npoly, nl, (co, starts, totals, loops))
+            rec["result_file"] = "result.bin"
+            dumped = True
+        ev.to_mesh_clear()
+        out.append(rec)
+    return out
+
+
 def finish_export(out_dir, arm_ob, mesh_ob, modrec, groups, in_groups, nv, npoly, bone_names,
                   source, found, ignored, warnings):
     # The rig, as the oracle's rig.json records it.
@@ -399,6 +434,7 @@ def finish_export(out_dir, arm_ob, mesh_ob, modrec, groups, in_groups, nv, npoly
         "format": FORMAT, "vertex_count": nv,
         "note": "weights exactly as stored by Blender (float32), not normalized",
         "vertices_in_any_group": in_groups, "groups": groups})
+    others = other_meshes(out_dir, mesh_ob, dg)
     used, available, steps = pose_steps(arm_ob, source, warnings)
     write_json(os.path.join(out_dir, "steps.json"), {"format": FORMAT, "case": rig["case"], "steps": steps},
                indent=1)
@@ -408,7 +444,7 @@ def finish_export(out_dir, arm_ob, mesh_ob, modrec, groups, in_groups, nv, npoly
         "vertices": nv, "polygons": npoly, "bones": bone_names,
         "vertex_groups": [g["name"] for g in groups], "vertices_in_any_group": in_groups,
         "steps_source": used, "steps_available": available,
-        "ignored": ignored, "warnings": warnings, "error": None}
+        "ignored": ignored, "warnings": warnings, "other_meshes": others, "error": None}
     write_json(os.path.join(out_dir, "report.json"), report, indent=1)
     return report
 

@@ -178,6 +178,14 @@ def main():
         res_ob = bpy.data.objects.new(meta["result"], new_mesh(meta["result"], rco, rfaces))
         scene.collection.objects.link(res_ob)
         place(res_ob, rig["mesh_object"])
+        # Read back by `relic blender import`: the result relic computed, the posed mesh it was
+        # computed from, and the revision, so an unchanged object is recognised and an edited
+        # one is recorded on the right pose.
+        res_ob["relic_result"] = meta["result_hash"]
+        res_ob["relic_posed"] = meta["posed_hash"]
+        res_ob["relic_revision"] = meta["revision"]
+        res_ob["relic_message"] = meta["message"]
+        res_ob["relic_recon"] = ",".join(meta.get("recon_kinds") or [])
     # Colours (per result vertex).
     with open(os.path.join(work, "colors.bin"), "rb") as fh:
         data = fh.read()

@@ -53,6 +53,10 @@ pub enum BlenderCommand {
         /// The Blender executable (else RELIC_BLENDER, else `blender` on PATH)
         #[arg(long, value_name = "PATH")]
         blender: Option<PathBuf>,
+        /// Leave out the reconstruction result object of `relic blender open` (by default it is
+        /// recorded on the last step, as `relic commit --mesh` would, when made at that pose)
+        #[arg(long)]
+        no_result: bool,
     },
     /// Write base.obj, rig.json, weights.json and steps.json in the Blender layout
     Export {
@@ -150,8 +154,8 @@ fn abs(env: &Env, p: &Path) -> PathBuf {
 /// Runs `relic blender …`.
 pub fn run(env: &Env, cmd: BlenderCommand) -> CliResult<ExitCode> {
     match cmd {
-        BlenderCommand::Import { scene, mesh, armature, steps, blender } => {
-            import(env, &scene, mesh, armature, steps, blender.as_deref())
+        BlenderCommand::Import { scene, mesh, armature, steps, blender, no_result } => {
+            import(env, &scene, mesh, armature, steps, blender.as_deref(), !no_result)
         }
         BlenderCommand::Export { rev, output } => export(env, rev.as_deref(), &output),
         BlenderCommand::Open { rev, output, blender } => {
@@ -168,6 +172,7 @@ fn import(
     armature: Option<String>,
     steps: Option<StepsSource>,
     exe: Option<&Path>,
+    with_result: bool,
 ) -> CliResult<ExitCode> {
     let scene = abs(env, scene);
     let bytes = std::fs::read(&scene)
@@ -202,8 +207,9 @@ fn import(
         blender::run_blender(&exe, Some(&scene), &scratch.0, "extract.py", blender::EXTRACT_SCRIPT, &args)
     })
     .map_err(bridge_err)?;
-    let plan =
-        bar.phase("checking", || blender::import::plan(&scratch.0, &name, &bytes)).map_err(bridge_err)?;
+    let plan = bar
+        .phase("checking", || blender::import::plan(&scratch.0, &name, &bytes, with_result))
+        .map_err(bridge_err)?;
     let r = &plan.report;
     env.note(format!("found ({}): {}", r.blender_version, r.found));
     env.note(format!(
@@ -225,17 +231,21 @@ fn import(
     for w in &r.ignored {
         let _ = writeln!(std::io::stderr(), "warning: ignored {w}");
     }
-    for w in &r.warnings {
+    for w in r.warnings.iter().chain(&plan.warnings) {
         let _ = writeln!(std::io::stderr(), "warning: {w}");
     }
     let ctx = env.context()?;
-    let (repo, ids) = plan.record(repo, &env.cwd, &ctx).map_err(bridge_err)?;
+    let done = plan.record(repo, &env.cwd, &ctx).map_err(bridge_err)?;
     drop(scratch);
-    if ids.is_empty() {
-        env.note(format!(
-            "nothing changed: the rig, weights and pose of {} are those at HEAD; nothing committed",
-            scene.display()
-        ));
+    for n in &done.notes {
+        env.note(n);
+    }
+    for w in &done.warnings {
+        let _ = writeln!(std::io::stderr(), "warning: {w}");
+    }
+    let (repo, ids) = (done.repo, done.ids);
+    if let Some(why) = done.nothing {
+        env.note(why);
         if env.json {
             env.print_json(&Vec::<relic::json::LogEntry>::new())?;
         }
