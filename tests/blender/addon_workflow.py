@@ -99,6 +99,10 @@ def main():
         snapshot("checkout_head_result", result, None)
         snapshot("checkout_head_posed", mesh, steps[n_steps - 1]["name"])
         ok(bpy.ops.relic.verify())
+        # Every line of `relic verify --all`, not only the last: one per commit, then the summary.
+        shown = bpy.data.texts["relic output"].as_string().strip().splitlines()
+        assert len(shown) == len(log) + 1, shown
+        assert all(l.startswith("ok") for l in shown[:-1]) and "verified" in shown[-1], shown
         ok(bpy.ops.relic.diff(revision="HEAD~1"))
         diff = bpy.data.objects["%s_diff" % mesh.name]
         assert "relic_diff" in diff.data.color_attributes

@@ -61,13 +61,33 @@ def repository(context, create=False):
     return path
 
 
-def relic(context, *args, create=False):
-    """Runs `relic -C REPOSITORY ARGS…` and returns its standard output."""
+def run_relic(context, *args, create=False):
+    """Runs `relic -C REPOSITORY ARGS…`; returns the finished process (any exit code)."""
     cmd = [relic_program(context), "-C", repository(context, create), *args]
     try:
-        p = subprocess.run(cmd, stdin=subprocess.DEVNULL, capture_output=True, text=True)
+        return subprocess.run(cmd, stdin=subprocess.DEVNULL, capture_output=True, text=True)
     except OSError as e:
         raise RelicError("cannot run %s: %s" % (cmd[0], e))
+
+
+def show_output(context, title, lines):
+    """Every line of a relic command's output in the text "relic output" (Text Editor) and, with
+    a window, in a popup."""
+    text = bpy.data.texts.get("relic output") or bpy.data.texts.new("relic output")
+    text.clear()
+    text.write("\n".join(lines) + "\n")
+    wm = context.window_manager
+    if context.window is not None and not bpy.app.background:
+        def draw(menu, _context):
+            for line in lines:
+                menu.layout.label(text=line)
+        wm.popup_menu(draw, title=title)
+    return text
+
+
+def relic(context, *args, create=False):
+    """Runs `relic -C REPOSITORY ARGS…` and returns its standard output."""
+    p = run_relic(context, *args, create=create)
     if p.returncode != 0:
         raise RelicError(p.stderr.strip() or "relic %s exited with %d" % (args[0], p.returncode))
     return p.stdout
@@ -283,8 +303,17 @@ class RELIC_OT_verify(RelicOperator, bpy.types.Operator):
     bl_label = "Verify"
 
     def act(self, context):
-        out = relic(context, "verify", "--all").strip().splitlines()
-        return out[-1] if out else "verified"
+        p = run_relic(context, "verify", "--all")
+        lines = [l for l in (p.stdout + p.stderr).splitlines() if l.strip()]
+        show_output(context, "relic verify --all", lines)
+        # Every line reaches the Info editor; a mismatch is an error, naming each failing commit.
+        bad = p.returncode != 0
+        for line in lines:
+            self.report({"ERROR"} if bad and not line.startswith("ok") else {"INFO"}, line)
+        if bad:
+            raise RelicError("relic verify failed (exit %d): %s (every line in the text \"relic output\")"
+                             % (p.returncode, lines[-1] if lines else "no output"))
+        return "%s (every line in the text \"relic output\")" % (lines[-1] if lines else "verified")
 
 
 class RELIC_OT_diff(RelicOperator, bpy.types.Operator):
