@@ -6,7 +6,7 @@ use crate::mesh::{Mesh, result_hash};
 use crate::ops::retro::{self, PoseImport, RigImport, WeightsImport};
 use crate::ops::{Delineation, Operation};
 use crate::repo::{CommandContext, Repo};
-use crate::rig::{Channel, Rig, Weights, blender};
+use crate::rig::{Channel, Rig, Weights, agreement::with_warning, blender};
 use crate::store::{self, CommitId, MemStore, Source, State};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -212,7 +212,10 @@ pub fn plan(dir: &Path, blend_name: &str, blend_bytes: &[u8]) -> Result<ImportPl
         welded_corners: None,
     };
     let plan = ImportPlan {
-        report,
+        report: Report {
+            warnings: with_warning(report.warnings, &rig, &weights, mesh.vertex_count()),
+            ..report
+        },
         mesh,
         delineation,
         rig,

@@ -404,50 +404,32 @@ fn merge_channels(
 /// Where a merged rig and merged weights taken from different sides disagree, in words: a
 /// weight group for a segment some side's rig has but the merged rig does not (its vertices
 /// would silently follow the other segments), or a merged segment that some side weighted but
-/// the merged weights do not (it would move nothing). `None` when they agree.
+/// the merged weights do not (it would move nothing), both as [`crate::rig::agreement`] pairs
+/// names. `None` when they agree.
 fn disagreement(
     store: &dyn ObjectStore,
     sides: [&State; 3],
     rig: Option<&RigId>,
     weights: Option<&WeightsId>,
 ) -> Result<Option<String>, HistoryError> {
-    let segments = |r: Option<&RigId>| -> Result<BTreeSet<String>, HistoryError> {
-        Ok(match r {
-            Some(r) => store::read_rig(store, r)?
-                .rig
-                .segments
-                .into_iter()
-                .filter(|s| s.deform)
-                .map(|s| s.name)
-                .collect(),
-            None => BTreeSet::new(),
-        })
-    };
-    let groups = |w: Option<&WeightsId>| -> Result<BTreeSet<String>, HistoryError> {
-        Ok(match w {
-            Some(w) => store::read_weights_object(store, w)?.groups.into_iter().map(|g| g.name).collect(),
-            None => BTreeSet::new(),
-        })
-    };
-    let (segs, grps) = (segments(rig)?, groups(weights)?);
+    let merged = crate::rig::agreement::pairing(store, rig, weights)?;
     // What a side already had (a group its own rig lacks, a segment its own weights lack) was
     // that side's choice, and is not the merge's doing.
     let (mut side_segs, mut side_paired) = (BTreeSet::new(), BTreeSet::new());
     let (mut had_orphan, mut had_unweighted) = (BTreeSet::new(), BTreeSet::new());
     for s in sides {
-        let (ss, gs) = (segments(s.rig.as_ref())?, groups(s.weights.as_ref())?);
-        side_paired.extend(ss.intersection(&gs).cloned());
-        had_orphan.extend(gs.difference(&ss).cloned());
-        had_unweighted.extend(ss.difference(&gs).cloned());
-        side_segs.extend(ss);
+        let p = crate::rig::agreement::pairing(store, s.rig.as_ref(), s.weights.as_ref())?;
+        side_paired.extend(p.paired().cloned());
+        had_orphan.extend(p.orphans);
+        had_unweighted.extend(p.unweighted);
+        side_segs.extend(p.deforming);
     }
-    let orphaned: Vec<&String> = grps
+    let orphaned: Vec<&String> =
+        merged.orphans.iter().filter(|g| side_segs.contains(*g) && !had_orphan.contains(*g)).collect();
+    let unweighted: Vec<&String> = merged
+        .unweighted
         .iter()
-        .filter(|g| !segs.contains(*g) && side_segs.contains(*g) && !had_orphan.contains(*g))
-        .collect();
-    let unweighted: Vec<&String> = segs
-        .iter()
-        .filter(|s| !grps.contains(*s) && side_paired.contains(*s) && !had_unweighted.contains(*s))
+        .filter(|s| side_paired.contains(*s) && !had_unweighted.contains(*s))
         .collect();
     let names = |v: &[&String]| v.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(", ");
     let mut why = Vec::new();

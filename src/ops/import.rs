@@ -114,6 +114,19 @@ fn plain(e: StepError) -> ImportError {
     }
 }
 
+/// The warning, naming `file`, when the rig and weights of `next` disagree
+/// ([`crate::rig::agreement`]).
+fn agreement_warnings(
+    store: &dyn ObjectStore,
+    next: &State,
+    file: &SourceFile,
+) -> Result<Vec<String>, ImportError> {
+    Ok(crate::rig::agreement::warning(store, next)?
+        .map(|w| format!("{}: {w}", file.path.display()))
+        .into_iter()
+        .collect())
+}
+
 /// Plans the import of an armature from `file` onto `state`.
 pub fn plan_rig(
     store: &dyn ObjectStore,
@@ -129,6 +142,7 @@ pub fn plan_rig(
     .map_err(file.rig_err())?;
     let segments = rig.segments.iter().map(|s| s.name.clone()).collect();
     let (next, kept) = retro::import_rig(store, state, rig, Some(file.source.clone())).map_err(plain)?;
+    let warnings = agreement_warnings(store, &next, file)?;
     let op = Operation::RigImport(RigImport {
         source: file.source.file.clone(),
         format: format.name().into(),
@@ -141,7 +155,7 @@ pub fn plan_rig(
         state: next,
         message: message.unwrap_or_else(|| format!("rig import {}", file.source.file)),
         label: format!("rig {}", file.source.file),
-        warnings: Vec::new(),
+        warnings,
     })
 }
 
@@ -176,30 +190,13 @@ pub fn plan_weights(
             .collect(),
         None => vec![],
     };
-    let mut warnings = Vec::new();
-    if !unused.is_empty() {
-        let named: Vec<String> = unused
-            .iter()
-            .map(|g| format!("{:?} ({})", g.name, super::plural(g.weights.len() as u64, "vertex")))
-            .collect();
-        warnings.push(format!(
-            "{}: {} no deforming segment and {} nothing: {}",
-            file.path.display(),
-            if unused.len() == 1 {
-                "1 group names".to_string()
-            } else {
-                format!("{} groups name", unused.len())
-            },
-            if unused.len() == 1 { "moves" } else { "move" },
-            named.join(", ")
-        ));
-    }
     let unused: Vec<String> = unused.iter().map(|g| g.name.clone()).collect();
     let next =
         retro::set_weights(store, state, &weights, Some(file.source.clone())).map_err(|e| match e {
             StepError::Rig(r) => file.rig_err()(r),
             other => plain(other),
         })?;
+    let warnings = agreement_warnings(store, &next, file)?;
     let op = Operation::WeightsImport(WeightsImport {
         source: file.source.file.clone(),
         format: format.name().into(),

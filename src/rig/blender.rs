@@ -120,6 +120,7 @@ pub fn read_rig(text: &str) -> Result<Rig, RigError> {
                 b.name
             )));
         }
+        super::pose::check_degrees_f32(&format!("bone {:?} roll", b.name), b.roll.to_degrees())?;
         segments.push(Segment {
             name: b.name.clone(),
             head: b.edit_head.unwrap_or(b.head_local),
@@ -206,6 +207,10 @@ pub fn channel(segment: &str, c: &BlenderChannel) -> Result<Channel, RigError> {
     let mode = RotationMode::parse(&c.rotation_mode).ok_or_else(|| {
         RigError::Invalid(format!("bone {segment:?} has unknown rotation mode {:?}", c.rotation_mode))
     })?;
+    let angles = c.rotation_euler.iter().map(|r| ("rotation_euler", r));
+    for (what, r) in angles.chain([("rotation_axis_angle", &c.rotation_axis_angle[0])]) {
+        super::pose::check_degrees_f32(&format!("bone {segment:?} {what}"), r.to_degrees())?;
+    }
     let ch = Channel {
         segment: segment.to_string(),
         location: c.location,

@@ -77,6 +77,9 @@ pub fn read_rig(text: &str) -> Result<Rig, RigError> {
             f.format, f.version
         )));
     }
+    for s in &f.segments {
+        super::pose::check_degrees_f32(&format!("segment {:?} roll_deg", s.name), s.roll_deg)?;
+    }
     let segments = f
         .segments
         .into_iter()
@@ -224,6 +227,10 @@ pub fn apply_channel(ch: &mut super::Channel, f: &ChannelFile) -> Result<(), Rig
     if let Some(q) = f.quaternion {
         ch.quaternion = q;
         ch.rotation_mode = RotationMode::Quaternion;
+    }
+    let angles = f.euler_deg.into_iter().flatten().map(|d| ("euler_deg", d));
+    for (what, d) in angles.chain(f.axis_angle_deg.map(|a| ("axis_angle_deg", a[0]))) {
+        super::pose::check_degrees_f32(&format!("segment {:?} {what}", ch.segment), d)?;
     }
     if let Some(e) = f.euler_deg {
         ch.euler = e.map(radians);

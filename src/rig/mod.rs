@@ -10,6 +10,7 @@
 // Matrix code reads best with explicit row and column indices.
 #![allow(clippy::needless_range_loop)]
 
+pub mod agreement;
 pub mod armature;
 pub mod auto;
 pub mod blender;

@@ -143,6 +143,39 @@ impl Channel {
     }
 }
 
+/// The largest angle (degrees, either sign) relic takes from a user as an `f64` (`--rotate`):
+/// far beyond any turn a restoration needs, small enough that the angle keeps well under a
+/// millionth of a degree of precision and prints in a few digits.
+pub const MAX_DEGREES: f64 = 1e9;
+
+/// The largest angle (degrees, either sign) relic takes as an `f32` (a roll, a pose file's
+/// Euler or axis-angle degrees): an `f32` of this size still resolves 1/16 of a degree.
+pub const MAX_DEGREES_F32: f64 = 1e6;
+
+/// Checks an angle in degrees a user gave as an `f64` (`what` names it as given, e.g.
+/// `--rotate Z:1e300`): finite and within ±[`MAX_DEGREES`]. The message names `what` and the
+/// angle in exponent form, never printed in full.
+pub fn check_degrees(what: &str, deg: f64) -> Result<(), RigError> {
+    angle_within(what, deg, format!("{deg:e}"), MAX_DEGREES)
+}
+
+/// [`check_degrees`] for an angle given as an `f32`, within ±[`MAX_DEGREES_F32`].
+pub fn check_degrees_f32(what: &str, deg: f32) -> Result<(), RigError> {
+    angle_within(what, f64::from(deg), format!("{deg:e}"), MAX_DEGREES_F32)
+}
+
+fn angle_within(what: &str, deg: f64, shown: String, max: f64) -> Result<(), RigError> {
+    if !deg.is_finite() {
+        return Err(RigError::Invalid(format!("{what}: the angle is not a finite number of degrees")));
+    }
+    if deg.abs() > max {
+        return Err(RigError::Invalid(format!(
+            "{what}: the angle {shown}° is beyond ±{max:e}° (give the turn modulo 360°)"
+        )));
+    }
+    Ok(())
+}
+
 /// Whether [`quat_to_mat3`] turns `q` by the rotation it names: its length (in `f32`, as
 /// evaluation computes it) is neither 0 nor so small that its reciprocal overflows (either
 /// would turn by 180° about X, or give NaN).

@@ -407,3 +407,200 @@ fn a_connected_segment_away_from_its_parents_tail_is_refused() {
     // At the parent's tail, it is taken.
     env.run(&["rig", "add", "b", "--head", "10,0,0", "--tail", "20,0,0", "--parent", "a", "--connect"]).ok();
 }
+
+/// How many objects the repository's store holds on disk.
+fn object_count(env: &crate::common::TestEnv) -> usize {
+    let objects = env.path().join(".relic/objects");
+    std::fs::read_dir(&objects)
+        .expect("objects")
+        .flatten()
+        .filter(|e| e.path().is_dir())
+        .map(|e| std::fs::read_dir(e.path()).expect("fan").count())
+        .sum()
+}
+
+/// HEAD and the object count, to check a command wrote nothing.
+fn written(env: &crate::common::TestEnv) -> (String, usize) {
+    (env.run(&["rev-parse", "HEAD"]).ok().trim().to_string(), object_count(env))
+}
+
+/// The rib case's rig and weights imported (they agree), and the rig with its segments renamed
+/// `seg1` → `bone1`… written to `renamed.json`.
+fn rib_with_renamed_rig(env: &crate::common::TestEnv) -> std::path::PathBuf {
+    let dir = fixture("blender/rib");
+    let d = |f: &str| dir.join(f).display().to_string();
+    env.run(&["init", &d("base.obj")]).ok();
+    env.run(&["rig", "import", "--format", "blender", &d("rig.json")]).ok();
+    let out = env.run(&["weights", "import", "--format", "blender", &d("weights.json")]);
+    out.ok();
+    assert!(!out.stderr.contains("warning"), "the rib's rig and weights agree: {}", out.stderr);
+    let text = std::fs::read_to_string(dir.join("rig.json")).expect("rig.json");
+    let renamed = env.path().join("renamed.json");
+    std::fs::write(&renamed, text.replace("\"seg", "\"bone")).expect("write");
+    renamed
+}
+
+/// A rig none of whose segments the weights name would leave every vertex unweighted (the mesh
+/// back at rest, no pose moving it): refused, exit 2, naming the groups and segments, nothing
+/// written; `--allow-unweighted` records it, with a warning counting the unweighted vertices.
+#[test]
+fn a_rig_the_weights_do_not_name_is_refused_unless_allowed() {
+    let env = TestEnv::new();
+    let renamed = rib_with_renamed_rig(&env);
+    let before = written(&env);
+    let r = renamed.display().to_string();
+    let out = env.run(&["rig", "import", "--format", "blender", &r]);
+    out.fails(2, "no vertex of the 8202 vertices would be weighted to a segment");
+    for needle in ["\"seg1\"", "\"bone6\"", "--allow-unweighted", "nothing was recorded"] {
+        assert!(out.stderr.contains(needle), "{needle}: {}", out.stderr);
+    }
+    assert_eq!(written(&env), before, "a refused rig import wrote nothing");
+    let out = env.run(&["rig", "import", "--format", "blender", &r, "--allow-unweighted"]);
+    out.ok();
+    assert!(
+        out.stderr.contains("warning: ")
+            && out.stderr.contains("6 deforming segments have no weights and move no vertex: \"bone1\"")
+            && out.stderr.contains("8202 of 8202 vertices have no weight"),
+        "{}",
+        out.stderr
+    );
+    assert_ne!(written(&env).0, before.0, "recorded when allowed");
+}
+
+/// Weights whose groups name none of the rig's segments are refused the same way; weights that
+/// name only some are recorded with a warning naming the segment without weights, the group
+/// naming no segment and how many vertices stay at rest.
+#[test]
+fn weights_that_disagree_with_the_rig_warn_and_weights_naming_no_segment_are_refused() {
+    let env = TestEnv::new();
+    let dir = fixture("blender/rib");
+    rib_with_renamed_rig(&env);
+    let mut doc = json(&std::fs::read_to_string(dir.join("weights.json")).expect("weights.json"));
+    let groups = doc["groups"].as_array_mut().expect("groups");
+    for g in groups.iter_mut() {
+        let name = g["name"].as_str().expect("name").replace("seg", "part");
+        g["name"] = Value::String(name);
+    }
+    std::fs::write(env.path().join("none.json"), doc.to_string()).expect("write");
+    let before = written(&env);
+    env.run(&["weights", "import", "--format", "blender", "none.json"])
+        .fails(2, "the weights' groups (\"part1\", \"part2\"");
+    assert_eq!(written(&env), before, "a refused weights import wrote nothing");
+    let mut doc = json(&std::fs::read_to_string(dir.join("weights.json")).expect("weights.json"));
+    doc["groups"][1]["name"] = serde_json::json!("tail");
+    let n = doc["groups"][1]["weights"].as_array().expect("weights").len();
+    std::fs::write(env.path().join("one.json"), doc.to_string()).expect("write");
+    let out = env.run(&["weights", "import", "--format", "blender", "one.json"]);
+    out.ok();
+    for needle in [
+        "1 deforming segment has no weights and moves no vertex: \"seg2\"".to_string(),
+        format!("1 group names no deforming segment and moves nothing: \"tail\" ({n} vertices)"),
+        "of 8202 vertices have no weight and stay at rest".to_string(),
+    ] {
+        assert!(out.stderr.contains(&needle), "{needle}: {}", out.stderr);
+    }
+}
+
+/// `rig add` of a segment no group weighs warns; onto weights that name no segment of the rig
+/// it would leave, it is refused (a misspelt segment name), unless `--allow-unweighted`.
+#[test]
+fn rig_add_warns_of_a_segment_without_weights_and_refuses_one_no_group_names() {
+    let env = TestEnv::new();
+    let dir = fixture("blender/rib");
+    let d = |f: &str| dir.join(f).display().to_string();
+    env.run(&["init", &d("base.obj")]).ok();
+    env.run(&["weights", "import", "--format", "blender", &d("weights.json")]).ok();
+    let before = written(&env);
+    env.run(&["rig", "add", "sge1", "--head", "0,0,0", "--tail", "0,10,0"])
+        .fails(2, "name none of the rig's deforming segments (\"sge1\")");
+    assert_eq!(written(&env), before, "a refused rig add wrote nothing");
+    let out = env.run(&["rig", "add", "seg1", "--head", "0,0,0", "--tail", "0,10,0"]);
+    out.ok();
+    assert!(
+        out.stderr.contains("5 groups name no deforming segment and move nothing: \"seg2\""),
+        "{}",
+        out.stderr
+    );
+    let out = env.run(&["rig", "add", "jaw", "--head", "0,0,0", "--tail", "0,10,0"]);
+    out.ok();
+    assert!(
+        out.stderr.contains("1 deforming segment has no weights and moves no vertex: \"jaw\""),
+        "{}",
+        out.stderr
+    );
+}
+
+/// A pose step that leaves the pose as it is — a quaternion that normalises to the identity, a
+/// zero translation — records nothing, says so and exits 0; a zero quaternion is exit 2.
+#[test]
+fn a_pose_step_that_changes_nothing_records_nothing() {
+    let env = TestEnv::new();
+    replay(&env, "rib");
+    let before = written(&env);
+    for args in [["--quat", "2,0,0,0"], ["--translate", "0,0,0"], ["--rotate", "Z:0"]] {
+        let out = env.run(&["pose", "seg2", args[0], args[1]]);
+        out.ok();
+        assert!(out.stderr.contains("nothing to record: seg2"), "{args:?}: {}", out.stderr);
+        assert_eq!(written(&env), before, "{args:?} recorded or wrote something");
+    }
+    let out = env.run(&["pose", "seg2", "--quat", "2,0,0,0", "--json"]);
+    assert_eq!(json(out.ok()), serde_json::json!([]));
+    env.run(&["pose", "seg2", "--quat", "0,0,0,0"]).fails(2, "must be a non-zero quaternion");
+    assert_eq!(written(&env), before);
+    // A real turn is recorded, and its quaternion is stored normalised.
+    env.run(&["pose", "seg2", "--quat", "2,0,0,2"]).ok();
+    assert_ne!(written(&env).0, before.0);
+    let show = json(env.run(&["rig", "show", "--json"]).ok());
+    let seg2 =
+        show["segments"].as_array().expect("segments").iter().find(|s| s["name"] == "seg2").expect("seg2");
+    let q: Vec<f64> =
+        seg2["channel"]["quaternion"].as_array().expect("q").iter().map(|x| x.as_f64().expect("f")).collect();
+    let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+    assert!((n - 1.0).abs() < 1e-5, "{q:?}");
+}
+
+/// A pose that moves only a segment no vertex is weighted to is recorded, with a warning that it
+/// moves no vertex naming the segment.
+#[test]
+fn a_pose_of_a_segment_no_vertex_follows_warns() {
+    let env = TestEnv::new();
+    replay(&env, "rib");
+    env.run(&["rig", "add", "marker", "--head", "0,0,0", "--tail", "0,10,0"]).ok();
+    let before = written(&env).0;
+    let out = env.run(&["pose", "marker", "--rotate", "X:10"]);
+    out.ok();
+    assert!(
+        out.stderr
+            .contains("this pose moves no vertex: no vertex is weighted to the segment it moves, \"marker\""),
+        "{}",
+        out.stderr
+    );
+    assert_ne!(written(&env).0, before, "recorded");
+    let out = env.run(&["pose", "seg2", "--rotate", "X:10"]);
+    out.ok();
+    assert!(!out.stderr.contains("moves no vertex"), "{}", out.stderr);
+}
+
+/// Angles are finite and within ±1e9° (`--rotate`) or ±1e6° (a 32-bit roll): beyond, exit 2
+/// naming the value in a few characters, nothing written.
+#[test]
+fn huge_angles_are_refused_in_a_few_characters() {
+    let env = TestEnv::new();
+    replay(&env, "rib");
+    let before = written(&env);
+    let cases: [(&[&str], &str); 3] = [
+        (&["pose", "seg2", "--rotate", "X:1e300"], "--rotate X:1e300: the angle 1e300° is beyond ±1e9°"),
+        (&["pose", "seg2", "--rotate", "Z:-2e9"], "the angle -2e9° is beyond ±1e9°"),
+        (
+            &["rig", "add", "x", "--head", "0,0,0", "--tail", "0,1,0", "--roll", "1e30"],
+            "--roll: the angle 1e30°",
+        ),
+    ];
+    for (args, needle) in cases {
+        let out = env.run(args);
+        out.fails(2, needle);
+        assert!(out.stderr.len() < 200, "{args:?}: {}", out.stderr);
+        assert_eq!(written(&env), before, "{args:?} wrote something");
+    }
+    env.run(&["pose", "seg2", "--rotate", "X:720.5"]).ok();
+}

@@ -40,6 +40,10 @@ pub enum RigCommand {
         /// Its format
         #[arg(long, value_enum, default_value = "relic")]
         format: FileFormat,
+        /// Record it even when no vertex would be weighted to any segment (the mesh goes back
+        /// to rest and no pose moves it); without this that is refused
+        #[arg(long)]
+        allow_unweighted: bool,
         /// Commit message
         #[arg(short, long)]
         message: Option<String>,
@@ -98,6 +102,10 @@ pub struct RigAddArgs {
     /// The segment does not deform the mesh
     #[arg(long)]
     pub no_deform: bool,
+    /// Record it even when no vertex would be weighted to any segment (the weights name none of
+    /// the rig's deforming segments); without this that is refused
+    #[arg(long)]
+    pub allow_unweighted: bool,
     /// Commit message
     #[arg(short, long)]
     pub message: Option<String>,
@@ -113,6 +121,10 @@ pub enum WeightsCommand {
         /// Its format
         #[arg(long, value_enum, default_value = "relic")]
         format: FileFormat,
+        /// Record it even when no vertex would be weighted to any segment (the mesh goes back
+        /// to rest and no pose moves it); without this that is refused
+        #[arg(long)]
+        allow_unweighted: bool,
         /// Commit message
         #[arg(short, long)]
         message: Option<String>,
@@ -169,6 +181,10 @@ pub enum PoseSub {
         /// Its format
         #[arg(long, value_enum, default_value = "relic")]
         format: FileFormat,
+        /// Record a rig or weights file the steps name even when no vertex would be weighted to
+        /// any segment; without this that is refused
+        #[arg(long)]
+        allow_unweighted: bool,
     },
 }
 
@@ -241,6 +257,7 @@ pub fn print_json_commit(env: &Env, repo: &Repo, ids: &[CommitId]) -> CliResult<
     Ok(())
 }
 
+/// Imports a rig file and records it; a rig that leaves every vertex unweighted is refused.
 pub fn import_rig(
     env: &Env,
     repo: &Repo,
@@ -249,9 +266,41 @@ pub fn import_rig(
     format: FileFormat,
     message: Option<String>,
 ) -> CliResult<(CommitId, State)> {
+    import_rig_checked(env, repo, state, file, format, message, false)
+}
+
+fn import_rig_checked(
+    env: &Env,
+    repo: &Repo,
+    state: &State,
+    file: &Path,
+    format: FileFormat,
+    message: Option<String>,
+    allow_unweighted: bool,
+) -> CliResult<(CommitId, State)> {
     let p =
         import::plan_rig(repo.store(), state, &SourceFile::read(&env.path(file))?, format.into(), message)?;
-    Ok((record(env, repo, p.op, &p.state, &p.message)?, p.state))
+    refuse_unweighted(repo, &p.state, allow_unweighted, &file.display().to_string())?;
+    let id = record(env, repo, p.op, &p.state, &p.message)?;
+    warn_all(&p.warnings);
+    Ok((id, p.state))
+}
+
+/// Refuses (exit 2, nothing recorded) a step leading to `next` that leaves every vertex
+/// unweighted, unless `allow`; `what` names the file or step.
+fn refuse_unweighted(repo: &Repo, next: &State, allow: bool, what: &str) -> CliResult<()> {
+    relic::rig::agreement::check_step(repo.store(), next, allow).map_err(|e| match e {
+        StepError::Store(s) => CliError::from(s),
+        other => CliError::input(anyhow::anyhow!(
+            "{what}: {other}; nothing was recorded (give --allow-unweighted to record it anyway)"
+        )),
+    })
+}
+
+/// Prints the warning when the rig and weights of `next` disagree.
+fn warn_agreement(repo: &Repo, next: &State) -> CliResult<()> {
+    warn_all(relic::rig::agreement::warning(repo.store(), next)?.as_slice());
+    Ok(())
 }
 
 fn import_weights(
@@ -261,6 +310,7 @@ fn import_weights(
     file: &Path,
     format: FileFormat,
     message: Option<String>,
+    allow_unweighted: bool,
 ) -> CliResult<(CommitId, State)> {
     let p = import::plan_weights(
         repo.store(),
@@ -269,6 +319,7 @@ fn import_weights(
         format.into(),
         message,
     )?;
+    refuse_unweighted(repo, &p.state, allow_unweighted, &file.display().to_string())?;
     let id = record(env, repo, p.op, &p.state, &p.message)?;
     warn_all(&p.warnings);
     Ok((id, p.state))
@@ -477,17 +528,16 @@ pub fn rig(env: &Env, cmd: RigCommand) -> CliResult<ExitCode> {
     let id = match cmd {
         RigCommand::Show { rev } => return rig_show(env, &repo, rev.as_deref()),
         RigCommand::Export { rev, output } => return rig_export(env, &repo, rev.as_deref(), &output),
-        RigCommand::Import { file, format, message } => {
+        RigCommand::Import { file, format, allow_unweighted, message } => {
             let (_, state) = head_state(&repo)?;
-            import_rig(env, &repo, &state, &file, format, message)?.0
+            import_rig_checked(env, &repo, &state, &file, format, message, allow_unweighted)?.0
         }
         RigCommand::Add(a) => {
             let (_, state) = head_state(&repo)?;
             let head = parse_vec::<3>(&a.head, "--head")?.map(|x| x as f32);
             let tail = parse_vec::<3>(&a.tail, "--tail")?.map(|x| x as f32);
-            if !a.roll.is_finite() {
-                return Err(CliError::usage("--roll must be a finite number of degrees"));
-            }
+            relic::rig::pose::check_degrees_f32("--roll", a.roll)
+                .map_err(|e| CliError::usage(e.to_string()))?;
             let file = SegmentFile {
                 name: a.segment.clone(),
                 head,
@@ -513,8 +563,11 @@ pub fn rig(env: &Env, cmd: RigCommand) -> CliResult<ExitCode> {
                 deform: file.deform,
             };
             let next = retro::add_segment(repo.store(), &state, seg).map_err(step_err)?;
+            refuse_unweighted(&repo, &next, a.allow_unweighted, &format!("rig add {}", a.segment))?;
             let msg = a.message.unwrap_or_else(|| format!("rig add {}", a.segment));
-            record(env, &repo, Operation::RigAdd(RigAdd { segment: file.into() }), &next, &msg)?
+            let id = record(env, &repo, Operation::RigAdd(RigAdd { segment: file.into() }), &next, &msg)?;
+            warn_agreement(&repo, &next)?;
+            id
         }
         RigCommand::Subdivide { segment, parts, blend, message } => {
             if !(2..=64).contains(&parts) {
@@ -530,7 +583,9 @@ pub fn rig(env: &Env, cmd: RigCommand) -> CliResult<ExitCode> {
                 new_segments: names,
             });
             let msg = message.unwrap_or_else(|| format!("subdivide {segment} into {parts}"));
-            record(env, &repo, op, &next, &msg)?
+            let id = record(env, &repo, op, &next, &msg)?;
+            warn_agreement(&repo, &next)?;
+            id
         }
     };
     print_json_commit(env, &repo, &[id])?;
@@ -542,13 +597,15 @@ pub fn weights(env: &Env, cmd: WeightsCommand) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     let (_, state) = head_state(&repo)?;
     let id = match cmd {
-        WeightsCommand::Import { file, format, message } => {
-            import_weights(env, &repo, &state, &file, format, message)?.0
+        WeightsCommand::Import { file, format, allow_unweighted, message } => {
+            import_weights(env, &repo, &state, &file, format, message, allow_unweighted)?.0
         }
         WeightsCommand::Auto { blend, message } => {
             let (next, op) = retro::auto_weights(repo.store(), &state, blend).map_err(step_err)?;
             let msg = message.unwrap_or_else(|| format!("automatic weights (blend {blend} mm)"));
-            record(env, &repo, Operation::WeightsAuto(op), &next, &msg)?
+            let id = record(env, &repo, Operation::WeightsAuto(op), &next, &msg)?;
+            warn_agreement(&repo, &next)?;
+            id
         }
     };
     print_json_commit(env, &repo, &[id])?;
@@ -566,6 +623,8 @@ fn parse_rotate(s: &str) -> CliResult<(String, [f64; 3], f64, Option<Space>)> {
         .ok()
         .filter(|d: &f64| d.is_finite())
         .ok_or_else(|| CliError::usage(format!("--rotate {s:?}: {deg:?} is not an angle in degrees")))?;
+    relic::rig::pose::check_degrees(&format!("--rotate {s}"), deg)
+        .map_err(|e| CliError::usage(e.to_string()))?;
     let anatomical = match axis.trim().to_ascii_lowercase().as_str() {
         "anterior" => Some([1.0, 0.0, 0.0]),
         "posterior" => Some([-1.0, 0.0, 0.0]),
@@ -594,8 +653,8 @@ fn parse_rotate(s: &str) -> CliResult<(String, [f64; 3], f64, Option<Space>)> {
 
 /// Runs `relic pose`.
 pub fn pose(env: &Env, args: PoseArgs) -> CliResult<ExitCode> {
-    if let Some(PoseSub::Import { file, format }) = args.import {
-        return pose_import(env, &file, format);
+    if let Some(PoseSub::Import { file, format, allow_unweighted }) = args.import {
+        return pose_import(env, &file, format, allow_unweighted);
     }
     let segment = args
         .segment
@@ -653,18 +712,33 @@ pub fn pose(env: &Env, args: PoseArgs) -> CliResult<ExitCode> {
     let change = retro::pose_change(repo.store(), &state, &req).map_err(step_err)?;
     let (next, _) =
         retro::set_channels(repo.store(), &state, std::slice::from_ref(&change.channel)).map_err(step_err)?;
+    let effect = relic::rig::agreement::pose_effect(repo.store(), &state, &next)?;
+    if effect == relic::rig::agreement::PoseEffect::Unchanged {
+        super::history::refuse_during_merge(&repo)?;
+        env.note(format!(
+            "nothing to record: {} leaves the pose as it is; nothing committed",
+            change.describe()
+        ));
+        print_json_commit(env, &repo, &[])?;
+        return Ok(ExitCode::SUCCESS);
+    }
     let msg = args.message.unwrap_or_else(|| change.describe());
     let id = record(env, &repo, Operation::Pose(retro::PoseStep { changes: vec![change] }), &next, &msg)?;
+    warn_all(effect.warning().as_slice());
     print_json_commit(env, &repo, &[id])?;
     Ok(ExitCode::SUCCESS)
 }
 
-fn pose_import(env: &Env, file: &Path, format: FileFormat) -> CliResult<ExitCode> {
+fn pose_import(env: &Env, file: &Path, format: FileFormat, allow_unweighted: bool) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     let file = SourceFile::read(&env.path(file))?;
     super::history::refuse_during_merge(&repo)?;
     let (_, state) = head_state(&repo)?;
     let plans = import::plan_pose_import(repo.store(), &state, &file, format.into())?;
+    for p in plans.iter().filter(|p| matches!(p.op, Operation::RigImport(_) | Operation::WeightsImport(_))) {
+        let what = format!("{}: {}", file.path.display(), p.label);
+        refuse_unweighted(&repo, &p.state, allow_unweighted, &what)?;
+    }
     let warnings: Vec<String> = plans.iter().flat_map(|p| p.warnings.iter().cloned()).collect();
     let ids = import::record_planned(&repo, &env.context()?, &file.path, plans)?;
     warn_all(&warnings);
