@@ -407,6 +407,8 @@ fn rig_show(env: &Env, repo: &Repo, rev: Option<&str>) -> CliResult<ExitCode> {
     }
     out!("{} segment(s):", out.segments.len());
     let v = |p: [f32; 3]| format!("{:.3},{:.3},{:.3}", p[0], p[1], p[2]);
+    // Angles in the bounded form `relic show` prints them in (relic refuses any beyond 1e9°).
+    let deg = |radians: f32| relic::history::describe::degrees(f64::from(radians).to_degrees());
     for s in &out.segments {
         let mut flags = Vec::new();
         if s.connect {
@@ -425,11 +427,11 @@ fn rig_show(env: &Env, repo: &Repo, rev: Option<&str>) -> CliResult<ExitCode> {
             flags.push("no deform".into());
         }
         out!(
-            "  {}  head {}  tail {}  roll {:.3}°{}{}",
+            "  {}  head {}  tail {}  roll {}°{}{}",
             s.name,
             v(s.head),
             v(s.tail),
-            s.roll_deg,
+            deg(s.roll),
             s.parent.as_ref().map(|p| format!("  parent {p}")).unwrap_or_default(),
             if flags.is_empty() { String::new() } else { format!("  ({})", flags.join(", ")) }
         );
@@ -440,19 +442,13 @@ fn rig_show(env: &Env, repo: &Repo, rev: Option<&str>) -> CliResult<ExitCode> {
                 c.quaternion[0], c.quaternion[1], c.quaternion[2], c.quaternion[3]
             ),
             relic::json::op::RotationMode::AxisAngle => format!(
-                "axis-angle {:.4}° about {:.4},{:.4},{:.4}",
-                c.axis_angle[0].to_degrees(),
+                "axis-angle {}° about {:.4},{:.4},{:.4}",
+                deg(c.axis_angle[0]),
                 c.axis_angle[1],
                 c.axis_angle[2],
                 c.axis_angle[3]
             ),
-            m => format!(
-                "euler {:?} {:.4}°,{:.4}°,{:.4}°",
-                m,
-                c.euler[0].to_degrees(),
-                c.euler[1].to_degrees(),
-                c.euler[2].to_degrees()
-            ),
+            m => format!("euler {:?} {}°,{}°,{}°", m, deg(c.euler[0]), deg(c.euler[1]), deg(c.euler[2])),
         };
         out!("      location {}  {}  scale {}", v(c.location), rot, v(c.scale));
     }
