@@ -7,7 +7,7 @@ use crate::ops::recon::{self, ReconKind};
 use crate::ops::retro::{self, PoseImport, RigImport, WeightsImport};
 use crate::ops::{Delineation, Operation};
 use crate::repo::{CommandContext, Repo};
-use crate::rig::{Channel, Rig, Weights, blender};
+use crate::rig::{Channel, Rig, Weights, agreement::with_warning, blender};
 use crate::store::{self, CommitId, MemStore, Source, State};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -316,7 +316,10 @@ pub fn plan(
         welded_corners: None,
     };
     let plan = ImportPlan {
-        report,
+        report: Report {
+            warnings: with_warning(report.warnings, &rig, &weights, mesh.vertex_count()),
+            ..report
+        },
         mesh,
         delineation,
         rig,
