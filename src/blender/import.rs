@@ -7,7 +7,7 @@ use crate::ops::recon::{self, ReconKind};
 use crate::ops::retro::{self, PoseImport, RigImport, WeightsImport};
 use crate::ops::{Delineation, Operation};
 use crate::repo::{CommandContext, Repo};
-use crate::rig::{Channel, Rig, Weights, agreement::with_warning, blender};
+use crate::rig::{Channel, Rig, Weights, blender};
 use crate::store::{self, CommitId, MemStore, Source, State};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -248,25 +248,18 @@ pub fn plan(
         .map(|g| g.name.clone())
         .collect();
     let mut warnings = Vec::new();
-    // A deforming bone without weights moves nothing: a step that turns only it changes no vertex.
-    let unweighted: Vec<String> = rig
-        .segments
-        .iter()
-        .filter(|s| {
-            s.deform
-                && !weights.groups.iter().any(|g| g.name == s.name && g.weights.iter().any(|&(_, w)| w > 0.0))
-        })
-        .map(|s| format!("{:?}", s.name))
-        .collect();
-    if !unweighted.is_empty() {
-        warnings.push(format!(
-            "{blend_name}: bone(s) {} of armature {:?} have no vertex group with weights on mesh {:?}: \
-             posing them moves no vertex, so a step that turns only them records an unchanged result; \
-             give them weights in Blender (Weight Paint, or Parent with Automatic Weights) and import again",
-            unweighted.join(", "),
-            report.armature,
-            report.mesh
-        ));
+    // The rig and weights agree as every other step that brings them in checks it; a bone
+    // without weights moves nothing, so a step that turns only it changes no vertex.
+    let agreement = crate::rig::agreement::compare(&rig, &weights, mesh.vertex_count());
+    if let Some(w) = agreement.warning() {
+        let hint = if agreement.unweighted_segments.is_empty() {
+            ""
+        } else {
+            "; in Blender, give those bones vertex groups with weights (Weight Paint, or \
+             Parent with Automatic Weights) and import again"
+        };
+        warnings
+            .push(format!("{blend_name}: armature {:?}, mesh {:?}: {w}{hint}", report.armature, report.mesh));
     }
     let mut result = None;
     for (i, o) in report.other_meshes.iter().enumerate() {
@@ -316,10 +309,7 @@ pub fn plan(
         welded_corners: None,
     };
     let plan = ImportPlan {
-        report: Report {
-            warnings: with_warning(report.warnings, &rig, &weights, mesh.vertex_count()),
-            ..report
-        },
+        report,
         mesh,
         delineation,
         rig,

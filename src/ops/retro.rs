@@ -701,6 +701,13 @@ pub fn pose_change(
         if t.iter().any(|x| !x.is_finite()) {
             return Err(RigError::Invalid(format!("--translate {t:?} is not finite")).into());
         }
+        if let Some(x) = t.iter().find(|x| x.abs() > pose::MAX_MILLIMETRES) {
+            return Err(RigError::Invalid(format!(
+                "--translate: {x:e} mm is beyond ±{:e} mm, farther than any specimen reaches",
+                pose::MAX_MILLIMETRES
+            ))
+            .into());
+        }
         let local = match req.space {
             Space::Local => t,
             _ => apply_m3_f64(&math::inv3(&l3), to_armature(req.space, t, state.axes.as_ref())?),

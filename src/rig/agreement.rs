@@ -100,18 +100,6 @@ impl Pairing {
     }
 }
 
-/// `warnings` with [`Agreement::warning`] of `rig` and `weights` after them, when they
-/// disagree (for importers that gather their warnings before anything is stored).
-pub fn with_warning(
-    mut warnings: Vec<String>,
-    rig: &Rig,
-    weights: &Weights,
-    vertex_count: usize,
-) -> Vec<String> {
-    warnings.extend(compare(rig, weights, vertex_count).warning());
-    warnings
-}
-
 /// The [`Pairing`] of a rig and weights in the store.
 pub fn pairing(
     store: &dyn ObjectStore,
@@ -188,7 +176,7 @@ impl PoseEffect {
         let moved = names(segments.iter().map(|s| format!("{s:?}")));
         Some(if *no_weights {
             format!(
-                "this pose moves no vertex: it moves {moved}, but there are no weights yet                  (`relic weights auto` or `relic weights import`)"
+                "this pose moves no vertex: it moves {moved}, but there are no weights yet (`relic weights auto` or `relic weights import`)"
             )
         } else {
             format!(

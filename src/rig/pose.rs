@@ -152,6 +152,10 @@ pub const MAX_DEGREES: f64 = 1e9;
 /// Euler or axis-angle degrees): an `f32` of this size still resolves 1/16 of a degree.
 pub const MAX_DEGREES_F32: f64 = 1e6;
 
+/// The largest translation (mm, per axis, either sign) relic takes from a user: a kilometre,
+/// beyond any specimen; a mesh coordinate (`f32`) of this size still resolves 1/16 mm.
+pub const MAX_MILLIMETRES: f64 = 1e6;
+
 /// Checks an angle in degrees a user gave as an `f64` (`what` names it as given, e.g.
 /// `--rotate Z:1e300`): finite and within ±[`MAX_DEGREES`]. The message names `what` and the
 /// angle in exponent form, never printed in full.

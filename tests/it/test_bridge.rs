@@ -719,17 +719,20 @@ fn a_bone_without_weights_is_named_at_import() {
     let other = TestEnv::new();
     let out = blend_import(&other, other.path(), &bone, &exe, &[]);
     out.ok();
+    let warned = out.stderr.lines().filter(|l| l.contains("\"jaw\"")).collect::<Vec<_>>();
+    assert_eq!(warned.len(), 1, "one warning names the bone: {}", out.stderr);
+    assert!(warned[0].starts_with("warning: bone.blend: armature \"Armature\""), "{}", warned[0]);
     assert!(
-        out.stderr
-            .contains("warning: bone.blend: bone(s) \"jaw\" of armature \"Armature\" have no vertex group"),
+        warned[0].contains("1 deforming segment has no weights and moves no vertex: \"jaw\"")
+            && warned[0].contains("Weight Paint"),
         "{}",
-        out.stderr
+        warned[0]
     );
     // The bones with weights are not named.
     let unchanged = TestEnv::new();
     let out = blend_import(&unchanged, unchanged.path(), &blend, &exe, &[]);
     out.ok();
-    assert!(!out.stderr.contains("no vertex group"), "{}", out.stderr);
+    assert!(!out.stderr.contains("disagree"), "{}", out.stderr);
 }
 
 #[test]

@@ -581,14 +581,16 @@ fn a_pose_of_a_segment_no_vertex_follows_warns() {
     assert!(!out.stderr.contains("moves no vertex"), "{}", out.stderr);
 }
 
-/// Angles are finite and within ±1e9° (`--rotate`) or ±1e6° (a 32-bit roll): beyond, exit 2
-/// naming the value in a few characters, nothing written.
+/// Angles are finite and within ±1e9° (`--rotate`) or ±1e6° (a 32-bit roll), translations
+/// within ±1e6 mm: beyond, exit 2 naming the value in a few characters, nothing written.
 #[test]
-fn huge_angles_are_refused_in_a_few_characters() {
+fn huge_angles_and_translations_are_refused_in_a_few_characters() {
     let env = TestEnv::new();
     replay(&env, "rib");
     let before = written(&env);
-    let cases: [(&[&str], &str); 3] = [
+    let cases: [(&[&str], &str); 5] = [
+        (&["pose", "seg2", "--translate", "1e30,0,0"], "--translate: 1e30 mm is beyond ±1e6 mm"),
+        (&["pose", "seg2", "--translate", "0,0,-2000000"], "--translate: -2e6 mm"),
         (&["pose", "seg2", "--rotate", "X:1e300"], "--rotate X:1e300: the angle 1e300° is beyond ±1e9°"),
         (&["pose", "seg2", "--rotate", "Z:-2e9"], "the angle -2e9° is beyond ±1e9°"),
         (
@@ -603,4 +605,5 @@ fn huge_angles_are_refused_in_a_few_characters() {
         assert_eq!(written(&env), before, "{args:?} wrote something");
     }
     env.run(&["pose", "seg2", "--rotate", "X:720.5"]).ok();
+    env.run(&["pose", "seg2", "--translate", "1000,0,0"]).ok();
 }
