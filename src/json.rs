@@ -174,8 +174,12 @@ pub struct StatusOutput {
     pub vertices: u64,
     /// Triangles of the base mesh.
     pub triangles: u64,
-    /// Commits on the first-parent chain, the delineation included.
+    /// Commits on the first-parent chain, the delineation included; in a partial clone whose
+    /// chain stops before the delineation (`partial`), the fetched ones.
     pub steps: u64,
+    /// Whether the first-parent chain stops at a commit this partial clone did not fetch.
+    #[serde(default)]
+    pub partial: bool,
     /// Segments of the armature (rig order).
     pub segments: Vec<String>,
     /// Number of weight groups.

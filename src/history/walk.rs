@@ -65,6 +65,32 @@ pub fn first_parents(store: &dyn ObjectStore, start: CommitId) -> StoreResult<Ve
     Ok(out)
 }
 
+/// The parents of `commits` that a partial clone did not fetch, each once, in id order: where a
+/// walk of its history stopped short of the delineation. Empty in a complete history.
+pub fn unfetched_parents(store: &dyn ObjectStore, commits: &[(CommitId, Commit)]) -> Vec<CommitId> {
+    let set: BTreeSet<CommitId> = commits
+        .iter()
+        .flat_map(|(_, c)| c.parents.iter().copied())
+        .filter(|p| store.is_shallow_boundary(&p.0))
+        .collect();
+    set.into_iter().collect()
+}
+
+/// A note for a listing of a partial clone's history that stopped at `unfetched` (see
+/// [`unfetched_parents`]); `None` when it reached the delineation.
+pub fn partial_history_note(unfetched: &[CommitId]) -> Option<String> {
+    let first = unfetched.first()?;
+    let more = match unfetched.len() {
+        1 => String::new(),
+        n => format!(" and {} more", n - 1),
+    };
+    Some(format!(
+        "this partial clone's history stops at commit {}{more}, which it did not fetch: older steps are \
+         not listed or counted (`relic fetch --deepen N` brings N more commits)",
+        first.0.short(12)
+    ))
+}
+
 /// The commits reachable from `from` but from none of `kept` (the branches and tags), newest
 /// first: what leaving a detached HEAD at `from` would leave behind.
 pub fn left_behind(

@@ -400,8 +400,22 @@ fn a_reviewers_partial_clone_of_a_tag_verifies_and_deepens() {
     env.run_in(&r, &["verify", "--all"]).ok();
     env.run_in(&r, &["fsck"]).ok();
     assert_eq!(log(&env, &r).len(), 1);
-    // The rig the fetched commit holds names its segments, though the import was not fetched.
-    env.run_in(&r, &["log", "--segment", "seg1"]).ok();
+    // The rig the fetched commit holds names its segments, though the import was not fetched;
+    // a listing or count of the history says where it stops.
+    let segment_log = env.run_in(&r, &["log", "--segment", "seg1"]);
+    segment_log.ok();
+    let stop = format!(
+        "this partial clone's history stops at commit {}",
+        &log(&env, &a)[1]["id"].as_str().expect("id")[..12]
+    );
+    assert!(segment_log.stderr.contains(&stop), "{}", segment_log.stderr);
+    let status = env.run_in(&r, &["status"]);
+    assert!(status.ok().contains("step     1 of this line of history as fetched"), "{}", status.stdout);
+    assert!(status.stderr.contains(&stop), "{}", status.stderr);
+    assert_eq!(json(env.run_in(&r, &["status", "--json"]).ok())["partial"], true);
+    let full_status = env.run_in(&env.path().join("full"), &["status"]);
+    assert!(!full_status.ok().contains("as fetched") && !full_status.stderr.contains("partial clone"));
+    assert_eq!(json(env.run_in(&env.path().join("full"), &["status", "--json"]).ok())["partial"], false);
     env.run_in(&r, &["log", "--segment", "nosuch"]).fails(2, "its segments are seg1, seg2");
     let tip = log(&env, &a)[0]["result"].clone();
     assert_eq!(log(&env, &r)[0]["id"], log(&env, &a)[0]["id"], "{:#?}", log(&env, &r));

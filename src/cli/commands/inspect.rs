@@ -43,7 +43,13 @@ pub fn status(env: &Env) -> CliResult<ExitCode> {
     let c = repo.commit(&head.commit())?;
     let state = relic::store::read_state(repo.store(), &c.state)?;
     let base = relic::store::read_mesh_object(repo.store(), &state.base)?;
-    let steps = relic::history::walk::first_parents(repo.store(), head.commit())?.len() as u64;
+    let chain = relic::history::walk::first_parents(repo.store(), head.commit())?;
+    let steps = chain.len() as u64;
+    let partial = relic::history::walk::partial_history_note(&relic::history::walk::unfetched_parents(
+        repo.store(),
+        chain.last().map(std::slice::from_ref).unwrap_or_default(),
+    ));
+    drop(chain);
     let arm = relic::ops::retro::armature(repo.store(), &state)
         .map_err(|e| crate::cli::error::CliError::internal(e.into()))?;
     let (segments, posed_segments) = match &arm {
@@ -85,6 +91,7 @@ pub fn status(env: &Env) -> CliResult<ExitCode> {
         vertices: base.vertex_count,
         triangles: base.triangle_count,
         steps,
+        partial: partial.is_some(),
         segments,
         weight_groups,
         posed_segments,
@@ -97,7 +104,13 @@ pub fn status(env: &Env) -> CliResult<ExitCode> {
         Head::Detached(c) => out!("HEAD detached at {}", c.0.short(12)),
     }
     out!("HEAD     {} {}", head.commit().0.short(12), c.message);
-    out!("step     {} of this line of history", steps);
+    match &partial {
+        None => out!("step     {} of this line of history", steps),
+        Some(note) => {
+            out!("step     {} of this line of history as fetched", steps);
+            env.note(note);
+        }
+    }
     out!("base     {} vertices, {} triangles", base.vertex_count, base.triangle_count);
     out!("result   {}", c.result);
     if out.segments.is_empty() {
@@ -137,6 +150,10 @@ pub fn log(env: &Env, args: LogArgs) -> CliResult<ExitCode> {
     let repo = env.repo()?;
     let start = repo.resolve(args.rev.as_deref().unwrap_or("HEAD"))?;
     let mut commits = relic::history::walk::ancestors(repo.store(), &[start])?;
+    let partial = relic::history::walk::partial_history_note(&relic::history::walk::unfetched_parents(
+        repo.store(),
+        &commits,
+    ));
     if let Some(seg) = &args.segment {
         commits = relic::history::walk::touching_segment(repo.store(), commits, seg)?;
     }
@@ -164,6 +181,9 @@ pub fn log(env: &Env, args: LogArgs) -> CliResult<ExitCode> {
             }
             out!();
         }
+    }
+    if let Some(note) = partial {
+        env.note(note);
     }
     Ok(ExitCode::SUCCESS)
 }
