@@ -7,11 +7,17 @@
 The data is `relic demo --vertices N` (a fragmented rib and its restoration history; N from 500 to
 20,000,000, default 100,000; R rounds, default 5); the STL and
 PLY files the peers read are `relic export`s of its steps. Every round runs relic, then each peer,
-task by task, so that a slow phase of the machine hits both sides. The peers (trimesh, NumPy,
-pymeshlab, point-cloud-utils, fcpw, Blender, zstd, git) run in long-lived worker processes and are
-timed inside them, so their interpreter start and imports are not counted; relic is timed as a
-whole process (its start, reading the store and writing the output included), which favours the
-peers.
+task by task, so that a slow phase of the machine hits both sides. The timed peers (trimesh,
+NumPy, pymeshlab, point-cloud-utils, fcpw, Blender and the bpy module) run in long-lived worker
+processes and are timed inside them, so their interpreter start and imports are not counted; relic
+is timed as a whole process (its start, reading the store and writing the output included), which
+favours the peers. zstd and git are not timed: they only give the store-size comparison (zstd -19
+of each step's STL, and a git repository of one STL per step, beside relic's growth per step).
+
+RELIC=path/to/relic uses that binary; otherwise, once the arguments are checked (a bad one is exit
+2 before anything runs), `cargo build --release --locked` builds one. The scratch folder (and the
+temporary folders of Blender and bpy, kept inside it) is removed however the run ends, SIGTERM and
+SIGHUP included; the worker processes are ended with it.
 
 Nothing is installed unless asked: a missing peer skips its rows with a note on how to install it.
 `--venv DIR` uses DIR's Python for the Python peers and, only when DIR does not exist yet, creates
@@ -27,6 +33,7 @@ import os
 import platform
 import re
 import shutil
+import signal
 import statistics
 import subprocess
 import sys
@@ -306,13 +313,38 @@ class Worker:
 # ----------------------------------------------------------------------------------------------
 
 
+# What a run leaves while it goes: the live workers and the scratch folders. cleanup() ends the
+# one and removes the other, at exit and on SIGTERM / SIGHUP (which raise SystemExit, so that it
+# runs through atexit like any other ending).
+LIVE_PEERS = []
+SCRATCH = []
+
+
+def cleanup():
+    # A second signal during the cleanup must not cut it short.
+    for sig in (signal.SIGTERM, signal.SIGHUP, signal.SIGINT):
+        signal.signal(sig, signal.SIG_IGN)
+    while LIVE_PEERS:
+        LIVE_PEERS.pop().close(grace=2)
+    while SCRATCH:
+        shutil.rmtree(SCRATCH.pop(), ignore_errors=True)
+
+
+def on_signal(signum, _frame):
+    raise SystemExit(128 + signum)
+
+
 class Peer:
     """A long-lived worker process (a Python, or Blender in the background)."""
 
-    def __init__(self, name, argv):
+    def __init__(self, name, argv, tmpdir):
         self.name = name
+        # Its temporary files (Blender's and bpy's blender_* folder) go inside the run's scratch
+        # folder, so that they are removed with it even when the worker is killed.
+        env = dict(os.environ, TMPDIR=tmpdir, TMP=tmpdir, TEMP=tmpdir)
         self.proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                     stderr=subprocess.DEVNULL, text=True, bufsize=1)
+                                     stderr=subprocess.DEVNULL, text=True, bufsize=1, env=env)
+        LIVE_PEERS.append(self)
 
     def ask(self, **req):
         self.proc.stdin.write(json.dumps(req) + "\n")
@@ -322,12 +354,26 @@ class Peer:
                 return json.loads(line[len(TAG):])
         return {"ok": False, "error": f"{self.name} ended"}
 
-    def close(self):
+    def close(self, grace=60):
+        """End the worker: stdin closed (it returns and exits as usual), then SIGTERM, then
+        SIGKILL, each after a wait."""
+        if self in LIVE_PEERS:
+            LIVE_PEERS.remove(self)
         try:
             self.proc.stdin.close()
-            self.proc.wait(timeout=60)
-        except Exception:  # noqa: BLE001
-            self.proc.kill()
+        except Exception:  # noqa: BLE001 - it may be gone already
+            pass
+        for step in (None, self.proc.terminate, self.proc.kill):
+            if step:
+                try:
+                    step()
+                except OSError:
+                    pass
+            try:
+                self.proc.wait(timeout=grace if step is None else 5)
+                return
+            except subprocess.TimeoutExpired:
+                continue
 
 
 def run(argv, cwd=None, capture=True):
@@ -359,6 +405,20 @@ def du(path):
         for f in files:
             total += os.lstat(os.path.join(root, f)).st_size
     return total
+
+
+def joined(*parts):
+    """Words joined by one space, the empty ones (an unknown version) left out."""
+    return " ".join(str(p) for p in parts if p)
+
+
+def within_noise(xs, difference):
+    """Whether relic's figure gives no ratio: its median is not above 0, or, for a difference of
+    two whole-process times, its min–max range reaches 0 or is wider than the median."""
+    med = statistics.median(xs)
+    if med <= 0:
+        return True
+    return difference and (min(xs) <= 0 or max(xs) - min(xs) > med)
 
 
 def fmt_s(xs):
@@ -442,6 +502,9 @@ def parse_args(argv):
         usage(f"--vertices {opts['vertices']} is outside 500..=20000000")
     if opts["python"] and opts["venv"]:
         usage("give --python or --venv, not both")
+    for k in ("python", "blender", "bpy_python"):
+        if opts[k] and not shutil.which(opts[k]):
+            usage(f"--{k.replace('_', '-')} {opts[k]}: no such program")
     return opts
 
 
@@ -471,26 +534,46 @@ def find_blender(opts):
 
 def main():
     opts = parse_args(sys.argv[1:])
-    relic = os.environ.get("RELIC")
-    if not relic or not os.path.exists(relic):
-        sys.exit("compare: set RELIC to the relic binary (benches/compare.sh builds it)")
     here = os.path.dirname(os.path.abspath(__file__))
     root = os.path.dirname(here)
+    relic = os.environ.get("RELIC")
+    if relic and not os.path.isfile(relic):
+        usage(f"RELIC={relic}: no such file (unset RELIC to build relic)")
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, on_signal)
+    atexit.register(cleanup)
+    if not relic:
+        print("building relic (cargo build --release --locked; set RELIC=path/to/relic to skip)",
+              file=sys.stderr, flush=True)
+        try:
+            b = subprocess.run(["cargo", "build", "--release", "--locked", "-q"], cwd=root)
+        except OSError as e:
+            sys.exit(f"compare: cargo build --release --locked: {e} (set RELIC=path/to/relic)")
+        if b.returncode != 0:
+            sys.exit(f"compare: cargo build --release --locked failed ({b.returncode})")
+        relic = os.path.join(root, "target", "release", "relic")
     n, rounds = opts["vertices"], opts["rounds"]
     notes = []
+    # The scratch folder: the data (unless --keep) and the workers' temporary files.
+    scratch = tempfile.mkdtemp(prefix="relic-compare-")
+    SCRATCH.append(scratch)
+    worker_tmp = os.path.join(scratch, "tmp")
+    os.makedirs(worker_tmp)
 
     # ---- the peers
     py = peer_python(opts)
-    pyw = Peer("python", [py, os.path.abspath(__file__), "--worker"])
+    pyw = Peer("python", [py, os.path.abspath(__file__), "--worker"], worker_tmp)
     have = pyw.ask(task="probe")
     blender = find_blender(opts)
     blw = None
     if blender:
         blw = Peer("blender", [blender, "-b", "--factory-startup", "--python-exit-code", "1",
-                               "--python", os.path.abspath(__file__), "--", "--worker"])
+                               "--python", os.path.abspath(__file__), "--", "--worker"],
+                   worker_tmp)
         bl_have = blw.ask(task="probe")
         if not bl_have.get("ok", True) or "bpy" not in bl_have:
             notes.append(f"{blender} did not start as a worker; Blender rows skipped")
+            blw.close(grace=5)
             blw = None
         else:
             have["blender"] = bl_have["bpy"]
@@ -499,10 +582,11 @@ def main():
                      "set RELIC_BLENDER or give --blender PATH); Blender rows skipped")
     bpyw = None
     if opts["bpy_python"]:
-        bpyw = Peer("bpy", [opts["bpy_python"], os.path.abspath(__file__), "--worker"])
+        bpyw = Peer("bpy", [opts["bpy_python"], os.path.abspath(__file__), "--worker"], worker_tmp)
         b = bpyw.ask(task="probe")
         if "bpy" not in b:
             notes.append(f"--bpy-python {opts['bpy_python']}: no bpy module there (pip install bpy)")
+            bpyw.close(grace=5)
             bpyw = None
         else:
             have["bpy module"] = b["bpy"]
@@ -528,10 +612,9 @@ def main():
     sys.stdout.flush()
 
     # ---- the data
-    work = opts["keep"] or tempfile.mkdtemp(prefix="relic-compare-")
-    if not opts["keep"]:
-        # Removed however the run ends (a failed step exits through sys.exit).
-        atexit.register(shutil.rmtree, work, ignore_errors=True)
+    # The scratch folder is removed however the run ends (a failed step exits through sys.exit,
+    # a signal through on_signal); --keep DIR is left.
+    work = opts["keep"] or os.path.join(scratch, "data")
     os.makedirs(work, exist_ok=True)
     demo = os.path.join(work, "rib")
     if not os.path.exists(os.path.join(demo, ".relic")):
@@ -636,49 +719,60 @@ def main():
             w.close()
 
     # ---- the table
-    rows = []  # (task, relic times, peer name, peer times)
+    rows = []  # (task, relic times, whether they are a difference, peer name, peer times, why)
 
-    def row(task, rt, peer, pt, why=None):
-        rows.append((task, rt, peer, pt, why))
-    row("STL import (relic hash)", T["relic_hash"], f"trimesh.load {have.get('trimesh', '')}".strip(),
+    def row(task, rt, peer, pt, why=None, difference=False):
+        rows.append((task, rt, difference, peer, pt, why))
+    row("STL import (relic hash)", T["relic_hash"], joined("trimesh.load", have.get("trimesh")),
         T["trimesh"], None if "trimesh" in have else missing("trimesh"))
     if blw:
         how = extra.get("blender_stl", {}).get("how", "?")
-        row("STL import", T["relic_hash"], f"Blender {have['blender']} {how}", T["blender_stl"])
+        row("STL import", T["relic_hash"], joined("Blender", have["blender"], how), T["blender_stl"])
     else:
         row("STL import", T["relic_hash"], "Blender wm.stl_import", [], "Blender not found")
     if bpyw:
         how = extra.get("bpy_stl", {}).get("how", "?")
-        row("STL import", T["relic_hash"], f"bpy {have['bpy module']} {how}", T["bpy_stl"])
+        row("STL import", T["relic_hash"], joined("bpy", have["bpy module"], how), T["bpy_stl"])
     if posed_id:
-        row("LBS (export posed − base)", T["relic_lbs"], f"NumPy {have.get('numpy', '')}".strip(),
-            T["numpy_lbs"], None if "numpy" in have else missing("numpy"))
+        row("LBS (export posed − base)", T["relic_lbs"], joined("NumPy", have.get("numpy")),
+            T["numpy_lbs"], None if "numpy" in have else missing("numpy"), difference=True)
         if blw:
-            row("LBS", T["relic_lbs"], f"Blender {have['blender']} Armature modifier",
-                T["blender_arm"])
+            row("LBS", T["relic_lbs"], joined("Blender", have["blender"], "Armature modifier"),
+                T["blender_arm"], difference=True)
         else:
-            row("LBS", T["relic_lbs"], "Blender Armature modifier", [], "Blender not found")
+            row("LBS", T["relic_lbs"], "Blender Armature modifier", [], "Blender not found",
+                difference=True)
     else:
         notes.append("the demo history has no pose step: LBS rows skipped")
     row("surface distance (relic diff)", T["relic_diff"],
-        f"pymeshlab {have.get('pymeshlab', '')} Hausdorff filter".strip(), T["pymeshlab"],
+        joined("pymeshlab", have.get("pymeshlab"), "Hausdorff filter"), T["pymeshlab"],
         None if "pymeshlab" in have else missing("pymeshlab"))
     row("surface distance", T["relic_diff"],
-        f"point-cloud-utils {have.get('point-cloud-utils', '')} closest points".strip(), T["pcu"],
+        joined("point-cloud-utils", have.get("point-cloud-utils"), "closest points"), T["pcu"],
         None if "point-cloud-utils" in have and "trimesh" in have else missing("point-cloud-utils"))
     row("surface distance", T["relic_diff"],
-        f"fcpw {have.get('fcpw', '')} closest points (f32)".strip(), T["fcpw"],
+        joined("fcpw", have.get("fcpw"), "closest points (f32)"), T["fcpw"],
         None if "fcpw" in have and "trimesh" in have else missing("fcpw"))
 
     print()
     print(f"{'task':<30} {'relic':<28} {'peer':<56} {'peer time':<28} ratio")
-    for task, rt, peer, pt, why in rows:
+    noisy = False
+    for task, rt, difference, peer, pt, why in rows:
         if why or not pt:
             print(f"{task:<30} {fmt_s(rt):<28} {peer:<56} skipped: {why or 'it failed (see notes)'}")
             continue
-        ratio = statistics.median(pt) / statistics.median(rt) if statistics.median(rt) > 0 else float("inf")
-        print(f"{task:<30} {fmt_s(rt):<28} {peer:<56} {fmt_s(pt):<28} {ratio:.2f}×")
+        if within_noise(rt, difference):
+            noisy = True
+            ratio = "within noise"
+        else:
+            ratio = f"{statistics.median(pt) / statistics.median(rt):.2f}×"
+        print(f"{task:<30} {fmt_s(rt):<28} {peer:<56} {fmt_s(pt):<28} {ratio}")
     print("ratio = peer median / relic median (above 1: relic is faster).")
+    if noisy:
+        print("within noise: relic's figure is the difference of two whole-process exports, and "
+              "at this size it is inside the timing noise (its median is not above 0, or its "
+              "min–max range reaches 0 or is wider than the median), so no ratio is given; "
+              "cargo bench --bench retro times relic's LBS kernel alone.")
     print("relic is timed as a whole process (start, reading the store, writing the output); the "
           "peers inside their process, without interpreter start, imports or file loading.")
     got = [f"relic {hashed['vertices']} vertices / {hashed['triangles']} triangles"]
