@@ -333,15 +333,7 @@ def export_scene(out_dir, mesh_name, arm_name, source, base_obj=False):
     if arm_ob.data.pose_position != "POSE":
         warnings.append("armature %r is in rest position; relic records the poses anyway" % arm_ob.name)
     # The base mesh: undeformed vertices in Blender's order, polygons by their loops.
-    nv, nl, npoly = len(me.vertices), len(me.loops), len(me.polygons)
-    co = array.array("f", [0.0]) * (3 * nv)
-    me.vertices.foreach_get("co", co)
-    starts = array.array("I", [0]) * npoly
-    totals = array.array("I", [0]) * npoly
-    loops = array.array("I", [0]) * nl
-    me.polygons.foreach_get("loop_start", starts)
-    me.polygons.foreach_get("loop_total", totals)
-    me.loops.foreach_get("vertex_index", loops)
+    nv, npoly, nl, (co, starts, totals, loops) = mesh_arrays(me)
     if base_obj:
         polys = [tuple(loops[starts[p]:starts[p] + totals[p]]) for p in range(npoly)]
         write_obj(os.path.join(out_dir, "base.obj"), co, polys)
@@ -349,6 +341,26 @@ def export_scene(out_dir, mesh_name, arm_name, source, base_obj=False):
         write_base_bin(os.path.join(out_dir, "base.bin"), nv, npoly, nl, (co, starts, totals, loops))
     return finish_export(out_dir, arm_ob, mesh_ob, modrec, groups, in_groups, nv, npoly, bone_names,
                          source, found, ignored, warnings)
+
+
+def polygon_sizes(me):
+    """The loop count of each polygon of `me`."""
+    totals = array.array("I", [0]) * len(me.polygons)
+    me.polygons.foreach_get("loop_total", totals)
+    return totals
+
+
+def mesh_arrays(me):
+    """The vertex, polygon and loop counts of `me` and its arrays: positions, each polygon's
+    first loop and loop count, and each loop's vertex."""
+    nv, nl, npoly = len(me.vertices), len(me.loops), len(me.polygons)
+    co = array.array("f", [0.0]) * (3 * nv)
+    starts = array.array("I", [0]) * npoly
+    loops = array.array("I", [0]) * nl
+    me.vertices.foreach_get("co", co)
+    me.polygons.foreach_get("loop_start", starts)
+    me.loops.foreach_get("vertex_index", loops)
+    return nv, npoly, nl, (co, starts, polygon_sizes(me), loops)
 
 
 def write_base_bin(path, nv, npoly, nl, arrays):
@@ -372,23 +384,17 @@ def other_meshes(out_dir, mesh_ob, dg):
             continue
         ev = o.evaluated_get(dg)
         me = ev.to_mesh()
-        nv, nl, npoly = len(me.vertices), len(me.loops), len(me.polygons)
-        co = array.array("f", [0.0]) * (3 * nv)
-        starts = array.array("I", [0]) * npoly
-        totals = array.array("I", [0]) * npoly
-        loops = array.array("I", [0]) * nl
-        me.vertices.foreach_get("co", co)
-        me.polygons.foreach_get("loop_start", starts)
-        me.polygons.foreach_get("loop_total", totals)
-        me.loops.foreach_get("vertex_index", loops)
+        totals = polygon_sizes(me)
         tags = {k: str(o[k]) for k in ("relic_result", "relic_posed", "relic_revision", "relic_message",
                                        "relic_recon") if k in o}
-        rec = {"name": o.name, "vertices": nv, "triangles": int(sum(max(t - 2, 0) for t in totals)),
+        rec = {"name": o.name, "vertices": len(me.vertices),
+               "triangles": int(sum(max(t - 2, 0) for t in totals)),
                "same_matrix": m4(o.matrix_world) == m4(mesh_ob.matrix_world),
                "modifiers": ["%s (%s)" % (m.name, m.type) for m in o.modifiers],
                "tags": tags, "result_file": None}
         if not dumped and ("relic_result" in tags or o.name == mesh_ob.name + "_result"):
-            write_base_bin(os.path.join(out_dir, "result.bin"), nv, npoly, nl, (co, starts, totals, loops))
+            nv, npoly, nl, arrays = mesh_arrays(me)
+            write_base_bin(os.path.join(out_dir, "result.bin"), nv, npoly, nl, arrays)
             rec["result_file"] = "result.bin"
             dumped = True
         ev.to_mesh_clear()
