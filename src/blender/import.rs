@@ -589,7 +589,16 @@ impl ImportPlan {
             mesh.triangle_count()
         );
         let h = result_hash(mesh);
-        if result_hash(&crate::ops::evaluate(store, &state)?) == h {
+        // The state's result is its reconstruction stack on its deformed mesh (this plan's
+        // mesh is the repository's delineated one): deformed once for both checks below.
+        let deformed = crate::ops::deform(store, &state, self.mesh.clone())?;
+        let here = result_hash(&deformed).to_string();
+        let current = if state.recon.is_empty() {
+            result_hash(&deformed)
+        } else {
+            result_hash(&crate::ops::recon::apply_stack(store, &state.recon, deformed, None)?)
+        };
+        if current == h {
             said.notes.push(format!("{what} is the result already; nothing to record for it"));
             return Ok(state);
         }
@@ -613,7 +622,6 @@ impl ImportPlan {
             said.warnings.push(not(format!("it is placed otherwise than {:?}", self.report.mesh)));
             return Ok(state);
         }
-        let here = result_hash(&crate::ops::deform(store, &state, self.mesh.clone())?).to_string();
         let from = match (o.tags.get("relic_revision"), o.tags.get("relic_message")) {
             (Some(r), Some(m)) => format!("commit {} ({m:?})", &r[..r.len().min(12)]),
             _ => "another revision".into(),

@@ -334,6 +334,8 @@ fn gather(
         None => None,
     };
     let framed = RenderOptions {
+        // Every picture has a legend column, of a fixed width whatever it says: any legend gives
+        // the drawing area they share.
         legend: Some(crate::render::colors::tension_legend()),
         ..picture_options(head_axes, String::new())
     };

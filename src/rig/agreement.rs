@@ -158,7 +158,8 @@ pub enum PoseEffect {
     /// rotation normalises to the identity, its translation is zero, its scale one): the
     /// result is the parent's.
     Unchanged,
-    /// Some segments' deform matrices change, but no vertex is weighted to any of them.
+    /// Some segments' deform matrices change, but the result is the parent's bit for bit: no
+    /// vertex is weighted to any of them.
     MovesNoVertex {
         /// The segments whose deform matrix changes, in rig order.
         segments: Vec<String>,
@@ -187,8 +188,16 @@ impl PoseEffect {
     }
 }
 
-/// What moving from the pose of `before` to that of `after` (the same rig) does to the mesh.
-pub fn pose_effect(store: &dyn ObjectStore, before: &State, after: &State) -> StoreResult<PoseEffect> {
+/// What moving from the pose of `before` to that of `after` (the same rig) does to the mesh,
+/// given whether the two states' results are equal (`same_result`; `None` before the result is
+/// known, when only [`PoseEffect::Unchanged`] can be told from the rest). The result is what
+/// the Armature modifier gives, so equal results are the exact test of "moves no vertex".
+pub fn pose_effect(
+    store: &dyn ObjectStore,
+    before: &State,
+    after: &State,
+    same_result: Option<bool>,
+) -> StoreResult<PoseEffect> {
     let (Some(r), Some(pb), Some(pa)) = (after.rig, before.pose, after.pose) else {
         return Ok(PoseEffect::Moves);
     };
@@ -202,27 +211,18 @@ pub fn pose_effect(store: &dyn ObjectStore, before: &State, after: &State) -> St
     if old.pose == new.pose && old.deform == new.deform {
         return Ok(PoseEffect::Unchanged);
     }
+    if same_result != Some(true) {
+        return Ok(PoseEffect::Moves);
+    }
     let rig = store::read_rig(store, &r)?.rig;
-    let changed: Vec<bool> = old.deform.iter().zip(&new.deform).map(|(a, b)| a != b).collect();
-    let segments =
-        || rig.segments.iter().zip(&changed).filter(|(_, c)| **c).map(|(s, _)| s.name.clone()).collect();
-    let Some(w) = after.weights else {
-        return Ok(PoseEffect::MovesNoVertex { segments: segments(), no_weights: true });
-    };
-    let (weights, obj) = store::read_weights(store, &w)?;
-    let vw = VertexWeights::build(&rig, &weights, obj.vertex_count as usize);
-    // A vertex moves when its weights pass the kernel's threshold and one of its entries
-    // belongs to a segment whose deform matrix changed.
-    let moves = (0..obj.vertex_count as usize).any(|v| {
-        let r = vw.start[v] as usize..vw.start[v + 1] as usize;
-        vw.weight[r.clone()].iter().sum::<f32>() > WEIGHT_THRESHOLD
-            && r.into_iter().any(|k| changed[vw.segment[k] as usize])
-    });
-    Ok(if moves {
-        PoseEffect::Moves
-    } else {
-        PoseEffect::MovesNoVertex { segments: segments(), no_weights: false }
-    })
+    let segments = rig
+        .segments
+        .iter()
+        .zip(old.deform.iter().zip(&new.deform))
+        .filter(|(_, (a, b))| a != b)
+        .map(|(s, _)| s.name.clone())
+        .collect();
+    Ok(PoseEffect::MovesNoVertex { segments, no_weights: after.weights.is_none() })
 }
 
 fn names<'a>(v: impl ExactSizeIterator<Item = String> + 'a) -> String {

@@ -659,7 +659,7 @@ pub fn pose(env: &Env, args: PoseArgs) -> CliResult<ExitCode> {
         return Err(CliError::usage("relic pose needs --translate, --rotate, --quat or --scale"));
     }
     let repo = env.repo()?;
-    let (_, state) = head_state(&repo)?;
+    let (parent, state) = head_state(&repo)?;
     let mut space = args.space.map(|s| match s {
         SpaceArg::Local => Space::Local,
         SpaceArg::Armature => Space::Armature,
@@ -708,7 +708,7 @@ pub fn pose(env: &Env, args: PoseArgs) -> CliResult<ExitCode> {
     let change = retro::pose_change(repo.store(), &state, &req).map_err(step_err)?;
     let (next, _) =
         retro::set_channels(repo.store(), &state, std::slice::from_ref(&change.channel)).map_err(step_err)?;
-    let effect = relic::rig::agreement::pose_effect(repo.store(), &state, &next)?;
+    let effect = relic::rig::agreement::pose_effect(repo.store(), &state, &next, None)?;
     if effect == relic::rig::agreement::PoseEffect::Unchanged {
         super::history::refuse_during_merge(&repo)?;
         env.note(format!(
@@ -720,6 +720,8 @@ pub fn pose(env: &Env, args: PoseArgs) -> CliResult<ExitCode> {
     }
     let msg = args.message.unwrap_or_else(|| change.describe());
     let id = record(env, &repo, Operation::Pose(retro::PoseStep { changes: vec![change] }), &next, &msg)?;
+    let same_result = repo.commit(&id)?.result == repo.commit(&parent)?.result;
+    let effect = relic::rig::agreement::pose_effect(repo.store(), &state, &next, Some(same_result))?;
     warn_all(effect.warning().as_slice());
     print_json_commit(env, &repo, &[id])?;
     Ok(ExitCode::SUCCESS)
